@@ -1,0 +1,1 @@
+//! Ray–scene intersection: a safe API over Embree 4.

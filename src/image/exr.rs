@@ -1,0 +1,1 @@
+//! OpenEXR output and input of radiance images with tonemeter's metadata.

@@ -1,0 +1,1 @@
+//! 8-bit sRGB PNG output of display values, written atomically.

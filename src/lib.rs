@@ -1,0 +1,20 @@
+//! tonemeter: a path tracer with a built-in light meter.
+//!
+//! The pipeline, one module per stage:
+//! `scene` (files → plain data) → `accel` (Embree 4) → `render` (integrator, sensors:
+//! camera film and virtual diffusors, one pass) → `image` (absolute-unit images, EXR/PNG)
+//! → `tonemap` (the survey's global operators, renderer-independent) → output.
+//!
+//! The library never prints and never exits; the `tonemeter` binary does.
+#![warn(missing_docs)]
+#![deny(unsafe_code)]
+
+pub mod accel;
+pub mod color;
+pub mod error;
+pub mod image;
+pub mod render;
+pub mod scene;
+pub mod tonemap;
+
+pub use error::{Error, Result};

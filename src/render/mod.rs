@@ -1,0 +1,1 @@
+//! The renderer: camera film and virtual diffusors in one rayon pass.

@@ -1,0 +1,305 @@
+//! Scene description: plain data loaded from glTF, OBJ/MTL and TOML sidecars.
+//!
+//! Nothing here knows about Embree or rendering (pbrt-v4's scene entities are likewise
+//! separate from the built objects). All geometry is in world space, in metres; all
+//! radiometric quantities are photometric and absolute: emission and sky in cd/m² per
+//! linear Rec.709 channel, point/spot intensity in candela, directional illuminance in lux.
+
+use glam::{Mat4, Vec2, Vec3};
+use std::path::{Path, PathBuf};
+
+pub mod gltf;
+pub mod obj;
+pub mod sidecar;
+
+/// A triangle mesh in world space with one material.
+#[derive(Debug, Clone, Default)]
+pub struct Mesh {
+    /// Name for messages (glTF mesh/node name or OBJ object name).
+    pub name: String,
+    /// World-space vertex positions in metres.
+    pub positions: Vec<Vec3>,
+    /// Optional per-vertex shading normals (world space, unit length). `None` = flat shading.
+    pub normals: Option<Vec<Vec3>>,
+    /// Optional per-vertex texture coordinates (glTF convention: origin top-left).
+    pub uvs: Option<Vec<Vec2>>,
+    /// Triangles as vertex indices (all checked `< positions.len()` by the loader).
+    pub indices: Vec<[u32; 3]>,
+    /// Index into [`SceneDesc::materials`].
+    pub material: usize,
+}
+
+/// A material: Lambertian base plus an optional GGX lobe (glTF metallic-roughness).
+#[derive(Debug, Clone)]
+pub struct Material {
+    /// Name for messages.
+    pub name: String,
+    /// Linear base colour (albedo) factor.
+    pub base_color: [f32; 3],
+    /// Base colour texture (sRGB-encoded), multiplied with `base_color`.
+    pub base_color_texture: Option<TextureRef>,
+    /// glTF metallic factor in [0, 1].
+    pub metallic: f32,
+    /// glTF perceptual roughness in [0, 1] (GGX alpha = roughness²).
+    pub roughness: f32,
+    /// Specular reflectance for OBJ `Ks` (a dielectric-like glossy lobe); `None` for glTF,
+    /// whose dielectric F0 is 0.04.
+    pub specular: Option<[f32; 3]>,
+    /// Emitted luminance per channel in cd/m² (glTF emissiveFactor × emissive_strength).
+    pub emission_cd_m2: [f32; 3],
+    /// Emission texture (sRGB-encoded), multiplied with `emission_cd_m2`.
+    pub emission_texture: Option<TextureRef>,
+    /// Two-sided emission (glTF `doubleSided`); reflection is always two-sided.
+    pub double_sided: bool,
+    /// `alphaMode: MASK` cutoff; `None` for opaque.
+    pub alpha_cutoff: Option<f32>,
+    /// Base colour alpha factor (used with `alpha_cutoff`).
+    pub alpha: f32,
+}
+
+impl Default for Material {
+    fn default() -> Self {
+        Material {
+            name: "default".into(),
+            base_color: [0.8, 0.8, 0.8],
+            base_color_texture: None,
+            metallic: 0.0,
+            roughness: 1.0,
+            specular: None,
+            emission_cd_m2: [0.0; 3],
+            emission_texture: None,
+            double_sided: false,
+            alpha_cutoff: None,
+            alpha: 1.0,
+        }
+    }
+}
+
+impl Material {
+    /// Whether the material emits light.
+    pub fn is_emissive(&self) -> bool {
+        self.emission_cd_m2.iter().any(|&c| c > 0.0)
+    }
+}
+
+/// A reference to a texture plus the UV set it uses (only TEXCOORD_0 is supported).
+#[derive(Debug, Clone, Copy)]
+pub struct TextureRef {
+    /// Index into [`SceneDesc::textures`].
+    pub texture: usize,
+}
+
+/// An 8-bit RGBA texture, stored as encoded (sRGB for colour), decoded at lookup.
+#[derive(Debug, Clone)]
+pub struct Texture {
+    /// Name (file or glTF image index) for messages.
+    pub name: String,
+    /// Width in texels.
+    pub width: u32,
+    /// Height in texels.
+    pub height: u32,
+    /// Row-major texels, top row first.
+    pub rgba8: Vec<[u8; 4]>,
+}
+
+/// A punctual light (KHR_lights_punctual or sidecar), in photometric units.
+#[derive(Debug, Clone)]
+pub enum Light {
+    /// Isotropic point light; `intensity_cd` per channel in candela.
+    Point {
+        /// Name for messages.
+        name: String,
+        /// World position in metres.
+        position: Vec3,
+        /// Intensity per channel, cd.
+        intensity_cd: [f32; 3],
+    },
+    /// Spot light with glTF's smooth falloff between inner and outer cone angles.
+    Spot {
+        /// Name.
+        name: String,
+        /// World position.
+        position: Vec3,
+        /// Unit direction the spot points to.
+        direction: Vec3,
+        /// Intensity per channel on the axis, cd.
+        intensity_cd: [f32; 3],
+        /// Inner cone angle, radians.
+        inner_cone_rad: f32,
+        /// Outer cone angle, radians.
+        outer_cone_rad: f32,
+    },
+    /// Directional light; `illuminance_lux` per channel on a surface facing it.
+    Directional {
+        /// Name.
+        name: String,
+        /// Unit direction the light travels in (glTF: the node's −Z).
+        direction: Vec3,
+        /// Illuminance per channel, lux.
+        illuminance_lux: [f32; 3],
+    },
+}
+
+/// A perspective pinhole camera.
+#[derive(Debug, Clone)]
+pub struct Camera {
+    /// Name (glTF camera or node name, or the sidecar's).
+    pub name: String,
+    /// World-from-camera transform (camera looks along its −Z, +Y up, +X right).
+    pub world_from_camera: Mat4,
+    /// Vertical field of view, radians.
+    pub yfov_rad: f32,
+    /// Aspect ratio width/height from the file, if given.
+    pub aspect_ratio: Option<f32>,
+}
+
+/// Where a diffusor was placed from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DiffusorSource {
+    /// glTF node extras.
+    Gltf,
+    /// TOML sidecar `[[diffusor]]`.
+    Sidecar,
+    /// `--diffusor` on the command line.
+    Cli,
+    /// Automatic grid placement at first camera hits.
+    Auto,
+}
+
+/// A virtual diffusor: an ideal one-sided cosine receiver at a point.
+#[derive(Debug, Clone)]
+pub struct Diffusor {
+    /// Name.
+    pub name: String,
+    /// World position in metres.
+    pub position: Vec3,
+    /// Unit world-space normal.
+    pub normal: Vec3,
+    /// Where it came from.
+    pub source: DiffusorSource,
+}
+
+/// Render settings a scene file may suggest (sidecar `[render]`); CLI flags override.
+#[derive(Debug, Clone, Default)]
+pub struct RenderHints {
+    /// Samples per pixel.
+    pub spp: Option<u32>,
+    /// Image resolution (width, height).
+    pub resolution: Option<(u32, u32)>,
+    /// Maximum path depth.
+    pub max_depth: Option<u32>,
+    /// Seed.
+    pub seed: Option<u64>,
+}
+
+/// Everything a render needs, as plain data.
+#[derive(Debug, Clone, Default)]
+pub struct SceneDesc {
+    /// The file the scene was loaded from (for messages and reports).
+    pub source: PathBuf,
+    /// Meshes in world space.
+    pub meshes: Vec<Mesh>,
+    /// Materials referenced by meshes.
+    pub materials: Vec<Material>,
+    /// Textures referenced by materials.
+    pub textures: Vec<Texture>,
+    /// Punctual lights.
+    pub lights: Vec<Light>,
+    /// Cameras, in file order.
+    pub cameras: Vec<Camera>,
+    /// Uniform sky luminance per channel in cd/m² seen by rays that miss.
+    pub sky_cd_m2: Option<[f32; 3]>,
+    /// Virtual diffusors placed in the scene files.
+    pub diffusors: Vec<Diffusor>,
+    /// Render settings suggested by the scene file.
+    pub hints: RenderHints,
+    /// Non-fatal problems found while loading (also counted in the report).
+    pub warnings: Vec<String>,
+}
+
+impl SceneDesc {
+    /// Total triangle count.
+    pub fn triangle_count(&self) -> usize {
+        self.meshes.iter().map(|m| m.indices.len()).sum()
+    }
+
+    /// Whether anything emits light (emissive material in use, punctual light or sky).
+    pub fn has_light(&self) -> bool {
+        !self.lights.is_empty()
+            || self.sky_cd_m2.is_some_and(|s| s.iter().any(|&c| c > 0.0))
+            || self.meshes.iter().any(|m| self.materials[m.material].is_emissive())
+    }
+
+    /// Find a camera by name, or the first one.
+    pub fn camera(&self, name: Option<&str>) -> Option<&Camera> {
+        match name {
+            Some(n) => self.cameras.iter().find(|c| c.name == n),
+            None => self.cameras.first(),
+        }
+    }
+}
+
+/// Load a scene: `.gltf`/`.glb` through [`gltf`], `.obj` through [`obj`] with defaults,
+/// `.toml` through [`sidecar`] (which names the geometry file and adds what it lacks).
+/// A `.obj` with a `.toml` of the same stem beside it uses that sidecar.
+pub fn load(path: &Path) -> crate::Result<SceneDesc> {
+    let ext = path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase());
+    let scene = match ext.as_deref() {
+        Some("gltf") | Some("glb") => gltf::load(path)?,
+        Some("toml") => sidecar::load(path)?,
+        Some("obj") => {
+            let side = path.with_extension("toml");
+            if side.is_file() {
+                sidecar::load(&side)?
+            } else {
+                obj::load(path, &obj::ObjOptions::default())?
+            }
+        }
+        _ => {
+            return Err(crate::Error::scene(
+                path,
+                "unknown scene format: expected .gltf, .glb, .obj or .toml (sidecar)",
+            ))
+        }
+    };
+    scene.validate()?;
+    Ok(scene)
+}
+
+impl SceneDesc {
+    /// Checks every loader must pass: indices in range, finite positions, material indices.
+    pub fn validate(&self) -> crate::Result<()> {
+        for (mi, m) in self.meshes.iter().enumerate() {
+            if m.material >= self.materials.len() {
+                return Err(crate::Error::scene_at(&self.source, format!("mesh {mi} '{}'", m.name), "material index out of range"));
+            }
+            let n = m.positions.len() as u32;
+            if let Some(t) = m.indices.iter().position(|t| t.iter().any(|&i| i >= n)) {
+                return Err(crate::Error::scene_at(
+                    &self.source,
+                    format!("mesh {mi} '{}' triangle {t}", m.name),
+                    format!("vertex index out of range (mesh has {n} vertices)"),
+                ));
+            }
+            if let Some(v) = m.positions.iter().position(|p| !p.is_finite()) {
+                return Err(crate::Error::scene_at(&self.source, format!("mesh {mi} '{}' vertex {v}", m.name), "position is NaN or infinite"));
+            }
+            for (what, len) in [("normals", m.normals.as_ref().map(|v| v.len())), ("uvs", m.uvs.as_ref().map(|v| v.len()))] {
+                if let Some(len) = len {
+                    if len != m.positions.len() {
+                        return Err(crate::Error::scene_at(&self.source, format!("mesh {mi} '{}'", m.name), format!("{what} count {len} != vertex count {}", m.positions.len())));
+                    }
+                }
+            }
+        }
+        for mat in &self.materials {
+            for t in [mat.base_color_texture, mat.emission_texture].into_iter().flatten() {
+                if t.texture >= self.textures.len() {
+                    return Err(crate::Error::scene(&self.source, format!("material '{}': texture index out of range", mat.name)));
+                }
+            }
+        }
+        Ok(())
+    }
+}

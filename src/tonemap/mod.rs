@@ -1,0 +1,1 @@
+//! The survey's global tone mapping operators, renderer-independent.
