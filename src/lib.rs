@@ -13,6 +13,7 @@ pub mod accel;
 pub mod color;
 pub mod error;
 pub mod image;
+pub mod io;
 pub mod render;
 pub mod scene;
 pub mod tonemap;
