@@ -1,0 +1,515 @@
+//! The only `unsafe` code in tonemeter: a small safe wrapper over Embree 4's C API.
+//!
+//! Why not embree4-rs / embree4-sys: their bindings are generated from Embree 4.2 headers,
+//! but Embree ≥ 4.3 (the 4.4 we provision) adds `instPrimID` to `RTCHit`, so Embree writes
+//! 4 bytes past a 4.2-sized `RTCRayHit` (32 past `RTCRayHit8`) — embree4-rs keeps that struct
+//! on the stack, so every intersection corrupts the caller's stack. embree4-rs also cannot
+//! reach `rtcOccluded1`, is not `Send`, passes a non-NUL-terminated config string and polls
+//! the device error after every ray. So we declare the few functions we call ourselves,
+//! with `#[repr(C)]` structs laid out as Embree 4.4's `rtcore_ray.h` documents them (this
+//! also removes bindgen and libclang from the build), and a test fills the memory after each
+//! struct with a sentinel, traces, and fails if Embree wrote past it.
+//!
+//! Design after Mitsuba 3's Embree backend: one device with explicit thread count, an error
+//! callback instead of per-ray polling (errors are checked after each build step), shared
+//! vertex/index buffers owned by the Rust scene, `rtcIntersect1` for path rays and
+//! `rtcOccluded1` for shadow rays, and a committed scene that is `Send + Sync`.
+#![allow(unsafe_code)]
+
+use std::ffi::{c_char, c_uint, c_void, CStr, CString};
+use std::sync::{Arc, Mutex};
+
+/// `RTC_INVALID_GEOMETRY_ID`.
+pub const INVALID_GEOMETRY_ID: u32 = u32::MAX;
+
+/// Embree 4.4's `RTCRay` (48 bytes, 16-byte aligned).
+#[repr(C, align(16))]
+#[derive(Debug, Clone, Copy)]
+pub struct RTCRay {
+    /// Origin x.
+    pub org_x: f32,
+    /// Origin y.
+    pub org_y: f32,
+    /// Origin z.
+    pub org_z: f32,
+    /// Start of the ray segment.
+    pub tnear: f32,
+    /// Direction x.
+    pub dir_x: f32,
+    /// Direction y.
+    pub dir_y: f32,
+    /// Direction z.
+    pub dir_z: f32,
+    /// Motion blur time (unused, 0).
+    pub time: f32,
+    /// End of the ray segment; set to the hit distance (or −∞ by `rtcOccluded1` on a hit).
+    pub tfar: f32,
+    /// Ray mask.
+    pub mask: c_uint,
+    /// Ray id.
+    pub id: c_uint,
+    /// Ray flags.
+    pub flags: c_uint,
+}
+
+/// Embree 4.4's `RTCHit` with `RTC_MAX_INSTANCE_LEVEL_COUNT = 1` and the `instPrimID`
+/// field that 4.3 added (48 bytes, 16-byte aligned).
+#[repr(C, align(16))]
+#[derive(Debug, Clone, Copy)]
+pub struct RTCHit {
+    /// Unnormalised geometric normal x (front face = counter-clockwise winding).
+    pub ng_x: f32,
+    /// Geometric normal y.
+    pub ng_y: f32,
+    /// Geometric normal z.
+    pub ng_z: f32,
+    /// Barycentric u (weight of vertex 1).
+    pub u: f32,
+    /// Barycentric v (weight of vertex 2).
+    pub v: f32,
+    /// Triangle index within the geometry.
+    pub prim_id: c_uint,
+    /// Geometry id (`INVALID_GEOMETRY_ID` for a miss).
+    pub geom_id: c_uint,
+    /// Instance id stack.
+    pub inst_id: [c_uint; 1],
+    /// Instance primitive id stack (Embree ≥ 4.3).
+    pub inst_prim_id: [c_uint; 1],
+}
+
+/// Embree's `RTCRayHit`: a ray and its hit record (96 bytes).
+#[repr(C, align(16))]
+#[derive(Debug, Clone, Copy)]
+pub struct RTCRayHit {
+    /// The ray.
+    pub ray: RTCRay,
+    /// The hit.
+    pub hit: RTCHit,
+}
+
+impl RTCRay {
+    /// A ray from `org` along `dir` over `[tnear, tfar]`.
+    #[inline]
+    pub fn new(org: [f32; 3], dir: [f32; 3], tnear: f32, tfar: f32) -> Self {
+        RTCRay {
+            org_x: org[0],
+            org_y: org[1],
+            org_z: org[2],
+            tnear,
+            dir_x: dir[0],
+            dir_y: dir[1],
+            dir_z: dir[2],
+            time: 0.0,
+            tfar,
+            mask: u32::MAX,
+            id: 0,
+            flags: 0,
+        }
+    }
+}
+
+impl RTCRayHit {
+    /// A ray with an empty hit record.
+    #[inline]
+    pub fn new(org: [f32; 3], dir: [f32; 3], tnear: f32, tfar: f32) -> Self {
+        RTCRayHit {
+            ray: RTCRay::new(org, dir, tnear, tfar),
+            hit: RTCHit {
+                ng_x: 0.0,
+                ng_y: 0.0,
+                ng_z: 0.0,
+                u: 0.0,
+                v: 0.0,
+                prim_id: INVALID_GEOMETRY_ID,
+                geom_id: INVALID_GEOMETRY_ID,
+                inst_id: [INVALID_GEOMETRY_ID],
+                inst_prim_id: [INVALID_GEOMETRY_ID],
+            },
+        }
+    }
+}
+
+type RawDevice = *mut c_void;
+type RawScene = *mut c_void;
+type RawGeometry = *mut c_void;
+type ErrorFunction = unsafe extern "C" fn(user: *mut c_void, code: i32, message: *const c_char);
+
+const GEOMETRY_TYPE_TRIANGLE: i32 = 0;
+const BUFFER_TYPE_INDEX: i32 = 0;
+const BUFFER_TYPE_VERTEX: i32 = 1;
+const FORMAT_UINT3: i32 = 0x5003;
+const FORMAT_FLOAT3: i32 = 0x9003;
+const SCENE_FLAG_ROBUST: i32 = 1 << 2;
+const BUILD_QUALITY_HIGH: i32 = 2;
+const BUILD_QUALITY_MEDIUM: i32 = 1;
+const DEVICE_PROPERTY_VERSION: i32 = 0;
+
+#[link(name = "embree4")]
+extern "C" {
+    fn rtcNewDevice(config: *const c_char) -> RawDevice;
+    fn rtcReleaseDevice(device: RawDevice);
+    fn rtcGetDeviceError(device: RawDevice) -> i32;
+    fn rtcGetDeviceProperty(device: RawDevice, prop: i32) -> isize;
+    fn rtcSetDeviceErrorFunction(device: RawDevice, f: Option<ErrorFunction>, user: *mut c_void);
+    fn rtcNewScene(device: RawDevice) -> RawScene;
+    fn rtcSetSceneFlags(scene: RawScene, flags: i32);
+    fn rtcSetSceneBuildQuality(scene: RawScene, quality: i32);
+    fn rtcCommitScene(scene: RawScene);
+    fn rtcReleaseScene(scene: RawScene);
+    fn rtcNewGeometry(device: RawDevice, kind: i32) -> RawGeometry;
+    fn rtcSetGeometryBuildQuality(geometry: RawGeometry, quality: i32);
+    fn rtcSetSharedGeometryBuffer(
+        geometry: RawGeometry,
+        kind: i32,
+        slot: c_uint,
+        format: i32,
+        ptr: *const c_void,
+        byte_offset: usize,
+        byte_stride: usize,
+        item_count: usize,
+    );
+    fn rtcCommitGeometry(geometry: RawGeometry);
+    fn rtcAttachGeometry(scene: RawScene, geometry: RawGeometry) -> c_uint;
+    fn rtcReleaseGeometry(geometry: RawGeometry);
+    fn rtcIntersect1(scene: RawScene, rayhit: *mut RTCRayHit, args: *mut c_void);
+    fn rtcOccluded1(scene: RawScene, ray: *mut RTCRay, args: *mut c_void);
+}
+
+/// The first error Embree reported through the callback.
+type ErrorSlot = Mutex<Option<(i32, String)>>;
+
+unsafe extern "C" fn record_error(user: *mut c_void, code: i32, message: *const c_char) {
+    // SAFETY: `user` is the `ErrorSlot` boxed inside the `DeviceInner` that registered
+    // this callback, which outlives the device; `message` is a NUL-terminated C string or null.
+    let slot = unsafe { &*(user as *const ErrorSlot) };
+    let text = if message.is_null() {
+        String::new()
+    } else {
+        unsafe { CStr::from_ptr(message) }
+            .to_string_lossy()
+            .into_owned()
+    };
+    if let Ok(mut s) = slot.lock() {
+        s.get_or_insert((code, text));
+    }
+}
+
+struct DeviceInner {
+    raw: RawDevice,
+    errors: Box<ErrorSlot>,
+}
+
+// SAFETY: Embree devices are thread-safe (the API documents concurrent use of a device
+// from several threads); the error slot is a Mutex.
+unsafe impl Send for DeviceInner {}
+unsafe impl Sync for DeviceInner {}
+
+impl Drop for DeviceInner {
+    fn drop(&mut self) {
+        // SAFETY: raw came from rtcNewDevice and is released once.
+        unsafe { rtcReleaseDevice(self.raw) }
+    }
+}
+
+/// An Embree device.
+#[derive(Clone)]
+pub struct Device(Arc<DeviceInner>);
+
+impl Device {
+    /// Create a device whose build threads are limited to `threads` (0 = all cores).
+    pub fn new(threads: usize) -> crate::Result<Device> {
+        let config = CString::new(format!("threads={threads},verbose=0"))
+            .map_err(|e| crate::Error::Config(e.to_string()))?;
+        // SAFETY: config is NUL-terminated and lives across the call.
+        let raw = unsafe { rtcNewDevice(config.as_ptr()) };
+        if raw.is_null() {
+            // SAFETY: a null device is allowed here and returns the creation error.
+            let code = unsafe { rtcGetDeviceError(std::ptr::null_mut()) };
+            return Err(crate::Error::Embree {
+                code,
+                message: "rtcNewDevice failed (unsupported CPU or library?)".into(),
+            });
+        }
+        let errors: Box<ErrorSlot> = Box::new(Mutex::new(None));
+        // SAFETY: the slot's address is stable (boxed) and outlives the device (same struct,
+        // released in Drop before the box is freed).
+        unsafe {
+            rtcSetDeviceErrorFunction(
+                raw,
+                Some(record_error),
+                &*errors as *const ErrorSlot as *mut c_void,
+            )
+        };
+        Ok(Device(Arc::new(DeviceInner { raw, errors })))
+    }
+
+    /// Embree's version number, e.g. 40400 for 4.4.0.
+    pub fn version(&self) -> i64 {
+        // SAFETY: valid device, plain query.
+        unsafe { rtcGetDeviceProperty(self.0.raw, DEVICE_PROPERTY_VERSION) as i64 }
+    }
+
+    fn take_error(&self, context: &str) -> crate::Result<()> {
+        let recorded = self.0.errors.lock().ok().and_then(|mut s| s.take());
+        match recorded {
+            Some((code, message)) => Err(crate::Error::Embree {
+                code,
+                message: format!("{context}: {message}"),
+            }),
+            None => Ok(()),
+        }
+    }
+}
+
+/// One triangle mesh handed to the scene: vertices (x, y, z per vertex) and triangles.
+pub struct TriangleBuffers {
+    /// Flat positions, 3 floats per vertex, padded by one float (Embree reads FLOAT3 items
+    /// with 16-byte loads; only its own buffers are padded automatically).
+    vertices: Vec<f32>,
+    indices: Vec<u32>,
+    vertex_count: usize,
+}
+
+impl TriangleBuffers {
+    /// Copy positions and indices into Embree-ready buffers.
+    pub fn new(positions: &[[f32; 3]], triangles: &[[u32; 3]]) -> Self {
+        let mut vertices = Vec::with_capacity(positions.len() * 3 + 1);
+        for p in positions {
+            vertices.extend_from_slice(p);
+        }
+        vertices.push(0.0);
+        let mut indices = Vec::with_capacity(triangles.len() * 3);
+        for t in triangles {
+            indices.extend_from_slice(t);
+        }
+        TriangleBuffers {
+            vertices,
+            indices,
+            vertex_count: positions.len(),
+        }
+    }
+}
+
+/// A committed, immutable Embree scene. Traversal is thread-safe.
+pub struct Scene {
+    raw: RawScene,
+    // Keeps the shared buffers alive as long as Embree may read them.
+    _buffers: Vec<TriangleBuffers>,
+    device: Device,
+}
+
+// SAFETY: a committed Embree scene is immutable; Embree documents rtcIntersect1/rtcOccluded1
+// as safe to call concurrently from any thread on a committed scene. The buffers it reads
+// are owned here and never mutated after commit.
+unsafe impl Send for Scene {}
+unsafe impl Sync for Scene {}
+
+impl Drop for Scene {
+    fn drop(&mut self) {
+        // SAFETY: raw came from rtcNewScene and is released once, before the buffers drop.
+        unsafe { rtcReleaseScene(self.raw) }
+    }
+}
+
+impl Scene {
+    /// Build a scene of triangle meshes; geometry ids are the indices into `meshes`.
+    /// Meshes with no triangles are allowed (they get an id but no geometry is attached);
+    /// `robust` enables Embree's robust traversal (no cracks at shared edges).
+    pub fn build(
+        device: &Device,
+        meshes: Vec<TriangleBuffers>,
+        high_quality: bool,
+    ) -> crate::Result<Scene> {
+        // SAFETY: valid device; the scene is released in Drop (also on early return, since
+        // we construct `Scene` right away).
+        let raw = unsafe { rtcNewScene(device.0.raw) };
+        if raw.is_null() {
+            device.take_error("rtcNewScene")?;
+            return Err(crate::Error::Embree {
+                code: -1,
+                message: "rtcNewScene returned null".into(),
+            });
+        }
+        let mut scene = Scene {
+            raw,
+            _buffers: Vec::new(),
+            device: device.clone(),
+        };
+        let quality = if high_quality {
+            BUILD_QUALITY_HIGH
+        } else {
+            BUILD_QUALITY_MEDIUM
+        };
+        // SAFETY: valid scene.
+        unsafe {
+            rtcSetSceneFlags(raw, SCENE_FLAG_ROBUST);
+            rtcSetSceneBuildQuality(raw, quality);
+        }
+        for (i, m) in meshes.iter().enumerate() {
+            if m.indices.iter().any(|&v| v as usize >= m.vertex_count) {
+                return Err(crate::Error::Config(format!(
+                    "mesh {i}: vertex index out of range"
+                )));
+            }
+            // SAFETY: valid device; the geometry is released after attach (the scene retains it).
+            let geom = unsafe { rtcNewGeometry(device.0.raw, GEOMETRY_TYPE_TRIANGLE) };
+            if geom.is_null() {
+                device.take_error("rtcNewGeometry")?;
+                return Err(crate::Error::Embree {
+                    code: -1,
+                    message: "rtcNewGeometry returned null".into(),
+                });
+            }
+            // SAFETY: the buffers live in `scene._buffers` (moved below, heap storage does not
+            // move) for the scene's lifetime; strides and counts match the data; indices were
+            // checked against the vertex count above.
+            let id = unsafe {
+                rtcSetGeometryBuildQuality(geom, quality);
+                rtcSetSharedGeometryBuffer(
+                    geom,
+                    BUFFER_TYPE_VERTEX,
+                    0,
+                    FORMAT_FLOAT3,
+                    m.vertices.as_ptr() as *const c_void,
+                    0,
+                    12,
+                    m.vertex_count,
+                );
+                rtcSetSharedGeometryBuffer(
+                    geom,
+                    BUFFER_TYPE_INDEX,
+                    0,
+                    FORMAT_UINT3,
+                    m.indices.as_ptr() as *const c_void,
+                    0,
+                    12,
+                    m.indices.len() / 3,
+                );
+                rtcCommitGeometry(geom);
+                let id = rtcAttachGeometry(raw, geom);
+                rtcReleaseGeometry(geom);
+                id
+            };
+            device.take_error(&format!("building geometry for mesh {i}"))?;
+            if id as usize != i {
+                return Err(crate::Error::Embree {
+                    code: -1,
+                    message: format!("geometry id {id} != mesh index {i}"),
+                });
+            }
+        }
+        scene._buffers = meshes;
+        // SAFETY: valid scene with committed geometries.
+        unsafe { rtcCommitScene(raw) };
+        device.take_error("rtcCommitScene")?;
+        Ok(scene)
+    }
+
+    /// The device this scene was built on.
+    pub fn device(&self) -> &Device {
+        &self.device
+    }
+
+    /// Closest hit along the ray; fills `rayhit.hit` and `rayhit.ray.tfar`.
+    #[inline]
+    pub fn intersect(&self, rayhit: &mut RTCRayHit) {
+        // SAFETY: committed scene; rayhit is a valid, aligned, exclusively borrowed Embree 4.4
+        // RTCRayHit (layout tested); null args = default intersect arguments.
+        unsafe { rtcIntersect1(self.raw, rayhit, std::ptr::null_mut()) }
+    }
+
+    /// Whether anything blocks the ray segment (any hit; Embree sets tfar to −∞ on a hit).
+    #[inline]
+    pub fn occluded(&self, ray: &mut RTCRay) -> bool {
+        // SAFETY: as for intersect, with an RTCRay.
+        unsafe { rtcOccluded1(self.raw, ray, std::ptr::null_mut()) };
+        ray.tfar == f32::NEG_INFINITY
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::mem::{align_of, size_of};
+
+    #[test]
+    fn layouts_match_embree_4_4() {
+        assert_eq!(size_of::<RTCRay>(), 48);
+        assert_eq!(size_of::<RTCHit>(), 48);
+        assert_eq!(size_of::<RTCRayHit>(), 96);
+        assert_eq!(align_of::<RTCRayHit>(), 16);
+        assert_eq!(std::mem::offset_of!(RTCRayHit, hit), 48);
+        assert_eq!(std::mem::offset_of!(RTCHit, geom_id), 24);
+        assert_eq!(std::mem::offset_of!(RTCHit, inst_prim_id), 32);
+    }
+
+    fn quad_scene() -> Scene {
+        let device = Device::new(1).unwrap();
+        // A unit quad in the z = 0 plane, front face +z (CCW seen from +z).
+        let pos = [
+            [-1.0, -1.0, 0.0],
+            [1.0, -1.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [-1.0, 1.0, 0.0],
+        ];
+        let tris = [[0, 1, 2], [0, 2, 3]];
+        Scene::build(&device, vec![TriangleBuffers::new(&pos, &tris)], true).unwrap()
+    }
+
+    #[test]
+    fn version_is_4_3_or_newer() {
+        let d = Device::new(1).unwrap();
+        assert!(
+            d.version() >= 40300,
+            "this wrapper's RTCHit layout needs Embree >= 4.3, got {}",
+            d.version()
+        );
+    }
+
+    /// Embree must not write past the structs we hand it: a 4.2-sized RTCRayHit would be
+    /// overrun by 4 bytes. Sentinels after each struct catch any overrun.
+    #[test]
+    fn embree_writes_nothing_past_our_structs() {
+        #[repr(C, align(16))]
+        struct Guarded<T> {
+            value: T,
+            sentinel: [u32; 16],
+        }
+        let scene = quad_scene();
+        let mut g = Guarded {
+            value: RTCRayHit::new([0.2, 0.3, 5.0], [0.0, 0.0, -1.0], 0.0, f32::INFINITY),
+            sentinel: [0xDEADBEEF; 16],
+        };
+        scene.intersect(&mut g.value);
+        assert_eq!(g.value.hit.geom_id, 0);
+        assert!((g.value.ray.tfar - 5.0).abs() < 1e-5);
+        assert!(g.value.hit.ng_z > 0.0, "front face normal should be +z");
+        assert!(
+            g.sentinel.iter().all(|&s| s == 0xDEADBEEF),
+            "Embree wrote past RTCRayHit"
+        );
+
+        let mut r = Guarded {
+            value: RTCRay::new([0.2, 0.3, 5.0], [0.0, 0.0, -1.0], 0.0, f32::INFINITY),
+            sentinel: [0xDEADBEEF; 16],
+        };
+        assert!(scene.occluded(&mut r.value));
+        assert!(
+            r.sentinel.iter().all(|&s| s == 0xDEADBEEF),
+            "Embree wrote past RTCRay"
+        );
+
+        let mut miss = RTCRayHit::new([3.0, 3.0, 5.0], [0.0, 0.0, -1.0], 0.0, f32::INFINITY);
+        scene.intersect(&mut miss);
+        assert_eq!(miss.hit.geom_id, INVALID_GEOMETRY_ID);
+        let mut short = RTCRay::new([0.2, 0.3, 5.0], [0.0, 0.0, -1.0], 0.0, 4.0);
+        assert!(!scene.occluded(&mut short));
+    }
+
+    #[test]
+    fn scene_is_send_and_sync() {
+        fn check<T: Send + Sync>() {}
+        check::<Scene>();
+        check::<Device>();
+    }
+}
