@@ -1,0 +1,252 @@
+//! Reflection models: Lambertian plus one GGX microfacet lobe (glTF metallic-roughness, OBJ
+//! Ks/Ns). Directions are in the local shading frame (normal = +z); reflection only.
+//! The ideal cosine receiver of a virtual diffusor is a Lambertian lobe with f = 1.
+
+use glam::Vec3A;
+use std::f32::consts::{FRAC_1_PI, PI};
+
+use super::sampling::{cosine_hemisphere, cosine_hemisphere_pdf};
+
+/// Smallest GGX alpha: a perfect mirror (roughness 0) becomes a very sharp lobe, which keeps
+/// every path a finite-pdf path (no delta special cases in MIS).
+pub const MIN_ALPHA: f32 = 0.01;
+
+/// A BSDF at one shading point.
+#[derive(Debug, Clone, Copy)]
+pub struct Bsdf {
+    /// Lambertian albedo (already ×(1 − metallic)).
+    pub diffuse: Vec3A,
+    /// Specular reflectance at normal incidence (Schlick F0); zero = no glossy lobe.
+    pub f0: Vec3A,
+    /// GGX alpha (roughness²), ≥ [`MIN_ALPHA`].
+    pub alpha: f32,
+}
+
+/// A sampled direction with its BSDF value and pdf (solid angle).
+#[derive(Debug, Clone, Copy)]
+pub struct BsdfSample {
+    /// Incident direction, local frame.
+    pub wi: Vec3A,
+    /// BSDF value f(wo, wi) (not yet × cos).
+    pub f: Vec3A,
+    /// Pdf of `wi` under the combined sampling strategy.
+    pub pdf: f32,
+}
+
+#[inline]
+fn schlick(f0: Vec3A, cos: f32) -> Vec3A {
+    let m = (1.0 - cos).clamp(0.0, 1.0);
+    let m5 = m * m * m * m * m;
+    f0 + (Vec3A::ONE - f0) * m5
+}
+
+#[inline]
+fn ggx_d(alpha: f32, cos_h: f32) -> f32 {
+    let a2 = alpha * alpha;
+    let d = cos_h * cos_h * (a2 - 1.0) + 1.0;
+    a2 / (PI * d * d)
+}
+
+#[inline]
+fn smith_lambda(alpha: f32, cos: f32) -> f32 {
+    let c2 = (cos * cos).max(1e-12);
+    let tan2 = (1.0 - c2).max(0.0) / c2;
+    0.5 * (-1.0 + (1.0 + alpha * alpha * tan2).sqrt())
+}
+
+#[inline]
+fn smith_g1(alpha: f32, cos: f32) -> f32 {
+    1.0 / (1.0 + smith_lambda(alpha, cos))
+}
+
+#[inline]
+fn luminance(v: Vec3A) -> f32 {
+    crate::color::luminance(v.to_array())
+}
+
+impl Bsdf {
+    /// The ideal cosine receiver of a diffusor: f = 1, so the estimator integrates L·cos θ.
+    pub fn cosine_receiver() -> Self {
+        Bsdf {
+            diffuse: Vec3A::splat(PI),
+            f0: Vec3A::ZERO,
+            alpha: 1.0,
+        }
+    }
+
+    /// glTF metallic-roughness: diffuse = base·(1 − metallic), F0 = mix(0.04, base, metallic).
+    pub fn metallic_roughness(base: Vec3A, metallic: f32, roughness: f32) -> Self {
+        let m = metallic.clamp(0.0, 1.0);
+        let f0 = Vec3A::splat(0.04).lerp(base, m);
+        Bsdf {
+            diffuse: base * (1.0 - m),
+            f0,
+            alpha: (roughness * roughness).max(MIN_ALPHA),
+        }
+    }
+
+    /// OBJ Kd + Ks (Schlick F0 = Ks) with perceptual roughness.
+    pub fn diffuse_specular(kd: Vec3A, ks: Vec3A, roughness: f32) -> Self {
+        Bsdf {
+            diffuse: kd,
+            f0: ks,
+            alpha: (roughness * roughness).max(MIN_ALPHA),
+        }
+    }
+
+    fn has_specular(&self) -> bool {
+        self.f0.max_element() > 0.0
+    }
+
+    /// Probability of sampling the glossy lobe, from the lobes' expected weights at `wo`.
+    #[inline]
+    fn specular_probability(&self, cos_o: f32) -> f32 {
+        if !self.has_specular() {
+            return 0.0;
+        }
+        let ws = luminance(schlick(self.f0, cos_o));
+        let wd = luminance(self.diffuse) * (1.0 - ws).max(0.0);
+        if wd <= 0.0 {
+            1.0
+        } else {
+            (ws / (ws + wd)).clamp(0.1, 0.9)
+        }
+    }
+
+    /// f(wo, wi) and the pdf of sampling wi (both zero below the surface).
+    #[inline]
+    pub fn eval(&self, wo: Vec3A, wi: Vec3A) -> (Vec3A, f32) {
+        if wo.z <= 0.0 || wi.z <= 0.0 {
+            return (Vec3A::ZERO, 0.0);
+        }
+        let ps = self.specular_probability(wo.z);
+        let mut f = self.diffuse * FRAC_1_PI;
+        let mut pdf = (1.0 - ps) * cosine_hemisphere_pdf(wi.z);
+        if ps > 0.0 {
+            let h = (wo + wi).normalize();
+            let cos_oh = wo.dot(h).max(0.0);
+            let fres = schlick(self.f0, cos_oh);
+            let d = ggx_d(self.alpha, h.z);
+            let g2 = 1.0 / (1.0 + smith_lambda(self.alpha, wo.z) + smith_lambda(self.alpha, wi.z));
+            // The diffuse base only receives what the coating does not reflect.
+            f = f * (Vec3A::ONE - schlick(self.f0, wo.z)) + fres * (d * g2 / (4.0 * wo.z * wi.z));
+            // Visible-normal sampling pdf: G1(wo)·D(h) / (4·cos_o).
+            pdf += ps * smith_g1(self.alpha, wo.z) * d / (4.0 * wo.z);
+        }
+        (f, pdf)
+    }
+
+    /// Sample an incident direction for `wo` from three uniform numbers.
+    #[inline]
+    pub fn sample(&self, wo: Vec3A, u_lobe: f32, u: f32, v: f32) -> Option<BsdfSample> {
+        if wo.z <= 0.0 {
+            return None;
+        }
+        let ps = self.specular_probability(wo.z);
+        let wi = if u_lobe < ps {
+            reflect(wo, sample_ggx_vndf(wo, self.alpha, u, v))
+        } else {
+            cosine_hemisphere(u, v)
+        };
+        if wi.z <= 0.0 {
+            return None;
+        }
+        let (f, pdf) = self.eval(wo, wi);
+        if pdf <= 0.0 {
+            return None;
+        }
+        Some(BsdfSample { wi, f, pdf })
+    }
+}
+
+#[inline]
+fn reflect(wo: Vec3A, h: Vec3A) -> Vec3A {
+    2.0 * wo.dot(h) * h - wo
+}
+
+/// Heitz 2018, "Sampling the GGX Distribution of Visible Normals" (isotropic case).
+#[inline]
+fn sample_ggx_vndf(wo: Vec3A, alpha: f32, u1: f32, u2: f32) -> Vec3A {
+    let vh = Vec3A::new(alpha * wo.x, alpha * wo.y, wo.z).normalize();
+    let lensq = vh.x * vh.x + vh.y * vh.y;
+    let t1 = if lensq > 0.0 {
+        Vec3A::new(-vh.y, vh.x, 0.0) / lensq.sqrt()
+    } else {
+        Vec3A::X
+    };
+    let t2 = vh.cross(t1);
+    let r = u1.sqrt();
+    let phi = 2.0 * PI * u2;
+    let p1 = r * phi.cos();
+    let s = 0.5 * (1.0 + vh.z);
+    let p2 = (1.0 - s) * (1.0 - p1 * p1).max(0.0).sqrt() + s * r * phi.sin();
+    let nh = p1 * t1 + p2 * t2 + (1.0 - p1 * p1 - p2 * p2).max(0.0).sqrt() * vh;
+    Vec3A::new(alpha * nh.x, alpha * nh.y, nh.z.max(0.0)).normalize()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::render::sampler::{Sampler, Stream};
+
+    /// The estimator mean of f·cos/pdf is the directional albedo; it must match a
+    /// brute-force quadrature of the same f, which checks sample() against eval()'s pdf.
+    fn albedo_by_sampling(b: &Bsdf, wo: Vec3A) -> f64 {
+        let mut s = Sampler::new(3, Stream::Pixel(0), 0);
+        let n = 400_000;
+        let mut sum = 0.0f64;
+        for _ in 0..n {
+            let (a, c) = s.next_2d();
+            if let Some(bs) = b.sample(wo, s.next_f32(), a, c) {
+                sum += (luminance(bs.f) * bs.wi.z / bs.pdf) as f64;
+            }
+        }
+        sum / n as f64
+    }
+
+    fn albedo_by_quadrature(b: &Bsdf, wo: Vec3A) -> f64 {
+        let (nt, np) = (800, 800);
+        let mut sum = 0.0f64;
+        for i in 0..nt {
+            let ct = (i as f64 + 0.5) / nt as f64; // uniform in cos θ
+            let st = (1.0 - ct * ct).sqrt();
+            for j in 0..np {
+                let phi = 2.0 * std::f64::consts::PI * (j as f64 + 0.5) / np as f64;
+                let wi = Vec3A::new((st * phi.cos()) as f32, (st * phi.sin()) as f32, ct as f32);
+                sum += luminance(b.eval(wo, wi).0) as f64 * ct;
+            }
+        }
+        sum * 2.0 * std::f64::consts::PI / (nt * np) as f64
+    }
+
+    #[test]
+    fn lambert_albedo_is_exact() {
+        let b = Bsdf::metallic_roughness(Vec3A::splat(0.5), 0.0, 1.0);
+        let wo = Vec3A::new(0.3, 0.0, 0.954).normalize();
+        // Lambert part is 0.5 × (1 − F(cos)) plus a small rough specular: check by quadrature.
+        let q = albedo_by_quadrature(&b, wo);
+        let s = albedo_by_sampling(&b, wo);
+        assert!((q - s).abs() < 0.01 * q, "quadrature {q} vs sampling {s}");
+        let r = Bsdf::cosine_receiver();
+        assert!((albedo_by_sampling(&r, wo) - PI as f64).abs() < 1e-3);
+    }
+
+    #[test]
+    fn glossy_sampling_matches_pdf() {
+        for (rough, metal) in [(0.3, 1.0), (0.5, 0.0), (0.8, 0.5)] {
+            let b = Bsdf::metallic_roughness(Vec3A::new(0.9, 0.6, 0.3), metal, rough);
+            for wo in [
+                Vec3A::new(0.0, 0.0, 1.0),
+                Vec3A::new(0.7, 0.1, 0.3).normalize(),
+            ] {
+                let q = albedo_by_quadrature(&b, wo);
+                let s = albedo_by_sampling(&b, wo);
+                assert!(
+                    (q - s).abs() < 0.02 * q.max(0.05),
+                    "rough {rough} metal {metal} wo {wo}: quadrature {q} vs sampling {s}"
+                );
+                assert!(q <= 1.001, "energy gain {q}");
+            }
+        }
+    }
+}

@@ -1,0 +1,358 @@
+//! Light sources in photometric units and their sampling for next-event estimation:
+//! emissive triangles (cd/m²), point and spot lights (cd), directional lights (lux) and a
+//! uniform sky (cd/m²). One light is chosen per estimate with probability ∝ its power.
+
+use glam::Vec3A;
+use std::f32::consts::PI;
+
+use super::sampling::{cosine_hemisphere, uniform_triangle, Frame};
+use crate::color::luminance;
+use crate::scene::{Light as LightDesc, SceneDesc};
+
+/// One light.
+#[derive(Debug, Clone, Copy)]
+pub enum Light {
+    /// Emissive triangle `triangle` of mesh `mesh`, area in m².
+    Triangle {
+        /// Mesh index.
+        mesh: u32,
+        /// Triangle index.
+        triangle: u32,
+        /// Area, m².
+        area: f32,
+    },
+    /// Point light.
+    Point {
+        /// Position.
+        position: Vec3A,
+        /// Intensity per channel, cd.
+        intensity_cd: Vec3A,
+    },
+    /// glTF spot light.
+    Spot {
+        /// Position.
+        position: Vec3A,
+        /// Unit axis.
+        direction: Vec3A,
+        /// Intensity on the axis per channel, cd.
+        intensity_cd: Vec3A,
+        /// glTF falloff: scale = 1/(cos inner − cos outer).
+        scale: f32,
+        /// glTF falloff: offset = −cos outer · scale.
+        offset: f32,
+    },
+    /// Directional light.
+    Directional {
+        /// Unit direction light travels.
+        direction: Vec3A,
+        /// Illuminance per channel on a surface facing the light, lux.
+        illuminance_lux: Vec3A,
+    },
+    /// Uniform sky.
+    Sky {
+        /// Luminance per channel, cd/m².
+        luminance_cd_m2: Vec3A,
+    },
+}
+
+/// A light sample for a receiving point.
+#[derive(Debug, Clone, Copy)]
+pub struct LightSample {
+    /// Unit direction from the receiver to the light.
+    pub wi: Vec3A,
+    /// Distance to the light point (∞ for directional and sky).
+    pub distance: f32,
+    /// The light point (for shadow rays to finite lights).
+    pub point: Vec3A,
+    /// Incident radiance (area, sky: cd/m²) or, for delta lights, irradiance at normal
+    /// incidence (lux); per channel.
+    pub value: Vec3A,
+    /// Pdf in solid angle including the selection probability; 0 for delta lights.
+    pub pdf: f32,
+    /// Delta light: `value` is irradiance and no MIS applies.
+    pub is_delta: bool,
+}
+
+/// All lights plus a power-proportional selection distribution.
+pub struct LightSet {
+    /// The lights.
+    pub lights: Vec<Light>,
+    cdf: Vec<f32>,
+    probability: Vec<f32>,
+    /// Per mesh: index of its first triangle light, or u32::MAX if the mesh does not emit.
+    mesh_first_light: Vec<u32>,
+    sky: Option<usize>,
+}
+
+impl LightSet {
+    /// Collect the lights of a scene; `scene_radius` (m) scales the power estimate of
+    /// directional lights and the sky.
+    pub fn new(desc: &SceneDesc, scene_radius: f32) -> Self {
+        let mut lights = Vec::new();
+        let mut power = Vec::new();
+        let mut mesh_first_light = vec![u32::MAX; desc.meshes.len()];
+        for (mi, mesh) in desc.meshes.iter().enumerate() {
+            let mat = &desc.materials[mesh.material];
+            if !mat.is_emissive() {
+                continue;
+            }
+            mesh_first_light[mi] = lights.len() as u32;
+            let sides = if mat.double_sided { 2.0 } else { 1.0 };
+            let y = luminance(mat.emission_cd_m2);
+            for (ti, t) in mesh.indices.iter().enumerate() {
+                let p0 = Vec3A::from(mesh.positions[t[0] as usize]);
+                let p1 = Vec3A::from(mesh.positions[t[1] as usize]);
+                let p2 = Vec3A::from(mesh.positions[t[2] as usize]);
+                let area = 0.5 * (p1 - p0).cross(p2 - p0).length();
+                lights.push(Light::Triangle {
+                    mesh: mi as u32,
+                    triangle: ti as u32,
+                    area,
+                });
+                power.push(PI * area * y * sides);
+            }
+        }
+        for l in &desc.lights {
+            match l {
+                LightDesc::Point {
+                    position,
+                    intensity_cd,
+                    ..
+                } => {
+                    lights.push(Light::Point {
+                        position: Vec3A::from(*position),
+                        intensity_cd: Vec3A::from(*intensity_cd),
+                    });
+                    power.push(4.0 * PI * luminance(*intensity_cd));
+                }
+                LightDesc::Spot {
+                    position,
+                    direction,
+                    intensity_cd,
+                    inner_cone_rad,
+                    outer_cone_rad,
+                    ..
+                } => {
+                    let (ci, co) = (inner_cone_rad.cos(), outer_cone_rad.cos());
+                    let scale = 1.0 / (ci - co).max(1e-3);
+                    lights.push(Light::Spot {
+                        position: Vec3A::from(*position),
+                        direction: Vec3A::from(*direction).normalize_or(Vec3A::NEG_Z),
+                        intensity_cd: Vec3A::from(*intensity_cd),
+                        scale,
+                        offset: -co * scale,
+                    });
+                    power.push(2.0 * PI * (1.0 - 0.5 * (ci + co)) * luminance(*intensity_cd));
+                }
+                LightDesc::Directional {
+                    direction,
+                    illuminance_lux,
+                    ..
+                } => {
+                    lights.push(Light::Directional {
+                        direction: Vec3A::from(*direction).normalize_or(Vec3A::NEG_Y),
+                        illuminance_lux: Vec3A::from(*illuminance_lux),
+                    });
+                    power.push(PI * scene_radius * scene_radius * luminance(*illuminance_lux));
+                }
+            }
+        }
+        let mut sky = None;
+        if let Some(s) = desc.sky_cd_m2 {
+            if luminance(s) > 0.0 {
+                sky = Some(lights.len());
+                lights.push(Light::Sky {
+                    luminance_cd_m2: Vec3A::from(s),
+                });
+                power.push(PI * PI * scene_radius * scene_radius * luminance(s));
+            }
+        }
+        // Sequential prefix sums in f64: the distribution is identical on every run.
+        let total: f64 = power.iter().map(|&p| p.max(0.0) as f64).sum();
+        let mut cdf = Vec::with_capacity(power.len());
+        let mut probability = Vec::with_capacity(power.len());
+        let mut acc = 0.0f64;
+        for &p in &power {
+            let pr = if total > 0.0 {
+                p.max(0.0) as f64 / total
+            } else {
+                1.0 / power.len() as f64
+            };
+            acc += pr;
+            cdf.push(acc as f32);
+            probability.push(pr as f32);
+        }
+        if let Some(last) = cdf.last_mut() {
+            *last = 1.0;
+        }
+        LightSet {
+            lights,
+            cdf,
+            probability,
+            mesh_first_light,
+            sky,
+        }
+    }
+
+    /// Whether there is anything to sample.
+    pub fn is_empty(&self) -> bool {
+        self.lights.is_empty()
+    }
+
+    /// Selection probability of the triangle light on (mesh, triangle), if it emits.
+    #[inline]
+    pub fn triangle_probability(&self, mesh: u32, triangle: u32) -> f32 {
+        match self.mesh_first_light.get(mesh as usize) {
+            Some(&first) if first != u32::MAX => self.probability[(first + triangle) as usize],
+            _ => 0.0,
+        }
+    }
+
+    /// Selection probability of the sky.
+    #[inline]
+    pub fn sky_probability(&self) -> f32 {
+        self.sky.map_or(0.0, |i| self.probability[i])
+    }
+
+    /// The sky luminance, if any.
+    pub fn sky(&self) -> Option<Vec3A> {
+        self.sky.map(|i| match self.lights[i] {
+            Light::Sky { luminance_cd_m2 } => luminance_cd_m2,
+            _ => Vec3A::ZERO,
+        })
+    }
+
+    /// Pick a light: returns (index, probability).
+    #[inline]
+    pub fn choose(&self, u: f32) -> Option<(usize, f32)> {
+        if self.cdf.is_empty() {
+            return None;
+        }
+        let i = self
+            .cdf
+            .partition_point(|&c| c <= u)
+            .min(self.cdf.len() - 1);
+        Some((i, self.probability[i]))
+    }
+
+    /// Sample light `index` (chosen with probability `prob`) as seen from point `p` with
+    /// shading normal `n` (used for cosine-distributed sky samples); `emission` gives a
+    /// triangle light's emitted luminance towards a direction at a point.
+    #[inline]
+    pub fn sample(
+        &self,
+        index: usize,
+        prob: f32,
+        p: Vec3A,
+        n: Vec3A,
+        u: (f32, f32),
+        desc: &SceneDesc,
+        emission: impl Fn(u32, u32, f32, f32, Vec3A) -> Vec3A,
+    ) -> Option<LightSample> {
+        match self.lights[index] {
+            Light::Triangle {
+                mesh,
+                triangle,
+                area,
+            } => {
+                let m = &desc.meshes[mesh as usize];
+                let t = m.indices[triangle as usize];
+                let p0 = Vec3A::from(m.positions[t[0] as usize]);
+                let p1 = Vec3A::from(m.positions[t[1] as usize]);
+                let p2 = Vec3A::from(m.positions[t[2] as usize]);
+                let (b1, b2) = uniform_triangle(u.0, u.1);
+                let q = p0 * (1.0 - b1 - b2) + p1 * b1 + p2 * b2;
+                let ng = (p1 - p0).cross(p2 - p0).normalize_or_zero();
+                let d = q - p;
+                let dist2 = d.length_squared();
+                if dist2 <= 0.0 || area <= 0.0 {
+                    return None;
+                }
+                let dist = dist2.sqrt();
+                let wi = d / dist;
+                let cos_l = ng.dot(-wi);
+                let value = emission(mesh, triangle, b1, b2, wi);
+                if value == Vec3A::ZERO {
+                    return None;
+                }
+                let pdf = prob * dist2 / (area * cos_l.abs().max(1e-8));
+                Some(LightSample {
+                    wi,
+                    distance: dist,
+                    point: q,
+                    value,
+                    pdf,
+                    is_delta: false,
+                })
+            }
+            Light::Point {
+                position,
+                intensity_cd,
+            } => {
+                let d = position - p;
+                let dist2 = d.length_squared().max(1e-12);
+                let dist = dist2.sqrt();
+                Some(LightSample {
+                    wi: d / dist,
+                    distance: dist,
+                    point: position,
+                    value: intensity_cd / (dist2 * prob),
+                    pdf: 0.0,
+                    is_delta: true,
+                })
+            }
+            Light::Spot {
+                position,
+                direction,
+                intensity_cd,
+                scale,
+                offset,
+            } => {
+                let d = position - p;
+                let dist2 = d.length_squared().max(1e-12);
+                let dist = dist2.sqrt();
+                let wi = d / dist;
+                let cd = direction.dot(-wi);
+                let a = (cd * scale + offset).clamp(0.0, 1.0);
+                let atten = a * a;
+                if atten <= 0.0 {
+                    return None;
+                }
+                Some(LightSample {
+                    wi,
+                    distance: dist,
+                    point: position,
+                    value: intensity_cd * (atten / (dist2 * prob)),
+                    pdf: 0.0,
+                    is_delta: true,
+                })
+            }
+            Light::Directional {
+                direction,
+                illuminance_lux,
+            } => Some(LightSample {
+                wi: -direction,
+                distance: f32::INFINITY,
+                point: p,
+                value: illuminance_lux / prob,
+                pdf: 0.0,
+                is_delta: true,
+            }),
+            Light::Sky { luminance_cd_m2 } => {
+                let wi = Frame::new(n).to_world(cosine_hemisphere(u.0, u.1));
+                let pdf = prob * wi.dot(n).max(0.0) / PI;
+                if pdf <= 0.0 {
+                    return None;
+                }
+                Some(LightSample {
+                    wi,
+                    distance: f32::INFINITY,
+                    point: p,
+                    value: luminance_cd_m2,
+                    pdf,
+                    is_delta: false,
+                })
+            }
+        }
+    }
+}
