@@ -284,7 +284,7 @@ fn diffusors_inside_objects_or_facing_into_surfaces_are_flagged() {
     );
     let ds = [
         diffusor("buried", Vec3::new(0.0, 0.0, 0.0), Vec3::Y),
-        diffusor("facing_floor", Vec3::new(0.5, -1.0, 0.0), Vec3::NEG_Y),
+        diffusor("facing_floor", Vec3::new(0.5, -0.999, 0.0), Vec3::NEG_Y),
         diffusor("free", Vec3::new(0.5, 0.0, 0.0), Vec3::Y),
         diffusor("on_floor", Vec3::new(0.5, -1.0, 0.3), Vec3::Y),
     ];
