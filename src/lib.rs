@@ -11,6 +11,7 @@
 
 pub mod accel;
 pub mod color;
+pub mod compare;
 pub mod error;
 pub mod image;
 pub mod io;
