@@ -313,3 +313,66 @@ fn measure_detection_threshold() {
     }
     println!("  largest per-pixel fail fraction at 0 %: {pixel_fail_max}");
 }
+
+/// `tonemeter compare` end to end: exit codes 0 / 1 / 2, the printed units, the outputs.
+#[test]
+fn cli_exit_codes_and_outputs() {
+    use tonemeter::image::exr;
+    let dir = std::env::temp_dir().join(format!("tonemeter-compare-cli-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = |n: &str| dir.join(n);
+    exr::write(&p("ref.exr"), &render(2, SPP_REF, |_, _| 1.0)).unwrap();
+    exr::write(&p("same.exr"), &render(1, SPP_TEST, |_, _| 1.0)).unwrap();
+    exr::write(&p("bright.exr"), &render(1, SPP_TEST, |_, _| 1.02)).unwrap();
+    let mut small = RadianceImage::new(8, 8);
+    small.meta.units = Units::AbsoluteCdM2;
+    small.variance = Some(vec![1.0; 64]);
+    exr::write(&p("small.exr"), &small).unwrap();
+    std::fs::write(p("junk.exr"), b"not an exr").unwrap();
+
+    let tm = |args: &[&std::path::Path]| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_tonemeter"))
+            .arg("compare")
+            .args(args)
+            .output()
+            .unwrap();
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stdout).into_owned(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let (code, out, err) = tm(&[
+        &p("same.exr"),
+        &p("ref.exr"),
+        "--json".as_ref(),
+        &p("r.json"),
+        "--diff".as_ref(),
+        &p("d.png"),
+    ]);
+    assert_eq!(code, Some(0), "{out}{err}");
+    assert!(
+        out.contains("(ratio)") && out.contains("cd/m²") && out.contains("(fraction)"),
+        "{out}"
+    );
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(p("r.json")).unwrap()).unwrap();
+    assert_eq!(json["passed"], true);
+    assert!(json["mean_luminance_ratio"].as_f64().is_some() && json.get("pixel_z").is_none());
+    assert_eq!(
+        image::open(p("d.png")).unwrap().to_rgb8().dimensions(),
+        (W as u32, H as u32)
+    );
+
+    let (code, out, _) = tm(&[&p("bright.exr"), &p("ref.exr")]);
+    assert_eq!(code, Some(1), "{out}");
+    assert!(out.contains("DIFFER"), "{out}");
+
+    for bad in ["small.exr", "junk.exr", "missing.exr"] {
+        let (code, _, err) = tm(&[&p(bad), &p("ref.exr")]);
+        assert_eq!(code, Some(2), "{bad}: {err}");
+        assert!(err.starts_with("tonemeter: error: "), "{err}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

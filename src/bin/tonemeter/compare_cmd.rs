@@ -1,10 +1,134 @@
-//! `tonemeter compare`.
+//! `tonemeter compare`: statistical comparison of a test EXR with a reference EXR.
+//!
+//! Exit codes: 0 the images agree, 1 they differ, 2 any error (unreadable file, different
+//! resolution, missing channels, differing units). Errors are reported here, not returned,
+//! because `main` maps `Err` to exit code 1.
+
+use std::path::PathBuf;
+
+use tonemeter::compare::{self, CompareOptions, CompareReport};
+use tonemeter::image::{exr, Units};
 
 /// Arguments of `tonemeter compare`.
 #[derive(clap::Args)]
-pub struct CompareArgs {}
+pub struct CompareArgs {
+    /// The test image (needs a `variance` channel).
+    test: PathBuf,
+    /// The reference image (its `variance` channel is used unless --ref-variance is given).
+    reference: PathBuf,
+    /// Separate reference variance EXR: its `variance` channel, else its luminance.
+    #[arg(long, value_name = "REF_VAR.exr")]
+    ref_variance: Option<PathBuf>,
+    /// Significance level of both tests (the per-pixel one is Šidák-corrected).
+    #[arg(long, default_value_t = 0.01)]
+    alpha: f64,
+    /// Largest fraction of failing pixels that still passes.
+    #[arg(long, default_value_t = 0.0025)]
+    max_fail_fraction: f64,
+    /// Write a false-colour PNG of the per-pixel z-scores.
+    #[arg(long, value_name = "OUT.png")]
+    diff: Option<PathBuf>,
+    /// Write the metrics as JSON.
+    #[arg(long, value_name = "OUT.json")]
+    json: Option<PathBuf>,
+}
 
 /// Run `tonemeter compare`; returns the exit code.
-pub fn run(_args: CompareArgs) -> anyhow::Result<u8> {
-    anyhow::bail!("compare is not implemented yet")
+pub fn run(args: CompareArgs) -> anyhow::Result<u8> {
+    match run_inner(&args) {
+        Ok(true) => Ok(0),
+        Ok(false) => Ok(1),
+        Err(e) => {
+            eprintln!("tonemeter: error: {e}");
+            Ok(2)
+        }
+    }
+}
+
+fn run_inner(args: &CompareArgs) -> tonemeter::Result<bool> {
+    let test = exr::read(&args.test)?;
+    let reference = exr::read(&args.reference)?;
+    let ref_var = args.ref_variance.as_deref().map(exr::read).transpose()?;
+    let opts = CompareOptions {
+        alpha: args.alpha,
+        max_fail_fraction: args.max_fail_fraction,
+    };
+    let report = compare::compare(&test, &reference, ref_var.as_ref(), &opts)?;
+    print_report(&report);
+    if let Some(p) = &args.diff {
+        compare::write_diff_png(p, &report)?;
+    }
+    if let Some(p) = &args.json {
+        let json = serde_json::to_vec_pretty(&report)
+            .map_err(|e| tonemeter::Error::Config(format!("cannot encode the report: {e}")))?;
+        tonemeter::io::write_atomic(p, &json)?;
+    }
+    Ok(report.passed)
+}
+
+fn verdict(ok: bool) -> &'static str {
+    if ok {
+        "pass"
+    } else {
+        "FAIL"
+    }
+}
+
+fn print_report(r: &CompareReport) {
+    let (l, l2) = match r.units {
+        Units::AbsoluteCdM2 => ("cd/m²", "(cd/m²)²"),
+        Units::Relative => ("(relative units)", "(relative units)²"),
+    };
+    println!(
+        "image                      {}×{} ({} pixels)",
+        r.width,
+        r.height,
+        r.width * r.height
+    );
+    println!(
+        "mean luminance test        {:.6e} {l}",
+        r.mean_luminance_test
+    );
+    println!(
+        "mean luminance reference   {:.6e} {l}",
+        r.mean_luminance_ref
+    );
+    println!(
+        "mean luminance ratio       {:.6} (ratio)",
+        r.mean_luminance_ratio
+    );
+    println!(
+        "relative MSE               {:.6e} (ratio; ε = {:.3e} {l2})",
+        r.relative_mse, r.relative_mse_epsilon
+    );
+    println!("mean absolute error        {:.6e} {l}", r.mean_abs_error);
+    println!(
+        "per-pixel z-test           {} failed pixels = {:.6} (fraction), allowed {} (fraction); Šidák α = {:.3e} (|z| > {:.3}): {}",
+        r.failed_pixels,
+        r.fail_fraction,
+        r.max_fail_fraction,
+        r.pixel_alpha,
+        r.pixel_z_threshold,
+        verdict(r.pixel_test_passed)
+    );
+    if r.invalid_pixels > 0 {
+        println!(
+            "invalid pixels             {} (NaN/inf, counted as failed)",
+            r.invalid_pixels
+        );
+    }
+    println!(
+        "image mean test            difference {:.6e} {l} ± {:.3e} {l}, z = {:.3} (|z| limit {:.3}, α = {}), p = {:.3e}: {}",
+        r.mean_difference,
+        r.mean_difference_std_error,
+        r.image_z,
+        r.image_z_threshold,
+        r.alpha,
+        r.image_p_value,
+        verdict(r.image_test_passed)
+    );
+    println!(
+        "result                     {}",
+        if r.passed { "agree" } else { "DIFFER" }
+    );
 }
