@@ -1,10 +1,256 @@
-//! `tonemeter render`.
+//! `tonemeter render`: load a scene, render image and diffusors in one pass, write
+//! `<out>/<stem>.exr`, `.json` and `.png` previews atomically.
+
+use anyhow::{bail, Context};
+use clap::ValueEnum;
+use glam::Vec3;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+use tonemeter::render::{self, IntegratorKind, Progress, RenderSettings};
+use tonemeter::scene::{self, Diffusor, DiffusorSource};
+
+/// Estimator choice on the command line.
+#[derive(Clone, Copy, ValueEnum)]
+pub enum IntegratorArg {
+    /// Path tracer, absolute cd/m².
+    Path,
+    /// Albedo shaded by view angle (checks materials and textures).
+    Debug,
+    /// Shading normals.
+    Normals,
+}
 
 /// Arguments of `tonemeter render`.
 #[derive(clap::Args)]
-pub struct RenderArgs {}
+pub struct RenderArgs {
+    /// Scene file: .gltf, .glb, .obj (with an optional same-stem .toml sidecar) or .toml sidecar.
+    pub scene: PathBuf,
+    /// Samples per pixel [default: the scene's, else 64].
+    #[arg(long)]
+    pub spp: Option<u32>,
+    /// Seed of all random streams [default: the scene's, else 0].
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Worker threads (0 = all cores).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Image size WxH in pixels [default: the scene's, else 512 wide at the camera's aspect].
+    #[arg(long, value_parser = parse_resolution)]
+    pub resolution: Option<(u32, u32)>,
+    /// Maximum path length in segments [default: the scene's, else 16].
+    #[arg(long)]
+    pub max_depth: Option<u32>,
+    /// Camera name (glTF camera or node name) [default: the first].
+    #[arg(long)]
+    pub camera: Option<String>,
+    /// Output folder.
+    #[arg(long, default_value = "out")]
+    pub out: PathBuf,
+    /// Estimator.
+    #[arg(long, value_enum, default_value = "path")]
+    pub integrator: IntegratorArg,
+    /// Add a diffusor: NAME@x,y,z[/nx,ny,nz] (metres; normal default +Y). Repeatable.
+    #[arg(long = "diffusor", value_parser = parse_diffusor)]
+    pub diffusor: Vec<Diffusor>,
+    /// Place diffusors automatically: `auto` (16×16 grid) or `auto=N` (N×N).
+    #[arg(long, value_parser = parse_auto)]
+    pub diffusors: Option<u32>,
+    /// Hemisphere samples per diffusor.
+    #[arg(long, default_value_t = 8192)]
+    pub diffusor_spp: u32,
+    /// Stop a diffusor early at this relative standard error (e.g. 0.01).
+    #[arg(long)]
+    pub diffusor_rel_error: Option<f64>,
+}
 
-/// Run `tonemeter render`; returns the exit code.
-pub fn run(_args: RenderArgs) -> anyhow::Result<u8> {
-    anyhow::bail!("render is not implemented yet")
+fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(|| format!("expected WxH, e.g. 640x480, got '{s}'"))?;
+    let w: u32 = w.trim().parse().map_err(|_| format!("bad width in '{s}'"))?;
+    let h: u32 = h.trim().parse().map_err(|_| format!("bad height in '{s}'"))?;
+    if w == 0 || h == 0 || w > 16384 || h > 16384 {
+        return Err(format!("resolution {w}x{h} out of range (1..=16384 per side)"));
+    }
+    Ok((w, h))
+}
+
+fn parse_vec3(s: &str) -> Result<Vec3, String> {
+    let v: Vec<f32> = s.split(',').map(|c| c.trim().parse::<f32>().map_err(|_| format!("bad number '{c}'"))).collect::<Result<_, _>>()?;
+    match v[..] {
+        [x, y, z] if x.is_finite() && y.is_finite() && z.is_finite() => Ok(Vec3::new(x, y, z)),
+        _ => Err(format!("expected three finite numbers x,y,z, got '{s}'")),
+    }
+}
+
+fn parse_diffusor(s: &str) -> Result<Diffusor, String> {
+    let (name, rest) = s.split_once('@').ok_or_else(|| format!("expected NAME@x,y,z[/nx,ny,nz], got '{s}'"))?;
+    if name.is_empty() {
+        return Err("diffusor name is empty".into());
+    }
+    let (pos, normal) = match rest.split_once('/') {
+        Some((p, n)) => (parse_vec3(p)?, parse_vec3(n)?),
+        None => (parse_vec3(rest)?, Vec3::Y),
+    };
+    if normal.length() == 0.0 {
+        return Err(format!("diffusor '{name}': the normal must not be zero"));
+    }
+    Ok(Diffusor { name: name.into(), position: pos, normal: normal.normalize(), source: DiffusorSource::Cli })
+}
+
+fn parse_auto(s: &str) -> Result<u32, String> {
+    match s.split_once('=') {
+        None if s == "auto" => Ok(16),
+        Some(("auto", n)) => match n.parse::<u32>() {
+            Ok(n) if (1..=64).contains(&n) => Ok(n),
+            _ => Err(format!("auto=N needs N in 1..=64, got '{n}'")),
+        },
+        _ => Err(format!("expected 'auto' or 'auto=N', got '{s}'")),
+    }
+}
+
+/// indicatif progress on stderr (drawn only on a terminal) plus Ctrl-C cancellation.
+struct BarProgress {
+    bar: ProgressBar,
+    cancel: Arc<AtomicBool>,
+}
+
+impl Progress for BarProgress {
+    fn start(&self, total: u64) {
+        self.bar.set_length(total);
+    }
+    fn advance(&self, n: u64) {
+        self.bar.inc(n);
+    }
+    fn cancelled(&self) -> bool {
+        self.cancel.load(Ordering::Relaxed)
+    }
+}
+
+/// Run `tonemeter render`.
+pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
+    let t_total = Instant::now();
+    let cancel = Arc::new(AtomicBool::new(false));
+    {
+        let c = cancel.clone();
+        // A second Ctrl-C falls back to the default behaviour (the process ends).
+        let _ = ctrlc::set_handler(move || {
+            if c.swap(true, Ordering::Relaxed) {
+                std::process::exit(130);
+            }
+        });
+    }
+
+    let t_load = Instant::now();
+    let desc = scene::load(&args.scene)?;
+    let load_s = t_load.elapsed().as_secs_f64();
+    for w in &desc.warnings {
+        eprintln!("tonemeter: warning: {w}");
+    }
+
+    let cam_aspect = desc.camera(args.camera.as_deref()).and_then(|c| c.aspect_ratio).filter(|a| a.is_finite() && *a > 0.0).unwrap_or(4.0 / 3.0);
+    let (width, height) = args.resolution.or(desc.hints.resolution).unwrap_or((512, (512.0 / cam_aspect).round().max(1.0) as u32));
+    let settings = RenderSettings {
+        spp: args.spp.or(desc.hints.spp).unwrap_or(64),
+        seed: args.seed.or(desc.hints.seed).unwrap_or(0),
+        threads: args.threads,
+        width,
+        height,
+        max_depth: args.max_depth.or(desc.hints.max_depth).unwrap_or(16),
+        camera: args.camera.clone(),
+        integrator: match args.integrator {
+            IntegratorArg::Path => IntegratorKind::Path,
+            IntegratorArg::Debug => IntegratorKind::Debug,
+            IntegratorArg::Normals => IntegratorKind::Normals,
+        },
+        diffusor_spp: args.diffusor_spp,
+        diffusor_rel_error: args.diffusor_rel_error,
+        auto_diffusors: args.diffusors,
+        ..RenderSettings::default()
+    };
+    if settings.diffusor_spp == 0 {
+        bail!("--diffusor-spp must be at least 1");
+    }
+
+    let bar = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr());
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {percent}% {per_sec} samples, ETA {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let progress = BarProgress { bar, cancel: cancel.clone() };
+    let result = render::render(&desc, &args.diffusor, &settings, &progress);
+    progress.bar.finish_and_clear();
+    let out = match result {
+        Ok(o) => o,
+        Err(tonemeter::Error::Render(m)) if m == "interrupted" => {
+            eprintln!("tonemeter: interrupted: the render did not finish; no output was written and earlier files in {} are untouched", args.out.display());
+            return Ok(130);
+        }
+        Err(e) => return Err(e.into()),
+    };
+    for w in &out.warnings {
+        eprintln!("tonemeter: warning: {w}");
+    }
+    if let Some(i) = out.image.first_invalid_pixel() {
+        bail!("{}: the render produced a NaN, infinite or negative pixel at ({}, {}); nothing was written", args.scene.display(), i % out.image.width, i / out.image.width);
+    }
+
+    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create output folder {}", args.out.display()))?;
+    let stem = args.scene.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "render".into());
+    let path = |ext: &str| args.out.join(format!("{stem}.{ext}"));
+    tonemeter::image::exr::write(&path("exr"), &out.image)?;
+    write_preview(&path("png"), &out.image)?;
+    let mut report = tonemeter::report::RenderReport::new(&args.scene.display().to_string(), desc.triangle_count(), &settings, &out, load_s, 0.0, &desc.warnings);
+    report.timing_s.total = t_total.elapsed().as_secs_f64();
+    let json = serde_json::to_vec_pretty(&report)?;
+    tonemeter::io::write_atomic(&path("json"), &json)?;
+
+    print_summary(&args.scene, &report, &args.out, &stem);
+    Ok(0)
+}
+
+/// The survey's mean value mapping as the preview: n = clip(0.5·C/L_ave), sRGB-encoded.
+fn write_preview(path: &Path, img: &tonemeter::image::RadianceImage) -> anyhow::Result<()> {
+    let y = img.luminance();
+    let mean = y.iter().map(|&v| v as f64).sum::<f64>() / y.len().max(1) as f64;
+    let k = if mean > 0.0 { 0.5 / mean } else { 0.0 };
+    let mut buf = image::RgbImage::new(img.width as u32, img.height as u32);
+    for (px, c) in buf.pixels_mut().zip(&img.rgb) {
+        *px = image::Rgb(c.map(|v| (tonemeter::color::linear_to_srgb((v as f64 * k) as f32) * 255.0).round() as u8));
+    }
+    tonemeter::io::write_atomic_with(path, |tmp| {
+        buf.save_with_format(tmp, image::ImageFormat::Png).map_err(|e| tonemeter::Error::image(tmp, e.to_string()))
+    })?;
+    Ok(())
+}
+
+fn print_summary(scene: &Path, r: &tonemeter::report::RenderReport, out: &Path, stem: &str) {
+    println!(
+        "rendered {}: {}x{} px, {} spp, {} threads, camera '{}'",
+        scene.display(),
+        r.resolution[0],
+        r.resolution[1],
+        r.spp,
+        r.threads,
+        r.camera
+    );
+    println!(
+        "time: load {:.3} s, BVH build {:.3} s, render {:.3} s (diffusors {:.3} s), total {:.3} s",
+        r.timing_s.load, r.timing_s.build, r.timing_s.render, r.timing_s.diffusors, r.timing_s.total
+    );
+    println!("rays: {} total, {:.3} M rays/s", r.rays.total, r.rays.per_s / 1e6);
+    let l = &r.image.luminance_cd_m2;
+    println!(
+        "luminance: mean {:.4} cd/m², log-mean {:.4} cd/m², median {:.4} cd/m², max {:.4} cd/m², min non-zero {:.4e} cd/m²",
+        l.mean, l.log_mean, l.median, l.max, l.min_nonzero
+    );
+    for d in &r.diffusors {
+        println!("diffusor '{}' ({}): E = {:.4} ± {:.4} lux ({} samples){}", d.name, d.source, d.illuminance_lux, d.std_error_lux, d.samples, d.warning.as_ref().map(|w| format!(" WARNING: {w}")).unwrap_or_default());
+    }
+    if let Some(m) = r.median_illuminance_lux {
+        println!("median diffusor illuminance: {m:.4} lux");
+    }
+    println!("wrote {0}/{1}.exr, {0}/{1}.png, {0}/{1}.json", out.display(), stem);
 }
