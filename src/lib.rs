@@ -16,8 +16,8 @@ pub mod error;
 pub mod image;
 pub mod io;
 pub mod meter;
-pub mod report;
 pub mod render;
+pub mod report;
 pub mod scene;
 pub mod tonemap;
 

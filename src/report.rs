@@ -88,7 +88,15 @@ pub struct RenderReport {
 
 impl RenderReport {
     /// Build the report of a finished render; `load_s` and `total_s` come from the caller.
-    pub fn new(scene: &str, triangles: usize, settings: &RenderSettings, out: &RenderOutput, load_s: f64, total_s: f64, load_warnings: &[String]) -> Self {
+    pub fn new(
+        scene: &str,
+        triangles: usize,
+        settings: &RenderSettings,
+        out: &RenderOutput,
+        load_s: f64,
+        total_s: f64,
+        load_warnings: &[String],
+    ) -> Self {
         let warnings: Vec<String> = load_warnings.iter().chain(&out.warnings).cloned().collect();
         let s = &out.stats;
         RenderReport {
@@ -103,9 +111,25 @@ impl RenderReport {
             max_depth: settings.max_depth,
             triangles,
             embree_version: s.embree_version,
-            timing_s: Timing { load: load_s, build: s.build_s, render: s.render_s, diffusors: s.diffusor_thread_s / s.threads.max(1) as f64, total: total_s },
-            rays: Rays { total: s.rays, per_s: if s.render_s > 0.0 { s.rays as f64 / s.render_s } else { 0.0 } },
-            image: ImageSection { luminance_cd_m2: LuminanceStats::compute(&out.image.luminance()), units: format!("{:?}", out.image.meta.units) },
+            timing_s: Timing {
+                load: load_s,
+                build: s.build_s,
+                render: s.render_s,
+                diffusors: s.diffusor_thread_s / s.threads.max(1) as f64,
+                total: total_s,
+            },
+            rays: Rays {
+                total: s.rays,
+                per_s: if s.render_s > 0.0 {
+                    s.rays as f64 / s.render_s
+                } else {
+                    0.0
+                },
+            },
+            image: ImageSection {
+                luminance_cd_m2: LuminanceStats::compute(&out.image.luminance()),
+                units: format!("{:?}", out.image.meta.units),
+            },
             median_illuminance_lux: crate::meter::median_illuminance_lux(&out.diffusors),
             diffusors: out.diffusors.clone(),
             warning_count: warnings.len(),

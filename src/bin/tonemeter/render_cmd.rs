@@ -68,17 +68,34 @@ pub struct RenderArgs {
 }
 
 fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
-    let (w, h) = s.split_once(['x', 'X']).ok_or_else(|| format!("expected WxH, e.g. 640x480, got '{s}'"))?;
-    let w: u32 = w.trim().parse().map_err(|_| format!("bad width in '{s}'"))?;
-    let h: u32 = h.trim().parse().map_err(|_| format!("bad height in '{s}'"))?;
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("expected WxH, e.g. 640x480, got '{s}'"))?;
+    let w: u32 = w
+        .trim()
+        .parse()
+        .map_err(|_| format!("bad width in '{s}'"))?;
+    let h: u32 = h
+        .trim()
+        .parse()
+        .map_err(|_| format!("bad height in '{s}'"))?;
     if w == 0 || h == 0 || w > 16384 || h > 16384 {
-        return Err(format!("resolution {w}x{h} out of range (1..=16384 per side)"));
+        return Err(format!(
+            "resolution {w}x{h} out of range (1..=16384 per side)"
+        ));
     }
     Ok((w, h))
 }
 
 fn parse_vec3(s: &str) -> Result<Vec3, String> {
-    let v: Vec<f32> = s.split(',').map(|c| c.trim().parse::<f32>().map_err(|_| format!("bad number '{c}'"))).collect::<Result<_, _>>()?;
+    let v: Vec<f32> = s
+        .split(',')
+        .map(|c| {
+            c.trim()
+                .parse::<f32>()
+                .map_err(|_| format!("bad number '{c}'"))
+        })
+        .collect::<Result<_, _>>()?;
     match v[..] {
         [x, y, z] if x.is_finite() && y.is_finite() && z.is_finite() => Ok(Vec3::new(x, y, z)),
         _ => Err(format!("expected three finite numbers x,y,z, got '{s}'")),
@@ -86,7 +103,9 @@ fn parse_vec3(s: &str) -> Result<Vec3, String> {
 }
 
 fn parse_diffusor(s: &str) -> Result<Diffusor, String> {
-    let (name, rest) = s.split_once('@').ok_or_else(|| format!("expected NAME@x,y,z[/nx,ny,nz], got '{s}'"))?;
+    let (name, rest) = s
+        .split_once('@')
+        .ok_or_else(|| format!("expected NAME@x,y,z[/nx,ny,nz], got '{s}'"))?;
     if name.is_empty() {
         return Err("diffusor name is empty".into());
     }
@@ -97,7 +116,12 @@ fn parse_diffusor(s: &str) -> Result<Diffusor, String> {
     if normal.length() == 0.0 {
         return Err(format!("diffusor '{name}': the normal must not be zero"));
     }
-    Ok(Diffusor { name: name.into(), position: pos, normal: normal.normalize(), source: DiffusorSource::Cli })
+    Ok(Diffusor {
+        name: name.into(),
+        position: pos,
+        normal: normal.normalize(),
+        source: DiffusorSource::Cli,
+    })
 }
 
 fn parse_auto(s: &str) -> Result<u32, String> {
@@ -150,8 +174,15 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
         eprintln!("tonemeter: warning: {w}");
     }
 
-    let cam_aspect = desc.camera(args.camera.as_deref()).and_then(|c| c.aspect_ratio).filter(|a| a.is_finite() && *a > 0.0).unwrap_or(4.0 / 3.0);
-    let (width, height) = args.resolution.or(desc.hints.resolution).unwrap_or((512, (512.0 / cam_aspect).round().max(1.0) as u32));
+    let cam_aspect = desc
+        .camera(args.camera.as_deref())
+        .and_then(|c| c.aspect_ratio)
+        .filter(|a| a.is_finite() && *a > 0.0)
+        .unwrap_or(4.0 / 3.0);
+    let (width, height) = args
+        .resolution
+        .or(desc.hints.resolution)
+        .unwrap_or((512, (512.0 / cam_aspect).round().max(1.0) as u32));
     let settings = RenderSettings {
         spp: args.spp.or(desc.hints.spp).unwrap_or(64),
         seed: args.seed.or(desc.hints.seed).unwrap_or(0),
@@ -176,10 +207,15 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
 
     let bar = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr());
     bar.set_style(
-        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {percent}% {per_sec} samples, ETA {eta}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {wide_bar} {percent}% {per_sec} samples, ETA {eta}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let progress = BarProgress { bar, cancel: cancel.clone() };
+    let progress = BarProgress {
+        bar,
+        cancel: cancel.clone(),
+    };
     let result = render::render(&desc, &args.diffusor, &settings, &progress);
     progress.bar.finish_and_clear();
     let out = match result {
@@ -197,12 +233,25 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
         bail!("{}: the render produced a NaN, infinite or negative pixel at ({}, {}); nothing was written", args.scene.display(), i % out.image.width, i / out.image.width);
     }
 
-    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create output folder {}", args.out.display()))?;
-    let stem = args.scene.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "render".into());
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create output folder {}", args.out.display()))?;
+    let stem = args
+        .scene
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "render".into());
     let path = |ext: &str| args.out.join(format!("{stem}.{ext}"));
     tonemeter::image::exr::write(&path("exr"), &out.image)?;
     write_preview(&path("png"), &out.image)?;
-    let mut report = tonemeter::report::RenderReport::new(&args.scene.display().to_string(), desc.triangle_count(), &settings, &out, load_s, 0.0, &desc.warnings);
+    let mut report = tonemeter::report::RenderReport::new(
+        &args.scene.display().to_string(),
+        desc.triangle_count(),
+        &settings,
+        &out,
+        load_s,
+        0.0,
+        &desc.warnings,
+    );
     report.timing_s.total = t_total.elapsed().as_secs_f64();
     let json = serde_json::to_vec_pretty(&report)?;
     tonemeter::io::write_atomic(&path("json"), &json)?;
@@ -218,10 +267,13 @@ fn write_preview(path: &Path, img: &tonemeter::image::RadianceImage) -> anyhow::
     let k = if mean > 0.0 { 0.5 / mean } else { 0.0 };
     let mut buf = image::RgbImage::new(img.width as u32, img.height as u32);
     for (px, c) in buf.pixels_mut().zip(&img.rgb) {
-        *px = image::Rgb(c.map(|v| (tonemeter::color::linear_to_srgb((v as f64 * k) as f32) * 255.0).round() as u8));
+        *px = image::Rgb(c.map(|v| {
+            (tonemeter::color::linear_to_srgb((v as f64 * k) as f32) * 255.0).round() as u8
+        }));
     }
     tonemeter::io::write_atomic_with(path, |tmp| {
-        buf.save_with_format(tmp, image::ImageFormat::Png).map_err(|e| tonemeter::Error::image(tmp, e.to_string()))
+        buf.save_with_format(tmp, image::ImageFormat::Png)
+            .map_err(|e| tonemeter::Error::image(tmp, e.to_string()))
     })?;
     Ok(())
 }
@@ -238,19 +290,42 @@ fn print_summary(scene: &Path, r: &tonemeter::report::RenderReport, out: &Path, 
     );
     println!(
         "time: load {:.3} s, BVH build {:.3} s, render {:.3} s (diffusors {:.3} s), total {:.3} s",
-        r.timing_s.load, r.timing_s.build, r.timing_s.render, r.timing_s.diffusors, r.timing_s.total
+        r.timing_s.load,
+        r.timing_s.build,
+        r.timing_s.render,
+        r.timing_s.diffusors,
+        r.timing_s.total
     );
-    println!("rays: {} total, {:.3} M rays/s", r.rays.total, r.rays.per_s / 1e6);
+    println!(
+        "rays: {} total, {:.3} M rays/s",
+        r.rays.total,
+        r.rays.per_s / 1e6
+    );
     let l = &r.image.luminance_cd_m2;
     println!(
         "luminance: mean {:.4} cd/m², log-mean {:.4} cd/m², median {:.4} cd/m², max {:.4} cd/m², min non-zero {:.4e} cd/m²",
         l.mean, l.log_mean, l.median, l.max, l.min_nonzero
     );
     for d in &r.diffusors {
-        println!("diffusor '{}' ({}): E = {:.4} ± {:.4} lux ({} samples){}", d.name, d.source, d.illuminance_lux, d.std_error_lux, d.samples, d.warning.as_ref().map(|w| format!(" WARNING: {w}")).unwrap_or_default());
+        println!(
+            "diffusor '{}' ({}): E = {:.4} ± {:.4} lux ({} samples){}",
+            d.name,
+            d.source,
+            d.illuminance_lux,
+            d.std_error_lux,
+            d.samples,
+            d.warning
+                .as_ref()
+                .map(|w| format!(" WARNING: {w}"))
+                .unwrap_or_default()
+        );
     }
     if let Some(m) = r.median_illuminance_lux {
         println!("median diffusor illuminance: {m:.4} lux");
     }
-    println!("wrote {0}/{1}.exr, {0}/{1}.png, {0}/{1}.json", out.display(), stem);
+    println!(
+        "wrote {0}/{1}.exr, {0}/{1}.png, {0}/{1}.json",
+        out.display(),
+        stem
+    );
 }
