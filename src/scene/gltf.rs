@@ -1,8 +1,1228 @@
 //! glTF 2.0 (`.gltf`, `.glb`) → [`SceneDesc`](super::SceneDesc).
-use super::SceneDesc;
-use std::path::Path;
+//!
+//! The `gltf` crate parses and validates the document and resolves buffers; everything it
+//! reads from user data after that (accessors, indices, images) is read here with explicit
+//! bounds checks, because its accessor reader and image import trust the file:
+//! * `gltf::accessor::Iter` slices buffer views without checking `count × stride` against
+//!   the view length (panics on a short view) — guarded by [`Ctx::accessor_bytes`];
+//! * `gltf::import_buffers` percent-decodes relative URIs with `.unwrap()` (panics on a URI
+//!   that decodes to invalid UTF-8) — guarded by [`check_buffer_uris`];
+//! * `gltf::image::Data::from_source` decodes images of any size — we decode ourselves with
+//!   a texel limit ([`MAX_TEXTURE_TEXELS`]);
+//! * as a last resort the whole loader runs under `catch_unwind`, and a panic becomes
+//!   "malformed glTF".
+use super::{
+    Camera, Diffusor, DiffusorSource, Light, Material, Mesh, SceneDesc, Texture, TextureRef,
+};
+use crate::Error;
+use glam::{Mat3, Mat4, Vec2, Vec3};
+use serde_json::Value;
+use std::collections::HashMap;
+use std::path::{Component, Path, PathBuf};
+
+/// Largest texture accepted, in texels (width × height).
+pub const MAX_TEXTURE_TEXELS: u64 = 1 << 26;
+
+/// Deepest node hierarchy accepted (guards against stack-like blow-ups on hostile files).
+const MAX_NODE_DEPTH: usize = 1024;
+
+/// Extensions that may appear in `extensionsRequired`.
+pub const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] =
+    &["KHR_lights_punctual", "KHR_materials_emissive_strength"];
 
 /// Load a glTF or GLB file.
 pub fn load(path: &Path) -> crate::Result<SceneDesc> {
-    Err(crate::Error::scene(path, "glTF loading is not implemented yet"))
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    // Last-resort guard: a panic inside the gltf crate (or an arithmetic edge we missed)
+    // must not take the program down. The default panic hook still prints the panic.
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| load_bytes(path, &bytes))) {
+        Ok(r) => r,
+        Err(p) => {
+            let what = p
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| p.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".into());
+            Err(Error::scene(
+                path,
+                format!("malformed glTF: the reader failed ({what})"),
+            ))
+        }
+    }
+}
+
+/// The JSON text and optional BIN chunk of a GLB, checked by hand so that a truncated or
+/// foreign file gets a precise message (the gltf crate's `binary::Error`s are terse).
+fn split_glb<'a>(path: &Path, bytes: &'a [u8]) -> crate::Result<(&'a [u8], Option<&'a [u8]>)> {
+    let u32_at = |o: usize| -> Option<u32> {
+        let b = bytes.get(o..o.checked_add(4)?)?;
+        Some(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+    };
+    if bytes.len() < 12 {
+        return Err(Error::scene(
+            path,
+            format!(
+                "truncated GLB: {} bytes, the header alone is 12",
+                bytes.len()
+            ),
+        ));
+    }
+    if bytes.get(0..4) != Some(b"glTF".as_slice()) {
+        return Err(Error::scene(
+            path,
+            "not a GLB file: wrong magic (expected 'glTF')",
+        ));
+    }
+    let version = u32_at(4).unwrap_or(0);
+    if version != 2 {
+        return Err(Error::scene(
+            path,
+            format!("unsupported GLB version {version} (expected 2)"),
+        ));
+    }
+    let total = u32_at(8).unwrap_or(0) as usize;
+    if total > bytes.len() {
+        return Err(Error::scene(
+            path,
+            format!(
+                "truncated GLB: header says {total} bytes, file has {}",
+                bytes.len()
+            ),
+        ));
+    }
+    let bytes = &bytes[..total.max(12).min(bytes.len())];
+    let chunk = |o: usize| -> crate::Result<Option<(u32, &'a [u8])>> {
+        if o >= bytes.len() {
+            return Ok(None);
+        }
+        let (len, ty) = match (u32_at(o), u32_at(o + 4)) {
+            (Some(l), Some(t)) => (l as usize, t),
+            _ => {
+                return Err(Error::scene(
+                    path,
+                    format!("truncated GLB: chunk header at byte {o} is cut off"),
+                ))
+            }
+        };
+        let data = o
+            .checked_add(8)
+            .and_then(|s| Some((s, s.checked_add(len)?)))
+            .and_then(|(s, e)| bytes.get(s..e))
+            .ok_or_else(|| Error::scene(path, format!("truncated GLB: chunk at byte {o} claims {len} bytes past the end of the file")))?;
+        Ok(Some((ty, data)))
+    };
+    let json = match chunk(12)? {
+        Some((0x4E4F_534A, data)) => data,
+        Some(_) => {
+            return Err(Error::scene(
+                path,
+                "malformed GLB: the first chunk is not JSON",
+            ))
+        }
+        None => return Err(Error::scene(path, "truncated GLB: no JSON chunk")),
+    };
+    let next = (20 + json.len() + 3) & !3;
+    let bin = match chunk(next)? {
+        Some((0x004E_4942, data)) => Some(data),
+        _ => None,
+    };
+    Ok((json, bin))
+}
+
+/// Describe a gltf crate error in plain words.
+fn gltf_error(path: &Path, e: gltf::Error) -> Error {
+    match e {
+        gltf::Error::Validation(errs) => {
+            let list: Vec<String> = errs
+                .iter()
+                .take(5)
+                .map(|(p, e)| format!("{p}: {e}"))
+                .collect();
+            let loc = errs.first().map(|(p, _)| p.to_string()).unwrap_or_default();
+            let more = if errs.len() > 5 {
+                format!(" (and {} more)", errs.len() - 5)
+            } else {
+                String::new()
+            };
+            Error::scene_at(
+                path,
+                loc,
+                format!("invalid glTF: {}{more}", list.join("; ")),
+            )
+        }
+        gltf::Error::Deserialize(e) => Error::scene_at(
+            path,
+            format!("line {} column {}", e.line(), e.column()),
+            format!("invalid glTF JSON structure: {e}"),
+        ),
+        gltf::Error::Binary(e) => Error::scene(path, format!("malformed GLB: {e:?}")),
+        other => Error::scene(path, format!("malformed glTF: {other}")),
+    }
+}
+
+fn load_bytes(path: &Path, bytes: &[u8]) -> crate::Result<SceneDesc> {
+    let is_glb = bytes.starts_with(b"glTF");
+    let ext_glb = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("glb"));
+    let (json_bytes, _bin) = if is_glb || ext_glb {
+        split_glb(path, bytes)?
+    } else {
+        (bytes, None)
+    };
+    let raw: Value = serde_json::from_slice(json_bytes).map_err(|e| {
+        Error::scene_at(
+            path,
+            format!("line {} column {}", e.line(), e.column()),
+            format!("invalid JSON: {e}"),
+        )
+    })?;
+    if let Some(req) = raw.get("extensionsRequired").and_then(Value::as_array) {
+        for ext in req.iter().filter_map(Value::as_str) {
+            if !SUPPORTED_REQUIRED_EXTENSIONS.contains(&ext) {
+                return Err(Error::scene_at(
+                    path,
+                    "extensionsRequired",
+                    format!(
+                        "the file requires glTF extension '{ext}', which tonemeter does not support (supported: {})",
+                        SUPPORTED_REQUIRED_EXTENSIONS.join(", ")
+                    ),
+                ));
+            }
+        }
+    }
+    let gltf::Gltf { document, blob } =
+        gltf::Gltf::from_slice(bytes).map_err(|e| gltf_error(path, e))?;
+    let folder = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    check_buffer_uris(path, &folder, &document)?;
+    let buffers = gltf::import_buffers(&document, Some(&folder), blob).map_err(|e| match e {
+        gltf::Error::Io(io) => Error::scene(path, format!("cannot read a buffer file: {io}")),
+        gltf::Error::BufferLength {
+            buffer,
+            expected,
+            actual,
+        } => Error::scene_at(
+            path,
+            format!("buffers[{buffer}]"),
+            format!("buffer is too short: byteLength {expected} but only {actual} bytes"),
+        ),
+        gltf::Error::MissingBlob => Error::scene_at(
+            path,
+            "buffers[0]",
+            "buffer refers to the GLB BIN chunk, which is missing",
+        ),
+        other => Error::scene(path, format!("cannot load buffers: {other}")),
+    })?;
+    let mut ctx = Ctx {
+        path,
+        folder,
+        doc: &document,
+        raw: &raw,
+        buffers: &buffers,
+        scene: SceneDesc {
+            source: path.to_path_buf(),
+            ..Default::default()
+        },
+        image_cache: HashMap::new(),
+        default_material: None,
+        degenerate: (0, 0),
+    };
+    for m in document.materials() {
+        let mat = ctx.material(&m)?;
+        ctx.scene.materials.push(mat);
+    }
+    ctx.traverse()?;
+    let (rep, zero) = ctx.degenerate;
+    if rep + zero > 0 {
+        ctx.warn(format!(
+            "dropped {} degenerate triangle(s): {rep} with a repeated index, {zero} with zero area",
+            rep + zero
+        ));
+    }
+    Ok(ctx.scene)
+}
+
+/// Check external buffer URIs before `gltf::import_buffers` sees them: it panics on a URI
+/// whose percent-decoding is not UTF-8, and it would read files outside the scene folder.
+fn check_buffer_uris(path: &Path, folder: &Path, doc: &gltf::Document) -> crate::Result<()> {
+    for b in doc.buffers() {
+        if let gltf::buffer::Source::Uri(uri) = b.source() {
+            if uri.starts_with("data:") {
+                continue;
+            }
+            let loc = format!("buffers[{}]", b.index());
+            let rel = percent_decode(uri)
+                .map_err(|m| Error::scene_at(path, &loc, format!("buffer URI '{uri}': {m}")))?;
+            resolve_in_folder(folder, &rel)
+                .map_err(|m| Error::scene_at(path, &loc, format!("buffer file '{rel}' {m}")))?;
+        }
+    }
+    Ok(())
+}
+
+/// Decode `%XX` escapes of a URI reference.
+pub(crate) fn percent_decode(uri: &str) -> Result<String, String> {
+    let b = uri.as_bytes();
+    let mut out = Vec::with_capacity(b.len());
+    let mut i = 0;
+    while i < b.len() {
+        if b[i] == b'%' {
+            let hex = b
+                .get(i + 1..i + 3)
+                .and_then(|h| std::str::from_utf8(h).ok())
+                .and_then(|h| u8::from_str_radix(h, 16).ok());
+            match hex {
+                Some(v) => out.push(v),
+                None => return Err("bad percent escape".into()),
+            }
+            i += 3;
+        } else {
+            out.push(b[i]);
+            i += 1;
+        }
+    }
+    String::from_utf8(out).map_err(|_| "percent-decodes to invalid UTF-8".into())
+}
+
+/// Resolve a relative file reference inside `folder`. Errors (as the end of a sentence that
+/// starts with the file's name): absolute, escaping the folder (lexically or through a
+/// symlink), missing, or a directory.
+pub(crate) fn resolve_in_folder(folder: &Path, rel: &str) -> Result<PathBuf, String> {
+    let p = Path::new(rel);
+    let mut depth: i64 = 0;
+    for c in p.components() {
+        match c {
+            Component::Prefix(_) | Component::RootDir => {
+                return Err(
+                    "is an absolute path; only paths relative to the scene folder are allowed"
+                        .into(),
+                )
+            }
+            Component::ParentDir => {
+                depth -= 1;
+                if depth < 0 {
+                    return Err(format!(
+                        "resolves outside the scene folder {}",
+                        folder.display()
+                    ));
+                }
+            }
+            Component::Normal(_) => depth += 1,
+            Component::CurDir => {}
+        }
+    }
+    let full = folder.join(p);
+    let canon = std::fs::canonicalize(&full).map_err(|e| {
+        if e.kind() == std::io::ErrorKind::NotFound {
+            format!("not found (looked for {})", full.display())
+        } else {
+            format!("cannot be opened ({}): {e}", full.display())
+        }
+    })?;
+    if let Ok(cf) = std::fs::canonicalize(folder) {
+        if !canon.starts_with(&cf) {
+            return Err(format!(
+                "resolves outside the scene folder {} (through a link)",
+                folder.display()
+            ));
+        }
+    }
+    if canon.is_dir() {
+        return Err(format!("is a directory, not a file ({})", full.display()));
+    }
+    Ok(canon)
+}
+
+/// Decode a standard or URL-safe base64 string (padding optional).
+pub(crate) fn base64_decode(s: &str) -> Option<Vec<u8>> {
+    let mut out = Vec::with_capacity(s.len() / 4 * 3 + 3);
+    let (mut acc, mut bits) = (0u32, 0u32);
+    for c in s.bytes() {
+        let v = match c {
+            b'A'..=b'Z' => c - b'A',
+            b'a'..=b'z' => c - b'a' + 26,
+            b'0'..=b'9' => c - b'0' + 52,
+            b'+' | b'-' => 62,
+            b'/' | b'_' => 63,
+            b'=' => break,
+            _ => return None,
+        };
+        acc = (acc << 6) | u32::from(v);
+        bits += 6;
+        if bits >= 8 {
+            bits -= 8;
+            out.push((acc >> bits) as u8);
+            acc &= (1 << bits) - 1;
+        }
+    }
+    Some(out)
+}
+
+/// Decode an encoded image (PNG/JPEG) into an 8-bit RGBA texture, refusing images over
+/// [`MAX_TEXTURE_TEXELS`] before allocating. The error is a phrase for the caller's message.
+pub(crate) fn decode_texture(bytes: &[u8], name: String) -> Result<Texture, String> {
+    let reader = || {
+        image::ImageReader::new(std::io::Cursor::new(bytes))
+            .with_guessed_format()
+            .map_err(|e| format!("cannot read image: {e}"))
+    };
+    let (w, h) = reader()?
+        .into_dimensions()
+        .map_err(|e| format!("cannot decode image: {e}"))?;
+    let texels = u64::from(w) * u64::from(h);
+    if texels == 0 || texels > MAX_TEXTURE_TEXELS {
+        return Err(format!(
+            "image is {w}×{h} texels; the limit is {MAX_TEXTURE_TEXELS} texels and at least 1"
+        ));
+    }
+    let mut r = reader()?;
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(w);
+    limits.max_image_height = Some(h);
+    limits.max_alloc = Some(MAX_TEXTURE_TEXELS * 16);
+    r.limits(limits);
+    let img = r
+        .decode()
+        .map_err(|e| format!("cannot decode image: {e}"))?
+        .to_rgba8();
+    let rgba8: Vec<[u8; 4]> = img.pixels().map(|p| p.0).collect();
+    Ok(Texture {
+        name,
+        width: w,
+        height: h,
+        rgba8,
+    })
+}
+
+struct Ctx<'a> {
+    path: &'a Path,
+    folder: PathBuf,
+    doc: &'a gltf::Document,
+    raw: &'a Value,
+    buffers: &'a [gltf::buffer::Data],
+    scene: SceneDesc,
+    /// glTF image index → index in `scene.textures`.
+    image_cache: HashMap<usize, usize>,
+    default_material: Option<usize>,
+    /// Dropped triangles: (repeated index, zero area).
+    degenerate: (usize, usize),
+}
+
+/// One element type of an accessor as far as we read it.
+#[derive(Clone, Copy)]
+struct Layout {
+    comp_size: usize,
+    ncomp: usize,
+}
+
+impl<'a> Ctx<'a> {
+    fn warn(&mut self, msg: impl AsRef<str>) {
+        self.scene
+            .warnings
+            .push(format!("{}: {}", self.path.display(), msg.as_ref()));
+    }
+
+    fn err(&self, loc: impl Into<String>, msg: impl Into<String>) -> Error {
+        Error::scene_at(self.path, loc, msg)
+    }
+
+    // ---------------------------------------------------------------- accessors
+
+    /// The bytes of an accessor plus its stride, after checking that every element lies
+    /// inside its buffer view and the view inside its buffer (the gltf crate does not).
+    fn accessor_bytes(
+        &self,
+        acc: &gltf::Accessor,
+        lay: Layout,
+        loc: &str,
+    ) -> crate::Result<(&'a [u8], usize)> {
+        let ai = acc.index();
+        let loc = format!("{loc} (accessors[{ai}])");
+        if acc.sparse().is_some() {
+            return Err(self.err(loc, "sparse accessors are not supported"));
+        }
+        let view = acc
+            .view()
+            .ok_or_else(|| self.err(&loc, "accessor has no bufferView"))?;
+        let data: &'a [u8] = self
+            .buffers
+            .get(view.buffer().index())
+            .map(|d| &d.0[..])
+            .ok_or_else(|| self.err(&loc, "buffer index out of range"))?;
+        let elem = lay.comp_size * lay.ncomp;
+        let stride = view.stride().unwrap_or(elem);
+        if stride < elem {
+            return Err(self.err(
+                &loc,
+                format!("byteStride {stride} is smaller than the element size {elem}"),
+            ));
+        }
+        let view_bytes = view
+            .offset()
+            .checked_add(view.length())
+            .and_then(|end| data.get(view.offset()..end))
+            .ok_or_else(|| {
+                self.err(
+                    &loc,
+                    format!("bufferViews[{}] (offset {}, length {}) runs past the end of its buffer ({} bytes)", view.index(), view.offset(), view.length(), data.len()),
+                )
+            })?;
+        let count = acc.count();
+        let need = if count == 0 {
+            Some(acc.offset())
+        } else {
+            (count - 1)
+                .checked_mul(stride)
+                .and_then(|n| n.checked_add(elem))
+                .and_then(|n| n.checked_add(acc.offset()))
+        };
+        match need {
+            Some(n) if n <= view_bytes.len() => Ok((&view_bytes[acc.offset().min(view_bytes.len())..], stride)),
+            _ => Err(self.err(
+                loc,
+                format!("accessor needs {count} elements × stride {stride} from offset {} but bufferViews[{}] has only {} bytes", acc.offset(), view.index(), view_bytes.len()),
+            )),
+        }
+    }
+
+    /// Read a float accessor (or a normalized integer one if `allow_norm`) with `n` components.
+    fn read_floats<const N: usize>(
+        &self,
+        acc: &gltf::Accessor,
+        allow_norm: bool,
+        loc: &str,
+    ) -> crate::Result<Vec<[f32; N]>> {
+        use gltf::accessor::{DataType, Dimensions};
+        let dims_ok = matches!(
+            (acc.dimensions(), N),
+            (Dimensions::Vec2, 2)
+                | (Dimensions::Vec3, 3)
+                | (Dimensions::Vec4, 4)
+                | (Dimensions::Scalar, 1)
+        );
+        if !dims_ok {
+            return Err(self.err(
+                format!("{loc} (accessors[{}])", acc.index()),
+                format!(
+                    "expected a {N}-component accessor, found {:?}",
+                    acc.dimensions()
+                ),
+            ));
+        }
+        let dt = acc.data_type();
+        let comp_size = match dt {
+            DataType::F32 => 4,
+            DataType::U8 | DataType::I8 if allow_norm && acc.normalized() => 1,
+            DataType::U16 | DataType::I16 if allow_norm && acc.normalized() => 2,
+            _ => {
+                return Err(self.err(
+                    format!("{loc} (accessors[{}])", acc.index()),
+                    format!("component type {dt:?}{} is not supported here (KHR_mesh_quantization is not supported)", if acc.normalized() { " normalized" } else { "" }),
+                ))
+            }
+        };
+        let (bytes, stride) = self.accessor_bytes(
+            acc,
+            Layout {
+                comp_size,
+                ncomp: N,
+            },
+            loc,
+        )?;
+        let mut out = Vec::with_capacity(acc.count());
+        for i in 0..acc.count() {
+            let mut v = [0f32; N];
+            for (c, slot) in v.iter_mut().enumerate() {
+                let o = i * stride + c * comp_size;
+                let b = bytes
+                    .get(o..o + comp_size)
+                    .unwrap_or(&[0, 0, 0, 0][..comp_size]);
+                *slot = match dt {
+                    DataType::F32 => f32::from_le_bytes([b[0], b[1], b[2], b[3]]),
+                    DataType::U8 => f32::from(b[0]) / 255.0,
+                    DataType::I8 => (f32::from(b[0] as i8) / 127.0).max(-1.0),
+                    DataType::U16 => f32::from(u16::from_le_bytes([b[0], b[1]])) / 65535.0,
+                    _ => (f32::from(i16::from_le_bytes([b[0], b[1]])) / 32767.0).max(-1.0),
+                };
+            }
+            out.push(v);
+        }
+        Ok(out)
+    }
+
+    fn read_indices(&self, acc: &gltf::Accessor, loc: &str) -> crate::Result<Vec<u32>> {
+        use gltf::accessor::{DataType, Dimensions};
+        let comp_size = match (acc.dimensions(), acc.data_type()) {
+            (Dimensions::Scalar, DataType::U8) => 1,
+            (Dimensions::Scalar, DataType::U16) => 2,
+            (Dimensions::Scalar, DataType::U32) => 4,
+            (d, t) => {
+                return Err(self.err(
+                    format!("{loc} (accessors[{}])", acc.index()),
+                    format!("indices must be scalar u8/u16/u32, found {d:?} {t:?}"),
+                ))
+            }
+        };
+        let (bytes, stride) = self.accessor_bytes(
+            acc,
+            Layout {
+                comp_size,
+                ncomp: 1,
+            },
+            loc,
+        )?;
+        let mut out = Vec::with_capacity(acc.count());
+        for i in 0..acc.count() {
+            let o = i * stride;
+            let v = match bytes.get(o..o + comp_size) {
+                Some([a]) => u32::from(*a),
+                Some([a, b]) => u32::from(u16::from_le_bytes([*a, *b])),
+                Some([a, b, c, d]) => u32::from_le_bytes([*a, *b, *c, *d]),
+                _ => return Err(self.err(loc, "index data cut off")),
+            };
+            out.push(v);
+        }
+        Ok(out)
+    }
+
+    // ---------------------------------------------------------------- materials
+
+    fn material(&mut self, m: &gltf::Material) -> crate::Result<Material> {
+        let idx = m.index().unwrap_or(0);
+        let name = m
+            .name()
+            .map(str::to_string)
+            .unwrap_or_else(|| format!("material{idx}"));
+        let loc = format!("materials[{idx}]");
+        let pbr = m.pbr_metallic_roughness();
+        let bc = pbr.base_color_factor();
+        let emissive = m.emissive_factor();
+        let strength = m.emissive_strength().unwrap_or(1.0);
+        let emission = emissive.map(|c| c * strength);
+        let mr = [pbr.metallic_factor(), pbr.roughness_factor()];
+        if bc
+            .iter()
+            .chain(emission.iter())
+            .chain(mr.iter())
+            .any(|v| !v.is_finite() || *v < 0.0)
+        {
+            return Err(self.err(
+                loc,
+                format!("material '{name}': factors must be finite and non-negative"),
+            ));
+        }
+        let mut mat = Material {
+            name: name.clone(),
+            base_color: [bc[0], bc[1], bc[2]],
+            base_color_texture: None,
+            metallic: pbr.metallic_factor().min(1.0),
+            roughness: pbr.roughness_factor().min(1.0),
+            specular: None,
+            emission_cd_m2: emission,
+            emission_texture: None,
+            double_sided: m.double_sided(),
+            alpha_cutoff: None,
+            alpha: bc[3].min(1.0),
+        };
+        if let Some(t) = pbr.base_color_texture() {
+            mat.base_color_texture = Some(self.texture(&t, &name, "baseColorTexture")?);
+        }
+        if let Some(t) = m.emissive_texture() {
+            mat.emission_texture = Some(self.texture(&t, &name, "emissiveTexture")?);
+        }
+        if pbr.metallic_roughness_texture().is_some() {
+            self.warn(format!(
+                "{loc} '{name}': metallicRoughnessTexture ignored (factors used)"
+            ));
+        }
+        match m.alpha_mode() {
+            gltf::material::AlphaMode::Opaque => {}
+            gltf::material::AlphaMode::Mask => {
+                mat.alpha_cutoff = Some(m.alpha_cutoff().unwrap_or(0.5))
+            }
+            gltf::material::AlphaMode::Blend => {
+                self.warn(format!("{loc} '{name}': alphaMode BLEND rendered opaque"))
+            }
+        }
+        let has_ext = |e: &str| {
+            self.raw
+                .get("materials")
+                .and_then(|ms| ms.get(idx))
+                .and_then(|m| m.get("extensions"))
+                .and_then(|x| x.get(e))
+                .is_some()
+        };
+        if has_ext("KHR_materials_transmission") {
+            self.warn(format!(
+                "{loc} '{name}': KHR_materials_transmission: transmission ignored, rendered opaque"
+            ));
+        }
+        Ok(mat)
+    }
+
+    fn default_material(&mut self) -> usize {
+        if let Some(i) = self.default_material {
+            return i;
+        }
+        // glTF 2.0 spec defaults: baseColorFactor [1,1,1,1], metallicFactor 1, roughnessFactor 1.
+        self.scene.materials.push(Material {
+            name: "default".into(),
+            base_color: [1.0; 3],
+            metallic: 1.0,
+            roughness: 1.0,
+            ..Material::default()
+        });
+        let i = self.scene.materials.len() - 1;
+        self.default_material = Some(i);
+        i
+    }
+
+    fn texture(
+        &mut self,
+        info: &gltf::texture::Info,
+        mat: &str,
+        slot: &str,
+    ) -> crate::Result<TextureRef> {
+        if info.tex_coord() != 0 {
+            self.warn(format!(
+                "material '{mat}' {slot}: TEXCOORD_{} not supported, TEXCOORD_0 used",
+                info.tex_coord()
+            ));
+        }
+        let image = info.texture().source();
+        let ii = image.index();
+        if let Some(&t) = self.image_cache.get(&ii) {
+            return Ok(TextureRef { texture: t });
+        }
+        let loc = format!("images[{ii}]");
+        let what = format!("{slot} of material '{mat}'");
+        let (bytes, name): (std::borrow::Cow<'a, [u8]>, String) = match image.source() {
+            gltf::image::Source::Uri { uri, .. } if uri.starts_with("data:") => {
+                let payload = uri.split_once(";base64,").map(|(_, p)| p);
+                let data = payload.and_then(base64_decode).ok_or_else(|| {
+                    self.err(&loc, format!("image data URI for {what} is not base64"))
+                })?;
+                (data.into(), loc.clone())
+            }
+            gltf::image::Source::Uri { uri, .. } => {
+                let rel = percent_decode(uri)
+                    .map_err(|m| self.err(&loc, format!("texture URI '{uri}' ({what}): {m}")))?;
+                let file = resolve_in_folder(&self.folder, &rel)
+                    .map_err(|m| self.err(&loc, format!("texture file '{rel}' ({what}) {m}")))?;
+                let data = std::fs::read(&file).map_err(|e| {
+                    self.err(
+                        &loc,
+                        format!("texture file '{rel}' ({what}) cannot be read: {e}"),
+                    )
+                })?;
+                (data.into(), rel)
+            }
+            gltf::image::Source::View { view, .. } => {
+                let data = self
+                    .buffers
+                    .get(view.buffer().index())
+                    .and_then(|d| {
+                        d.0.get(view.offset()..view.offset().checked_add(view.length())?)
+                    })
+                    .ok_or_else(|| {
+                        self.err(
+                            &loc,
+                            format!(
+                                "image bufferViews[{}] ({what}) runs past the end of its buffer",
+                                view.index()
+                            ),
+                        )
+                    })?;
+                (
+                    data.into(),
+                    image
+                        .name()
+                        .map(str::to_string)
+                        .unwrap_or_else(|| loc.clone()),
+                )
+            }
+        };
+        let tex = decode_texture(&bytes, name.clone())
+            .map_err(|m| self.err(&loc, format!("texture '{name}' ({what}): {m}")))?;
+        self.scene.textures.push(tex);
+        let t = self.scene.textures.len() - 1;
+        self.image_cache.insert(ii, t);
+        Ok(TextureRef { texture: t })
+    }
+
+    // ---------------------------------------------------------------- nodes
+
+    fn traverse(&mut self) -> crate::Result<()> {
+        let doc = self.doc;
+        let scene = doc.default_scene().or_else(|| doc.scenes().next());
+        let roots: Vec<gltf::Node> = match &scene {
+            Some(s) => s.nodes().collect(),
+            None => {
+                let mut is_child = vec![false; doc.nodes().len()];
+                for n in doc.nodes() {
+                    for c in n.children() {
+                        if let Some(slot) = is_child.get_mut(c.index()) {
+                            *slot = true;
+                        }
+                    }
+                }
+                if doc.nodes().len() > 0 {
+                    self.warn("the file has no scene; rendering all root nodes");
+                }
+                doc.nodes()
+                    .filter(|n| !is_child.get(n.index()).copied().unwrap_or(false))
+                    .collect()
+            }
+        };
+        if let Some(s) = &scene {
+            self.scene_extras(s.index())?;
+        }
+        let mut visited = vec![false; doc.nodes().len()];
+        let mut stack: Vec<(gltf::Node, Mat4, usize)> = roots
+            .into_iter()
+            .rev()
+            .map(|n| (n, Mat4::IDENTITY, 0))
+            .collect();
+        while let Some((node, parent, depth)) = stack.pop() {
+            let ni = node.index();
+            let loc = format!("nodes[{ni}]");
+            match visited.get_mut(ni) {
+                Some(v) if !*v => *v = true,
+                _ => {
+                    return Err(self.err(
+                        loc,
+                        "node is reached twice (a cycle, or a node with two parents)",
+                    ))
+                }
+            }
+            if depth > MAX_NODE_DEPTH {
+                return Err(self.err(loc, format!("node hierarchy deeper than {MAX_NODE_DEPTH}")));
+            }
+            let local = Mat4::from_cols_array_2d(&node.transform().matrix());
+            if !local.is_finite() {
+                return Err(self.err(loc, "transform is NaN or infinite"));
+            }
+            let world = parent * local;
+            self.node(&node, &world)?;
+            let children: Vec<gltf::Node> = node.children().collect();
+            for c in children.into_iter().rev() {
+                stack.push((c, world, depth + 1));
+            }
+        }
+        Ok(())
+    }
+
+    fn node(&mut self, node: &gltf::Node, world: &Mat4) -> crate::Result<()> {
+        let ni = node.index();
+        if let Some(mesh) = node.mesh() {
+            let det = world.determinant();
+            if det == 0.0 || !det.is_finite() {
+                self.warn(format!(
+                    "nodes[{ni}]: transform is singular; mesh {} skipped",
+                    mesh.index()
+                ));
+            } else {
+                for prim in mesh.primitives() {
+                    if let Some(m) = self.primitive(&mesh, &prim, world, det < 0.0)? {
+                        self.scene.meshes.push(m);
+                    }
+                }
+            }
+        }
+        let origin = world.transform_point3(Vec3::ZERO);
+        let minus_z = world.transform_vector3(Vec3::NEG_Z).normalize_or_zero();
+        if let Some(light) = node.light() {
+            self.light(node, &light, origin, minus_z)?;
+        }
+        if let Some(cam) = node.camera() {
+            self.camera(node, &cam, world);
+        }
+        self.diffusor(node, world, origin)?;
+        Ok(())
+    }
+
+    fn light(
+        &mut self,
+        node: &gltf::Node,
+        light: &gltf::khr_lights_punctual::Light,
+        origin: Vec3,
+        dir: Vec3,
+    ) -> crate::Result<()> {
+        use gltf::khr_lights_punctual::Kind;
+        let li = light.index();
+        let loc = format!("extensions.KHR_lights_punctual.lights[{li}]");
+        let name = light
+            .name()
+            .or(node.name())
+            .map(str::to_string)
+            .unwrap_or_else(|| format!("light{}", self.scene.lights.len()));
+        let c = light.color();
+        let i = light.intensity();
+        if !i.is_finite() || i < 0.0 || c.iter().any(|v| !v.is_finite() || *v < 0.0) {
+            return Err(self.err(
+                loc,
+                format!("light '{name}': intensity and color must be finite and non-negative"),
+            ));
+        }
+        if dir == Vec3::ZERO && !matches!(light.kind(), Kind::Point) {
+            return Err(self.err(
+                format!("nodes[{}]", node.index()),
+                format!("light '{name}': the node's transform gives no direction"),
+            ));
+        }
+        let v = c.map(|x| x * i);
+        if light.range().is_some_and(f32::is_finite) {
+            self.warn(format!(
+                "{loc} '{name}': range ignored (lights fall off with the inverse square law only)"
+            ));
+        }
+        let l = match light.kind() {
+            Kind::Point => Light::Point {
+                name,
+                position: origin,
+                intensity_cd: v,
+            },
+            Kind::Directional => Light::Directional {
+                name,
+                direction: dir,
+                illuminance_lux: v,
+            },
+            Kind::Spot {
+                inner_cone_angle,
+                outer_cone_angle,
+            } => Light::Spot {
+                name,
+                position: origin,
+                direction: dir,
+                intensity_cd: v,
+                inner_cone_rad: inner_cone_angle,
+                outer_cone_rad: outer_cone_angle,
+            },
+        };
+        self.scene.lights.push(l);
+        Ok(())
+    }
+
+    fn camera(&mut self, node: &gltf::Node, cam: &gltf::Camera, world: &Mat4) {
+        let name = cam
+            .name()
+            .or(node.name())
+            .map(str::to_string)
+            .unwrap_or_else(|| format!("camera{}", self.scene.cameras.len()));
+        match cam.projection() {
+            gltf::camera::Projection::Perspective(p) => {
+                let (_s, r, t) = world.to_scale_rotation_translation();
+                let yfov = p.yfov();
+                if !(yfov.is_finite() && yfov > 0.0 && yfov < std::f32::consts::PI) {
+                    self.warn(format!(
+                        "cameras[{}] '{name}': yfov {yfov} out of range; camera skipped",
+                        cam.index()
+                    ));
+                    return;
+                }
+                let aspect = p.aspect_ratio().filter(|a| a.is_finite() && *a > 0.0);
+                self.scene.cameras.push(Camera {
+                    name,
+                    world_from_camera: Mat4::from_rotation_translation(r.normalize(), t),
+                    yfov_rad: yfov,
+                    aspect_ratio: aspect,
+                });
+            }
+            gltf::camera::Projection::Orthographic(_) => {
+                self.warn(format!(
+                    "cameras[{}] '{name}': orthographic cameras are not supported; skipped",
+                    cam.index()
+                ));
+            }
+        }
+    }
+
+    fn diffusor(&mut self, node: &gltf::Node, world: &Mat4, origin: Vec3) -> crate::Result<()> {
+        let Some(raw) = node.extras() else {
+            return Ok(());
+        };
+        let Ok(extras) = serde_json::from_str::<Value>(raw.get()) else {
+            return Ok(());
+        };
+        let Some(d) = extras.get("diffusor") else {
+            return Ok(());
+        };
+        let loc = format!("nodes[{}].extras.diffusor", node.index());
+        let nd = self.scene.diffusors.len();
+        let default_name = || {
+            node.name()
+                .map(str::to_string)
+                .unwrap_or_else(|| format!("diffusor{nd}"))
+        };
+        let y_axis = world.transform_vector3(Vec3::Y).normalize_or_zero();
+        let (name, normal) = match d {
+            Value::Bool(false) => return Ok(()),
+            Value::Bool(true) => (default_name(), y_axis),
+            Value::Object(o) => {
+                for k in o.keys().filter(|k| *k != "name" && *k != "normal") {
+                    self.warn(format!(
+                        "{loc}: unknown key '{k}' ignored (expected 'name', 'normal')"
+                    ));
+                }
+                let name = match o.get("name") {
+                    None => default_name(),
+                    Some(Value::String(s)) => s.clone(),
+                    Some(_) => return Err(self.err(loc, "'name' must be a string")),
+                };
+                let normal = match o.get("normal") {
+                    None => y_axis,
+                    Some(v) => {
+                        let arr = v.as_array().filter(|a| a.len() == 3).and_then(|a| {
+                            a.iter()
+                                .map(|x| x.as_f64().map(|f| f as f32))
+                                .collect::<Option<Vec<f32>>>()
+                        });
+                        let Some(a) = arr else {
+                            return Err(self.err(loc, "'normal' must be an array of 3 numbers"));
+                        };
+                        Vec3::new(a[0], a[1], a[2]).normalize_or_zero()
+                    }
+                };
+                (name, normal)
+            }
+            _ => {
+                return Err(self.err(
+                    loc,
+                    "must be true, false or an object {\"name\": ..., \"normal\": [x, y, z]}",
+                ))
+            }
+        };
+        if normal == Vec3::ZERO || !normal.is_finite() {
+            return Err(self.err(
+                loc,
+                format!("diffusor '{name}': normal is zero or not finite"),
+            ));
+        }
+        self.scene.diffusors.push(Diffusor {
+            name,
+            position: origin,
+            normal,
+            source: DiffusorSource::Gltf,
+        });
+        Ok(())
+    }
+
+    fn scene_extras(&mut self, si: usize) -> crate::Result<()> {
+        let Some(tm) = self
+            .raw
+            .get("scenes")
+            .and_then(|s| s.get(si))
+            .and_then(|s| s.get("extras"))
+            .and_then(|e| e.get("tonemeter"))
+        else {
+            return Ok(());
+        };
+        let loc = format!("scenes[{si}].extras.tonemeter");
+        let Some(obj) = tm.as_object() else {
+            return Err(self.err(loc, "must be an object"));
+        };
+        for k in obj
+            .keys()
+            .filter(|k| *k != "sky_luminance_cd_m2" && *k != "sky_color")
+        {
+            self.warn(format!("{loc}: unknown key '{k}' ignored"));
+        }
+        let color = match obj.get("sky_color") {
+            None => [1.0; 3],
+            Some(v) => match v.as_array().filter(|a| a.len() == 3).and_then(|a| {
+                a.iter()
+                    .map(|x| x.as_f64().map(|f| f as f32))
+                    .collect::<Option<Vec<f32>>>()
+            }) {
+                Some(c) if c.iter().all(|x| x.is_finite() && *x >= 0.0) => [c[0], c[1], c[2]],
+                _ => return Err(self.err(loc, "'sky_color' must be 3 non-negative numbers")),
+            },
+        };
+        match obj
+            .get("sky_luminance_cd_m2")
+            .map(|v| v.as_f64().map(|f| f as f32))
+        {
+            None => {
+                if obj.contains_key("sky_color") {
+                    self.warn(format!(
+                        "{loc}: sky_color without sky_luminance_cd_m2 ignored"
+                    ));
+                }
+            }
+            Some(Some(l)) if l.is_finite() && l >= 0.0 => {
+                self.scene.sky_cd_m2 = Some(crate::color::with_luminance(color, l))
+            }
+            Some(_) => {
+                return Err(self.err(loc, "'sky_luminance_cd_m2' must be a non-negative number"))
+            }
+        }
+        Ok(())
+    }
+
+    // ---------------------------------------------------------------- primitives
+
+    fn primitive(
+        &mut self,
+        mesh: &gltf::Mesh,
+        prim: &gltf::Primitive,
+        world: &Mat4,
+        flip: bool,
+    ) -> crate::Result<Option<Mesh>> {
+        use gltf::mesh::Mode;
+        let loc = format!("meshes[{}].primitives[{}]", mesh.index(), prim.index());
+        let mode = prim.mode();
+        if !matches!(
+            mode,
+            Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan
+        ) {
+            self.warn(format!(
+                "{loc}: mode {mode:?} is not triangles; primitive skipped"
+            ));
+            return Ok(None);
+        }
+        let Some(pos_acc) = prim.get(&gltf::Semantic::Positions) else {
+            return Err(self.err(loc, "primitive has no POSITION attribute"));
+        };
+        let local_pos =
+            self.read_floats::<3>(&pos_acc, false, &format!("{loc}.attributes.POSITION"))?;
+        let n = local_pos.len();
+        if let Some(v) = local_pos
+            .iter()
+            .position(|p| !p.iter().all(|c| c.is_finite()))
+        {
+            return Err(self.err(
+                format!("{loc}.attributes.POSITION"),
+                format!("vertex {v} position is NaN or infinite"),
+            ));
+        }
+        let positions: Vec<Vec3> = local_pos
+            .iter()
+            .map(|p| world.transform_point3(Vec3::from_array(*p)))
+            .collect();
+        let normals = match prim.get(&gltf::Semantic::Normals) {
+            None => None,
+            Some(acc) => {
+                let nl = self.read_floats::<3>(&acc, false, &format!("{loc}.attributes.NORMAL"))?;
+                if nl.len() != n {
+                    return Err(self.err(
+                        format!("{loc}.attributes.NORMAL"),
+                        format!("{} normals for {n} vertices", nl.len()),
+                    ));
+                }
+                let nm = Mat3::from_mat4(*world).inverse().transpose();
+                let out: Vec<Vec3> = nl
+                    .iter()
+                    .map(|v| (nm * Vec3::from_array(*v)).normalize_or_zero())
+                    .collect();
+                if out.iter().any(|v| *v == Vec3::ZERO || !v.is_finite()) {
+                    self.warn(format!(
+                        "{loc}: zero or non-finite normals; flat shading used"
+                    ));
+                    None
+                } else {
+                    Some(out)
+                }
+            }
+        };
+        let uvs = match prim.get(&gltf::Semantic::TexCoords(0)) {
+            None => None,
+            Some(acc) => {
+                let t =
+                    self.read_floats::<2>(&acc, true, &format!("{loc}.attributes.TEXCOORD_0"))?;
+                if t.len() != n {
+                    return Err(self.err(
+                        format!("{loc}.attributes.TEXCOORD_0"),
+                        format!("{} texture coordinates for {n} vertices", t.len()),
+                    ));
+                }
+                if t.iter().any(|v| !v[0].is_finite() || !v[1].is_finite()) {
+                    return Err(self.err(
+                        format!("{loc}.attributes.TEXCOORD_0"),
+                        "texture coordinate is NaN or infinite",
+                    ));
+                }
+                Some(t.into_iter().map(Vec2::from_array).collect())
+            }
+        };
+        let flat: Vec<u32> = match prim.indices() {
+            Some(acc) => self.read_indices(&acc, &format!("{loc}.indices"))?,
+            None => (0..n as u32).collect(),
+        };
+        if let Some(bad) = flat.iter().find(|&&i| i as usize >= n) {
+            return Err(self.err(
+                format!("{loc}.indices"),
+                format!("triangle index {bad} ≥ vertex count {n}"),
+            ));
+        }
+        let tris: Vec<[u32; 3]> = match mode {
+            Mode::TriangleStrip => (0..flat.len().saturating_sub(2))
+                .map(|i| {
+                    if i % 2 == 0 {
+                        [flat[i], flat[i + 1], flat[i + 2]]
+                    } else {
+                        [flat[i + 1], flat[i], flat[i + 2]]
+                    }
+                })
+                .collect(),
+            Mode::TriangleFan => (1..flat.len().saturating_sub(1))
+                .map(|i| [flat[0], flat[i], flat[i + 1]])
+                .collect(),
+            _ => {
+                if flat.len() % 3 != 0 {
+                    self.warn(format!(
+                        "{loc}: index count {} is not a multiple of 3; the rest is ignored",
+                        flat.len()
+                    ));
+                }
+                flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()
+            }
+        };
+        let mut indices = Vec::with_capacity(tris.len());
+        for t in tris {
+            let [a, b, c] = t;
+            let (pa, pb, pc) = (
+                positions[a as usize],
+                positions[b as usize],
+                positions[c as usize],
+            );
+            if a == b || b == c || a == c {
+                self.degenerate.0 += 1;
+                continue;
+            }
+            if (pb - pa).cross(pc - pa).length_squared() == 0.0 {
+                self.degenerate.1 += 1;
+                continue;
+            }
+            // A mirroring transform turns CCW into CW: swap to keep the front face.
+            indices.push(if flip { [a, c, b] } else { [a, b, c] });
+        }
+        if indices.is_empty() {
+            return Ok(None);
+        }
+        let material = match prim.material().index() {
+            Some(i) if i < self.scene.materials.len() => i,
+            Some(i) => {
+                return Err(self.err(
+                    format!("{loc}.material"),
+                    format!("material index {i} out of range"),
+                ))
+            }
+            None => self.default_material(),
+        };
+        let name = mesh
+            .name()
+            .map(str::to_string)
+            .unwrap_or_else(|| format!("mesh{}", mesh.index()));
+        Ok(Some(Mesh {
+            name,
+            positions,
+            normals,
+            uvs,
+            indices,
+            material,
+        }))
+    }
 }
