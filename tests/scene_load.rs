@@ -2,8 +2,10 @@
 //! malformed inputs (each error names the file and the problem), and the real scenes in
 //! `../shared/scenes`.
 use glam::Vec3;
+use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+use tonemeter::color::luminance;
 use tonemeter::scene::{self, DiffusorSource, Light, SceneDesc};
 
 /// CI layout: the repo clone with `shared/` beside it (`../shared`). A git worktree under
@@ -23,7 +25,6 @@ fn shared(rel: &str) -> PathBuf {
     );
     q
 }
-const CORNELL_TOML: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/cornell_box.toml");
 
 fn close(a: Vec3, b: Vec3) -> bool {
     (a - b).length() < 1e-4
@@ -98,4 +99,705 @@ fn staircase_glb_loads() {
         "{:?}",
         s.warnings
     );
+}
+
+// ------------------------------------------------------------------ helpers
+
+/// A fresh scratch folder for one test.
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!(
+        "tonemeter-scene-load-{}-{name}",
+        std::process::id()
+    ));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn b64(data: &[u8]) -> String {
+    const A: &[u8] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::new();
+    for c in data.chunks(3) {
+        let n = (u32::from(c[0]) << 16)
+            | (u32::from(*c.get(1).unwrap_or(&0)) << 8)
+            | u32::from(*c.get(2).unwrap_or(&0));
+        for k in 0..4 {
+            if k <= c.len() {
+                out.push(A[((n >> (18 - 6 * k)) & 63) as usize] as char);
+            } else {
+                out.push('=');
+            }
+        }
+    }
+    out
+}
+
+/// Builds the binary buffer, buffer views and accessors of a test glTF.
+#[derive(Default)]
+struct G {
+    bin: Vec<u8>,
+    views: Vec<Value>,
+    accessors: Vec<Value>,
+}
+
+impl G {
+    fn view(&mut self, bytes: &[u8]) -> usize {
+        while self.bin.len() % 4 != 0 {
+            self.bin.push(0);
+        }
+        self.views
+            .push(json!({"buffer": 0, "byteOffset": self.bin.len(), "byteLength": bytes.len()}));
+        self.bin.extend_from_slice(bytes);
+        self.views.len() - 1
+    }
+    fn vec3(&mut self, v: &[[f32; 3]]) -> usize {
+        let bytes: Vec<u8> = v.iter().flatten().flat_map(|f| f.to_le_bytes()).collect();
+        let view = self.view(&bytes);
+        // glTF requires min/max on POSITION (the gltf crate checks); NaN becomes JSON null.
+        let lo: Vec<f32> = (0..3)
+            .map(|k| v.iter().map(|p| p[k]).fold(f32::INFINITY, f32::min))
+            .collect();
+        let hi: Vec<f32> = (0..3)
+            .map(|k| v.iter().map(|p| p[k]).fold(f32::NEG_INFINITY, f32::max))
+            .collect();
+        self.accessors.push(json!({"bufferView": view, "componentType": 5126, "count": v.len(), "type": "VEC3", "min": lo, "max": hi}));
+        self.accessors.len() - 1
+    }
+    fn vec2(&mut self, v: &[[f32; 2]]) -> usize {
+        let bytes: Vec<u8> = v.iter().flatten().flat_map(|f| f.to_le_bytes()).collect();
+        let view = self.view(&bytes);
+        self.accessors.push(
+            json!({"bufferView": view, "componentType": 5126, "count": v.len(), "type": "VEC2"}),
+        );
+        self.accessors.len() - 1
+    }
+    fn idx16(&mut self, i: &[u16]) -> usize {
+        let bytes: Vec<u8> = i.iter().flat_map(|f| f.to_le_bytes()).collect();
+        let view = self.view(&bytes);
+        self.accessors.push(
+            json!({"bufferView": view, "componentType": 5123, "count": i.len(), "type": "SCALAR"}),
+        );
+        self.accessors.len() - 1
+    }
+    fn idx8(&mut self, i: &[u8]) -> usize {
+        let view = self.view(i);
+        self.accessors.push(
+            json!({"bufferView": view, "componentType": 5121, "count": i.len(), "type": "SCALAR"}),
+        );
+        self.accessors.len() - 1
+    }
+    /// A unit right triangle in the XY plane (CCW seen from +Z) with NORMAL +Z; returns the
+    /// primitive's attributes and indices.
+    fn triangle(&mut self) -> Value {
+        let p = self.vec3(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]);
+        let n = self.vec3(&[[0.0, 0.0, 1.0]; 3]);
+        let i = self.idx16(&[0, 1, 2]);
+        json!({"attributes": {"POSITION": p, "NORMAL": n}, "indices": i})
+    }
+    fn finish(&self, mut doc: Value, buffer: Value) -> Value {
+        doc["asset"] = json!({"version": "2.0"});
+        doc["buffers"] = json!([buffer]);
+        doc["bufferViews"] = Value::Array(self.views.clone());
+        doc["accessors"] = Value::Array(self.accessors.clone());
+        doc
+    }
+    /// `.gltf` with the buffer as a base64 data URI.
+    fn write_data_uri(&self, dir: &Path, name: &str, doc: Value) -> PathBuf {
+        let uri = format!("data:application/octet-stream;base64,{}", b64(&self.bin));
+        let doc = self.finish(doc, json!({"byteLength": self.bin.len(), "uri": uri}));
+        let p = dir.join(name);
+        std::fs::write(&p, serde_json::to_vec_pretty(&doc).unwrap()).unwrap();
+        p
+    }
+    /// `.gltf` with an external `.bin` beside it.
+    fn write_external(&self, dir: &Path, name: &str, doc: Value) -> PathBuf {
+        let bin_name = format!("{name}.bin");
+        std::fs::write(dir.join(&bin_name), &self.bin).unwrap();
+        let doc = self.finish(doc, json!({"byteLength": self.bin.len(), "uri": bin_name}));
+        let p = dir.join(name);
+        std::fs::write(&p, serde_json::to_vec_pretty(&doc).unwrap()).unwrap();
+        p
+    }
+    /// A hand-assembled `.glb`.
+    fn glb_bytes(&self, doc: Value) -> Vec<u8> {
+        let doc = self.finish(doc, json!({"byteLength": self.bin.len()}));
+        let mut json = serde_json::to_vec(&doc).unwrap();
+        while json.len() % 4 != 0 {
+            json.push(b' ');
+        }
+        let mut bin = self.bin.clone();
+        while bin.len() % 4 != 0 {
+            bin.push(0);
+        }
+        let total = 12 + 8 + json.len() + 8 + bin.len();
+        let mut out = Vec::new();
+        out.extend_from_slice(b"glTF");
+        out.extend_from_slice(&2u32.to_le_bytes());
+        out.extend_from_slice(&(total as u32).to_le_bytes());
+        out.extend_from_slice(&(json.len() as u32).to_le_bytes());
+        out.extend_from_slice(b"JSON");
+        out.extend_from_slice(&json);
+        out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+        out.extend_from_slice(b"BIN\0");
+        out.extend_from_slice(&bin);
+        out
+    }
+}
+
+/// One node with one triangle mesh; `node` extends the node JSON.
+fn one_triangle_doc(g: &mut G, node: Value) -> Value {
+    let prim = g.triangle();
+    let mut n = json!({"mesh": 0});
+    if let (Some(n), Some(extra)) = (n.as_object_mut(), node.as_object()) {
+        for (k, v) in extra {
+            n.insert(k.clone(), v.clone());
+        }
+    }
+    json!({"scene": 0, "scenes": [{"nodes": [0]}], "nodes": [n], "meshes": [{"primitives": [prim]}]})
+}
+
+fn err_text(r: tonemeter::Result<SceneDesc>) -> String {
+    match r {
+        Ok(_) => panic!("expected an error"),
+        Err(e) => e.to_string(),
+    }
+}
+
+/// The error names the file and says `word`.
+fn assert_err(r: tonemeter::Result<SceneDesc>, file: &str, word: &str) {
+    let msg = err_text(r);
+    assert!(msg.contains(file), "message does not name {file}: {msg}");
+    assert!(
+        msg.to_lowercase().contains(&word.to_lowercase()),
+        "message does not say '{word}': {msg}"
+    );
+}
+
+fn geometric_normal(s: &SceneDesc, mesh: usize, tri: usize) -> Vec3 {
+    let m = &s.meshes[mesh];
+    let [a, b, c] = m.indices[tri].map(|i| m.positions[i as usize]);
+    (b - a).cross(c - a).normalize()
+}
+
+// ------------------------------------------------------------------ glTF: geometry
+
+#[test]
+fn gltf_hierarchy_world_positions() {
+    let dir = tmp("hierarchy");
+    let mut g = G::default();
+    let prim = g.triangle();
+    // parent: TRS; child: a matrix (column-major) translating by +1 Y.
+    let child_m = [
+        1.0, 0., 0., 0., 0., 1., 0., 0., 0., 0., 1., 0., 0., 1., 0., 1.,
+    ];
+    let doc = json!({
+        "scene": 0, "scenes": [{"nodes": [0]}],
+        "nodes": [
+            {"name": "parent", "translation": [1.0, 2.0, 3.0], "scale": [2.0, 2.0, 2.0], "children": [1]},
+            {"name": "child", "matrix": child_m, "mesh": 0}
+        ],
+        "meshes": [{"name": "tri", "primitives": [prim]}]
+    });
+    let p = g.write_data_uri(&dir, "h.gltf", doc);
+    let s = scene::load(&p).unwrap();
+    assert_eq!(s.meshes.len(), 1);
+    let m = &s.meshes[0];
+    assert_eq!(m.name, "tri");
+    assert!(
+        close(m.positions[0], Vec3::new(1.0, 4.0, 3.0)),
+        "{:?}",
+        m.positions
+    );
+    assert!(close(m.positions[1], Vec3::new(3.0, 4.0, 3.0)));
+    assert!(close(m.positions[2], Vec3::new(1.0, 6.0, 3.0)));
+    assert!(close(m.normals.as_ref().unwrap()[0], Vec3::Z));
+    // default material (glTF spec defaults)
+    let mat = &s.materials[m.material];
+    assert_eq!(mat.name, "default");
+    assert_eq!(mat.base_color, [1.0; 3]);
+    assert_eq!((mat.metallic, mat.roughness), (1.0, 1.0));
+}
+
+#[test]
+fn gltf_negative_scale_flips_winding() {
+    let dir = tmp("mirror");
+    let mut g = G::default();
+    let doc = one_triangle_doc(&mut g, json!({"scale": [-1.0, 1.0, 1.0]}));
+    let s = scene::load(&g.write_data_uri(&dir, "m.gltf", doc)).unwrap();
+    let shading = s.meshes[0].normals.as_ref().unwrap()[0];
+    assert!(close(shading, Vec3::Z), "{shading:?}");
+    let geo = geometric_normal(&s, 0, 0);
+    assert!(
+        close(geo, Vec3::Z),
+        "winding not flipped: geometric normal {geo:?}"
+    );
+
+    // Without the mirror, the winding is kept as is.
+    let mut g = G::default();
+    let doc = one_triangle_doc(&mut g, json!({}));
+    let s = scene::load(&g.write_data_uri(&dir, "n.gltf", doc)).unwrap();
+    assert!(close(geometric_normal(&s, 0, 0), Vec3::Z));
+    assert_eq!(s.meshes[0].indices[0], [0, 1, 2]);
+}
+
+#[test]
+fn gltf_strip_fan_u8_indices_and_points_skipped() {
+    let dir = tmp("modes");
+    let mut g = G::default();
+    let p = g.vec3(&[
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [1.0, 1.0, 0.0],
+    ]);
+    let strip = g.idx8(&[0, 1, 2, 3]);
+    let fan = g.idx16(&[0, 1, 3, 2]);
+    let doc = json!({
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [
+            {"attributes": {"POSITION": p}, "indices": strip, "mode": 5},
+            {"attributes": {"POSITION": p}, "indices": fan, "mode": 6},
+            {"attributes": {"POSITION": p}, "mode": 0},
+            {"attributes": {"POSITION": p}, "indices": strip, "mode": 4}
+        ]}]
+    });
+    let s = scene::load(&g.write_data_uri(&dir, "modes.gltf", doc)).unwrap();
+    // strip: 2 triangles, fan: 2, points: skipped, list: 1 of 4 indices (the rest warned).
+    assert_eq!(s.meshes.len(), 3);
+    assert_eq!(s.meshes[0].indices.len(), 2);
+    assert_eq!(s.meshes[1].indices.len(), 2);
+    assert_eq!(s.meshes[2].indices.len(), 1);
+    assert!(s.meshes[0].normals.is_none(), "no NORMAL = flat shading");
+    for m in 0..2 {
+        for t in 0..2 {
+            assert!(
+                close(geometric_normal(&s, m, t), Vec3::Z),
+                "mesh {m} tri {t} faces {:?}",
+                geometric_normal(&s, m, t)
+            );
+        }
+    }
+    assert!(
+        s.warnings
+            .iter()
+            .any(|w| w.contains("modes.gltf") && w.contains("Points")),
+        "{:?}",
+        s.warnings
+    );
+}
+
+#[test]
+fn gltf_degenerate_triangles_dropped_with_one_warning() {
+    let dir = tmp("degenerate");
+    let mut g = G::default();
+    let p = g.vec3(&[
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [2.0, 0.0, 0.0],
+    ]);
+    let i = g.idx16(&[0, 1, 2, 0, 0, 1, 0, 1, 3]);
+    let doc = json!({"scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": p}, "indices": i}]}]});
+    let s = scene::load(&g.write_data_uri(&dir, "d.gltf", doc)).unwrap();
+    assert_eq!(s.triangle_count(), 1);
+    let w: Vec<&String> = s
+        .warnings
+        .iter()
+        .filter(|w| w.contains("degenerate"))
+        .collect();
+    assert_eq!(w.len(), 1, "{:?}", s.warnings);
+    assert!(
+        w[0].contains("1 with a repeated index, 1 with zero area"),
+        "{w:?}"
+    );
+}
+
+#[test]
+fn gltf_data_uri_external_buffer_and_glb_agree() {
+    let dir = tmp("buffers");
+    let mut g = G::default();
+    let doc = one_triangle_doc(&mut g, json!({"translation": [0.0, 0.0, -2.0]}));
+    let a = scene::load(&g.write_data_uri(&dir, "a.gltf", doc.clone())).unwrap();
+    let b = scene::load(&g.write_external(&dir, "b.gltf", doc.clone())).unwrap();
+    let glb = dir.join("c.glb");
+    std::fs::write(&glb, g.glb_bytes(doc)).unwrap();
+    let c = scene::load(&glb).unwrap();
+    for s in [&a, &b, &c] {
+        assert_eq!(s.meshes[0].positions, a.meshes[0].positions);
+        assert!(close(s.meshes[0].positions[1], Vec3::new(1.0, 0.0, -2.0)));
+        assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+    }
+}
+
+// ------------------------------------------------------------------ glTF: lights, cameras, materials
+
+#[test]
+fn gltf_punctual_lights_in_photometric_units() {
+    let dir = tmp("lights");
+    let mut g = G::default();
+    let prim = g.triangle();
+    let s45 = std::f32::consts::FRAC_1_SQRT_2;
+    let doc = json!({
+        "extensionsUsed": ["KHR_lights_punctual"],
+        "extensions": {"KHR_lights_punctual": {"lights": [
+            {"type": "point", "name": "bulb", "intensity": 100.0, "color": [1.0, 0.5, 0.25], "range": 10.0},
+            {"type": "spot", "intensity": 1200.0, "spot": {"innerConeAngle": 0.2, "outerConeAngle": 0.5}},
+            {"type": "directional", "intensity": 5000.0}
+        ]}},
+        "scenes": [{"nodes": [0, 1, 2, 3]}],
+        "nodes": [
+            {"mesh": 0},
+            {"translation": [1.0, 2.0, 3.0], "extensions": {"KHR_lights_punctual": {"light": 0}}},
+            // rotated −90° about X: −Z turns to −Y (pointing down)
+            {"name": "spotnode", "translation": [0.0, 3.0, 0.0], "rotation": [-s45, 0.0, 0.0, s45],
+             "extensions": {"KHR_lights_punctual": {"light": 1}}},
+            {"extensions": {"KHR_lights_punctual": {"light": 2}}}
+        ],
+        "meshes": [{"primitives": [prim]}]
+    });
+    let s = scene::load(&g.write_data_uri(&dir, "l.gltf", doc)).unwrap();
+    assert_eq!(s.lights.len(), 3);
+    match &s.lights[0] {
+        Light::Point {
+            name,
+            position,
+            intensity_cd,
+        } => {
+            assert_eq!(name, "bulb");
+            assert!(close(*position, Vec3::new(1.0, 2.0, 3.0)));
+            assert_eq!(*intensity_cd, [100.0, 50.0, 25.0]);
+        }
+        l => panic!("{l:?}"),
+    }
+    match &s.lights[1] {
+        Light::Spot {
+            name,
+            position,
+            direction,
+            intensity_cd,
+            inner_cone_rad,
+            outer_cone_rad,
+        } => {
+            assert_eq!(name, "spotnode");
+            assert!(close(*position, Vec3::new(0.0, 3.0, 0.0)));
+            assert!(close(*direction, Vec3::NEG_Y), "{direction:?}");
+            assert_eq!(*intensity_cd, [1200.0; 3]);
+            assert_eq!((*inner_cone_rad, *outer_cone_rad), (0.2, 0.5));
+        }
+        l => panic!("{l:?}"),
+    }
+    match &s.lights[2] {
+        Light::Directional {
+            direction,
+            illuminance_lux,
+            ..
+        } => {
+            assert!(close(*direction, Vec3::NEG_Z));
+            assert_eq!(*illuminance_lux, [5000.0; 3]);
+        }
+        l => panic!("{l:?}"),
+    }
+    assert!(
+        s.warnings.iter().any(|w| w.contains("range ignored")),
+        "{:?}",
+        s.warnings
+    );
+}
+
+#[test]
+fn gltf_cameras_names_and_scale_stripped() {
+    let dir = tmp("cameras");
+    let mut g = G::default();
+    let prim = g.triangle();
+    let doc = json!({
+        "scenes": [{"nodes": [0, 1, 2, 3]}],
+        "cameras": [
+            {"name": "hero", "type": "perspective", "perspective": {"yfov": 0.8, "aspectRatio": 1.5, "znear": 0.1}},
+            {"type": "perspective", "perspective": {"yfov": 0.5, "znear": 0.1}},
+            {"type": "orthographic", "orthographic": {"xmag": 1.0, "ymag": 1.0, "znear": 0.1, "zfar": 10.0}}
+        ],
+        "nodes": [
+            {"mesh": 0},
+            {"camera": 0, "translation": [0.0, 1.0, 5.0], "scale": [2.0, 2.0, 2.0]},
+            {"camera": 1},
+            {"camera": 2}
+        ],
+        "meshes": [{"primitives": [prim]}]
+    });
+    let s = scene::load(&g.write_data_uri(&dir, "c.gltf", doc)).unwrap();
+    assert_eq!(s.cameras.len(), 2);
+    let c = &s.cameras[0];
+    assert_eq!(c.name, "hero");
+    assert_eq!((c.yfov_rad, c.aspect_ratio), (0.8, Some(1.5)));
+    assert!(close(
+        c.world_from_camera.transform_point3(Vec3::ZERO),
+        Vec3::new(0.0, 1.0, 5.0)
+    ));
+    assert!(
+        (c.world_from_camera.transform_vector3(Vec3::X).length() - 1.0).abs() < 1e-6,
+        "scale not stripped"
+    );
+    assert_eq!(s.cameras[1].name, "camera1");
+    assert_eq!(s.cameras[1].aspect_ratio, None);
+    assert_eq!(s.camera(Some("hero")).map(|c| c.yfov_rad), Some(0.8));
+    assert!(
+        s.warnings.iter().any(|w| w.contains("orthographic")),
+        "{:?}",
+        s.warnings
+    );
+}
+
+fn png_bytes() -> Vec<u8> {
+    let img = image::RgbaImage::from_raw(2, 1, vec![255, 0, 0, 255, 0, 0, 255, 128]).unwrap();
+    let mut out = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut out, image::ImageFormat::Png).unwrap();
+    out.into_inner()
+}
+
+#[test]
+fn gltf_materials_emission_strength_alpha_and_texture() {
+    let dir = tmp("materials");
+    let mut g = G::default();
+    let mut prim_a = g.triangle();
+    let uv = g.vec2(&[[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]);
+    prim_a["attributes"]["TEXCOORD_0"] = json!(uv);
+    prim_a["material"] = json!(0);
+    let mut prim_b = g.triangle();
+    prim_b["material"] = json!(1);
+    std::fs::write(dir.join("tex.png"), png_bytes()).unwrap();
+    let doc = json!({
+        "extensionsUsed": ["KHR_materials_emissive_strength", "KHR_materials_transmission"],
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [prim_a, prim_b]}],
+        "images": [{"uri": "tex.png"}],
+        "textures": [{"source": 0}],
+        "materials": [
+            {"name": "lamp", "doubleSided": true, "alphaMode": "MASK",
+             "pbrMetallicRoughness": {"baseColorFactor": [0.5, 0.25, 1.0, 0.5], "metallicFactor": 0.2,
+                                      "roughnessFactor": 0.7, "baseColorTexture": {"index": 0}},
+             "emissiveFactor": [1.0, 0.5, 0.0],
+             "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 40.0}}},
+            {"name": "glassy", "alphaMode": "BLEND",
+             "extensions": {"KHR_materials_transmission": {"transmissionFactor": 1.0}}}
+        ]
+    });
+    let s = scene::load(&g.write_data_uri(&dir, "mat.gltf", doc)).unwrap();
+    let lamp = &s.materials[0];
+    assert_eq!(lamp.name, "lamp");
+    assert_eq!(lamp.base_color, [0.5, 0.25, 1.0]);
+    assert_eq!(lamp.alpha, 0.5);
+    assert_eq!((lamp.metallic, lamp.roughness), (0.2, 0.7));
+    assert_eq!(lamp.emission_cd_m2, [40.0, 20.0, 0.0]);
+    assert!(lamp.double_sided);
+    assert_eq!(lamp.alpha_cutoff, Some(0.5));
+    let t = &s.textures[lamp.base_color_texture.unwrap().texture];
+    assert_eq!((t.width, t.height), (2, 1));
+    assert_eq!(t.rgba8, vec![[255, 0, 0, 255], [0, 0, 255, 128]]);
+    assert_eq!(
+        s.meshes[0].uvs.as_ref().unwrap()[2],
+        glam::Vec2::new(0.0, 1.0)
+    );
+    let glassy = &s.materials[1];
+    assert!(!glassy.is_emissive() && !glassy.double_sided && glassy.alpha_cutoff.is_none());
+    assert_eq!(glassy.base_color, [1.0; 3]);
+    assert!(
+        s.warnings
+            .iter()
+            .any(|w| w.contains("transmission ignored, rendered opaque")),
+        "{:?}",
+        s.warnings
+    );
+    assert!(
+        s.warnings.iter().any(|w| w.contains("BLEND")),
+        "{:?}",
+        s.warnings
+    );
+    assert!(s.has_light());
+}
+
+#[test]
+fn gltf_diffusor_extras_all_forms_and_sky() {
+    let dir = tmp("diffusors");
+    let mut g = G::default();
+    let prim = g.triangle();
+    let s45 = std::f32::consts::FRAC_1_SQRT_2;
+    let doc = json!({
+        "scenes": [{"nodes": [0, 1], "extras": {"tonemeter": {"sky_luminance_cd_m2": 500.0, "sky_color": [1.0, 0.5, 0.25]}}}],
+        "nodes": [
+            {"mesh": 0},
+            {"name": "group", "translation": [0.0, 1.0, 0.0], "children": [2, 3, 4, 5, 6]},
+            {"name": "probeA", "translation": [1.0, 0.0, 0.0], "extras": {"diffusor": true}},
+            {"name": "nodeB", "extras": {"diffusor": {"name": "custom", "normal": [0.0, 0.0, 2.0]}}},
+            // +90° about X takes +Y to +Z
+            {"name": "tilted", "rotation": [s45, 0.0, 0.0, s45], "extras": {"diffusor": {}}},
+            {"name": "notone", "extras": {"diffusor": false, "other": 1}},
+            {"extras": {"diffusor": true}, "mesh": 0}
+        ],
+        "meshes": [{"primitives": [prim]}]
+    });
+    let s = scene::load(&g.write_data_uri(&dir, "probes.gltf", doc)).unwrap();
+    let names: Vec<&str> = s.diffusors.iter().map(|d| d.name.as_str()).collect();
+    assert_eq!(names, ["probeA", "custom", "tilted", "diffusor3"]);
+    assert!(s.diffusors.iter().all(|d| d.source == DiffusorSource::Gltf));
+    assert!(close(s.diffusors[0].position, Vec3::new(1.0, 1.0, 0.0)));
+    assert!(close(s.diffusors[0].normal, Vec3::Y));
+    assert!(close(s.diffusors[1].normal, Vec3::Z));
+    assert!(
+        close(s.diffusors[2].normal, Vec3::Z),
+        "{:?}",
+        s.diffusors[2].normal
+    );
+    assert_eq!(s.meshes.len(), 2, "a diffusor node's mesh is kept too");
+    let sky = s.sky_cd_m2.unwrap();
+    assert!((luminance(sky) - 500.0).abs() < 1e-2);
+    assert!((sky[0] / sky[1] - 2.0).abs() < 1e-4);
+}
+
+// ------------------------------------------------------------------ glTF: malformed
+
+#[test]
+fn gltf_errors_name_file_and_problem() {
+    let dir = tmp("gltf-errors");
+    // missing file
+    assert_err(
+        scene::load(&dir.join("nope.gltf")),
+        "nope.gltf",
+        "no such file",
+    );
+    // invalid JSON
+    let p = dir.join("bad.gltf");
+    std::fs::write(&p, "{ \"asset\": { \"version\": \"2.0\" },\n  oops }").unwrap();
+    let msg = err_text(scene::load(&p));
+    assert!(
+        msg.contains("bad.gltf") && msg.contains("invalid JSON") && msg.contains("line 2"),
+        "{msg}"
+    );
+    // truncated GLB and wrong magic
+    let mut g = G::default();
+    let doc = one_triangle_doc(&mut g, json!({}));
+    let glb = g.glb_bytes(doc.clone());
+    let p = dir.join("cut.glb");
+    std::fs::write(&p, &glb[..glb.len() / 2]).unwrap();
+    assert_err(scene::load(&p), "cut.glb", "truncated");
+    let p = dir.join("tiny.glb");
+    std::fs::write(&p, &glb[..7]).unwrap();
+    assert_err(scene::load(&p), "tiny.glb", "truncated");
+    let mut wrong = glb.clone();
+    wrong[3] = b'X';
+    let p = dir.join("magic.glb");
+    std::fs::write(&p, &wrong).unwrap();
+    assert_err(scene::load(&p), "magic.glb", "magic");
+    // accessor index out of range
+    let mut d = doc.clone();
+    d["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = json!(99);
+    assert_err(
+        scene::load(&g.write_data_uri(&dir, "acc.gltf", d)),
+        "acc.gltf",
+        "out of bounds",
+    );
+    // unsupported required extension
+    let mut d = doc.clone();
+    d["extensionsUsed"] = json!(["KHR_draco_mesh_compression"]);
+    d["extensionsRequired"] = json!(["KHR_draco_mesh_compression"]);
+    assert_err(
+        scene::load(&g.write_data_uri(&dir, "ext.gltf", d)),
+        "ext.gltf",
+        "KHR_draco_mesh_compression",
+    );
+}
+
+#[test]
+fn gltf_hostile_data_errors() {
+    let dir = tmp("gltf-hostile");
+    // triangle index ≥ vertex count
+    let mut g = G::default();
+    let p = g.vec3(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]);
+    let i = g.idx16(&[0, 1, 5]);
+    let doc = json!({"scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": p}, "indices": i}]}]});
+    let msg = err_text(scene::load(&g.write_data_uri(&dir, "idx.gltf", doc)));
+    assert!(
+        msg.contains("idx.gltf")
+            && msg.contains("vertex count")
+            && msg.contains("meshes[0].primitives[0]"),
+        "{msg}"
+    );
+    // NaN position
+    let mut g = G::default();
+    let p = g.vec3(&[[0.0, 0.0, 0.0], [f32::NAN, 0.0, 0.0], [0.0, 1.0, 0.0]]);
+    let doc = json!({"scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": p}}]}]});
+    assert_err(
+        scene::load(&g.write_data_uri(&dir, "nan.gltf", doc)),
+        "nan.gltf",
+        "NaN",
+    );
+    // accessor count larger than its buffer view (the gltf crate's reader would panic)
+    let mut g = G::default();
+    let doc = one_triangle_doc(&mut g, json!({}));
+    let mut d = g.finish(doc, json!({}));
+    d["accessors"][0]["count"] = json!(1_000_000);
+    let mut g2 = G {
+        bin: g.bin.clone(),
+        views: vec![],
+        accessors: vec![],
+    };
+    g2.views = d["bufferViews"].as_array().unwrap().clone();
+    g2.accessors = d["accessors"].as_array().unwrap().clone();
+    let p = g2.write_data_uri(
+        &dir,
+        "count.gltf",
+        json!({"scenes": d["scenes"], "nodes": d["nodes"], "meshes": d["meshes"]}),
+    );
+    assert_err(scene::load(&p), "count.gltf", "bufferViews");
+    // diffusor of a wrong form
+    let mut g = G::default();
+    let doc = one_triangle_doc(&mut g, json!({"extras": {"diffusor": "yes"}}));
+    assert_err(
+        scene::load(&g.write_data_uri(&dir, "dform.gltf", doc)),
+        "dform.gltf",
+        "nodes[0].extras.diffusor",
+    );
+    let mut g = G::default();
+    let doc = one_triangle_doc(
+        &mut g,
+        json!({"extras": {"diffusor": {"normal": [0, 0, 0]}}}),
+    );
+    assert_err(
+        scene::load(&g.write_data_uri(&dir, "dzero.gltf", doc)),
+        "dzero.gltf",
+        "zero",
+    );
+}
+
+#[test]
+fn gltf_texture_missing_or_escaping() {
+    let dir = tmp("textures");
+    let inner = dir.join("scene");
+    std::fs::create_dir_all(&inner).unwrap();
+    std::fs::write(dir.join("outside.png"), png_bytes()).unwrap();
+    for (file, uri, word) in [
+        ("miss.gltf", "missing.png", "not found"),
+        ("esc.gltf", "../outside.png", "outside"),
+        ("dir.gltf", ".", "directory"),
+    ] {
+        let mut g = G::default();
+        let mut doc = one_triangle_doc(&mut g, json!({}));
+        doc["meshes"][0]["primitives"][0]["material"] = json!(0);
+        doc["images"] = json!([{"uri": uri}]);
+        doc["textures"] = json!([{"source": 0}]);
+        doc["materials"] =
+            json!([{"name": "wood", "pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}]);
+        let msg = err_text(scene::load(&g.write_data_uri(&inner, file, doc)));
+        assert!(
+            msg.contains(file) && msg.contains(word) && msg.contains("wood"),
+            "{msg}"
+        );
+        if uri != "." {
+            assert!(msg.contains(uri), "{msg}");
+        }
+    }
 }

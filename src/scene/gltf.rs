@@ -235,12 +235,8 @@ fn load_bytes(path: &Path, bytes: &[u8]) -> crate::Result<SceneDesc> {
         ctx.scene.materials.push(mat);
     }
     ctx.traverse()?;
-    let (rep, zero) = ctx.degenerate;
-    if rep + zero > 0 {
-        ctx.warn(format!(
-            "dropped {} degenerate triangle(s): {rep} with a repeated index, {zero} with zero area",
-            rep + zero
-        ));
+    if let Some(w) = degenerate_warning(ctx.degenerate) {
+        ctx.warn(w);
     }
     Ok(ctx.scene)
 }
@@ -334,6 +330,33 @@ pub(crate) fn resolve_in_folder(folder: &Path, rel: &str) -> Result<PathBuf, Str
         return Err(format!("is a directory, not a file ({})", full.display()));
     }
     Ok(canon)
+}
+
+/// Whether triangle `t` (indices already checked `< p.len()`) is kept: a repeated index
+/// counts in `dropped.0`, an exactly zero area in `dropped.1`.
+pub(crate) fn keep_triangle(p: &[Vec3], t: [u32; 3], dropped: &mut (usize, usize)) -> bool {
+    let [a, b, c] = t;
+    if a == b || b == c || a == c {
+        dropped.0 += 1;
+        return false;
+    }
+    let get = |i: u32| p.get(i as usize).copied().unwrap_or(Vec3::ZERO);
+    let (pa, pb, pc) = (get(a), get(b), get(c));
+    if (pb - pa).cross(pc - pa).length_squared() == 0.0 {
+        dropped.1 += 1;
+        return false;
+    }
+    true
+}
+
+/// The one warning for the triangles [`keep_triangle`] dropped, if any.
+pub(crate) fn degenerate_warning((rep, zero): (usize, usize)) -> Option<String> {
+    (rep + zero > 0).then(|| {
+        format!(
+            "dropped {} degenerate triangle(s): {rep} with a repeated index, {zero} with zero area",
+            rep + zero
+        )
+    })
 }
 
 /// Decode a standard or URL-safe base64 string (padding optional).
@@ -1183,17 +1206,7 @@ impl<'a> Ctx<'a> {
         let mut indices = Vec::with_capacity(tris.len());
         for t in tris {
             let [a, b, c] = t;
-            let (pa, pb, pc) = (
-                positions[a as usize],
-                positions[b as usize],
-                positions[c as usize],
-            );
-            if a == b || b == c || a == c {
-                self.degenerate.0 += 1;
-                continue;
-            }
-            if (pb - pa).cross(pc - pa).length_squared() == 0.0 {
-                self.degenerate.1 += 1;
+            if !keep_triangle(&positions, t, &mut self.degenerate) {
                 continue;
             }
             // A mirroring transform turns CCW into CW: swap to keep the front face.
