@@ -1,1 +1,549 @@
 //! The survey's global tone mapping operators, renderer-independent.
+//!
+//! Pipeline (Radiance `tonemap.h` shape): [`ImageStats::from_image`] once per image →
+//! [`ToneMapper::prepare`] per operator (pure function of the statistics and the
+//! [`Display`]: derives the scalefactor / curve parameters) → [`Prepared::apply`] (the
+//! exact formula per pixel, parallel over rows) → linear display values n ∈ [0, 1] →
+//! [`Display::encode`] as a separate last step (e.g. [`crate::image::png::write_srgb8`]).
+//!
+//! The formulas, defaults and test vectors are OPERATORS.md's.
+
+use crate::image::RadianceImage;
+use crate::{Error, Result};
+use rayon::prelude::*;
+use serde::Serialize;
+
+pub mod display;
+pub mod ops;
+pub mod stats;
+
+pub use display::{Display, Encoding};
+pub use stats::{ImageStats, LogHistogram, StatsOptions};
+
+/// How a curve on luminance is applied to colour (OPERATORS.md §0).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ColourMode {
+    /// One scalar per image times RGB (linear operators; identical to per-channel for them).
+    Scale,
+    /// Curve on Y, `C_out = C·Y_d/Y` (0 where Y = 0).
+    Ratio,
+    /// Curve on R, G, B separately.
+    Channel,
+    /// Ferwerda 1996's own formula: photopic term per channel plus an achromatic scotopic term.
+    Ferwerda,
+}
+
+impl ColourMode {
+    /// Parse `scale|ratio|channel`.
+    pub fn parse(s: &str) -> Result<Self> {
+        match s {
+            "scale" => Ok(ColourMode::Scale),
+            "ratio" => Ok(ColourMode::Ratio),
+            "channel" => Ok(ColourMode::Channel),
+            _ => Err(Error::Config(format!(
+                "unknown colour mode {s:?}; valid: scale, ratio, channel"
+            ))),
+        }
+    }
+    /// Lower-case name.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            ColourMode::Scale => "scale",
+            ColourMode::Ratio => "ratio",
+            ColourMode::Channel => "channel",
+            ColourMode::Ferwerda => "ferwerda",
+        }
+    }
+}
+
+/// A global curve x ↦ n (x a luminance or channel value in the image's units).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Curve {
+    /// `n = scale · clamp(x, lo, hi)^exponent + offset`: every linear operator, the
+    /// interactive and min-info-loss windows, and both Tumblin–Rushmeier power laws.
+    Power {
+        /// Lower clip (0: none).
+        lo: f64,
+        /// Upper clip (∞: none).
+        hi: f64,
+        /// Multiplier.
+        scale: f64,
+        /// Exponent (1: linear, no `powf`).
+        exponent: f64,
+        /// Additive offset.
+        offset: f64,
+    },
+    /// Schlick 1994: `n = p t/((p−1)t + 1)`, t = x/lmax; non-uniform:
+    /// `p(x) = p·(1 − k + k·x/sqrt(lmin·lmax))`.
+    Schlick {
+        /// p ≥ 1.
+        p: f64,
+        /// Lmax.
+        lmax: f64,
+        /// Non-uniform k (0: uniform).
+        k: f64,
+        /// sqrt(Lmin·Lmax) of the non-uniform variant.
+        geo_mean: f64,
+    },
+    /// `n = 1 − exp(−x/lave)`.
+    Exponential {
+        /// The reference (average) value.
+        lave: f64,
+    },
+    /// Ferwerda 1996: `n_c = (mp·C_c + k·ms·V)/Ldmax` (colour mode [`ColourMode::Ferwerda`]).
+    Ferwerda {
+        /// Photopic multiplier.
+        mp: f64,
+        /// Scotopic multiplier.
+        ms: f64,
+        /// Mesopic factor.
+        k: f64,
+        /// Display maximum, cd/m².
+        ldmax: f64,
+    },
+}
+
+impl Curve {
+    /// A pure linear scale `n = k·x`.
+    pub fn linear(k: f64) -> Self {
+        Curve::Power {
+            lo: 0.0,
+            hi: f64::INFINITY,
+            scale: k,
+            exponent: 1.0,
+            offset: 0.0,
+        }
+    }
+
+    /// Is the curve a single scalar times x (valid for [`ColourMode::Scale`])?
+    pub fn is_linear(&self) -> bool {
+        matches!(*self, Curve::Power { lo, hi, exponent, offset, .. } if lo == 0.0 && hi == f64::INFINITY && exponent == 1.0 && offset == 0.0)
+    }
+
+    /// The unclipped curve value at x ≥ 0 (for Ferwerda: a grey pixel of luminance x).
+    #[inline]
+    pub fn eval(&self, x: f64) -> f64 {
+        match *self {
+            Curve::Power {
+                lo,
+                hi,
+                scale,
+                exponent,
+                offset,
+            } => {
+                let c = x.max(lo).min(hi);
+                let c = if exponent == 1.0 { c } else { c.powf(exponent) };
+                scale * c + offset
+            }
+            Curve::Schlick {
+                p,
+                lmax,
+                k,
+                geo_mean,
+            } => {
+                let p = if k == 0.0 {
+                    p
+                } else {
+                    p * (1.0 - k + k * x / geo_mean)
+                };
+                let t = x / lmax;
+                p * t / ((p - 1.0) * t + 1.0)
+            }
+            Curve::Exponential { lave } => 1.0 - (-x / lave).exp(),
+            Curve::Ferwerda { mp, ms, k, ldmax } => {
+                // Grey: V = 2.5729·Y for D65 white (OPERATORS.md §10).
+                let v = stats::scotopic_luminance([1.0, 1.0, 1.0])
+                    / stats::luminance64([1.0, 1.0, 1.0])
+                    * x;
+                (mp * x + k * ms * v) / ldmax
+            }
+        }
+    }
+
+    /// Is x outside the clipping window (counts as clipped)?
+    #[inline]
+    fn below_window(&self, x: f64) -> bool {
+        matches!(*self, Curve::Power { lo, .. } if lo > 0.0 && x < lo)
+    }
+}
+
+/// One derived value with its unit.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Derived {
+    /// Name (`p`, `s`, `e`, `A`, `B`, `sf`, `m`, `mp`, `ms`, `k`, …).
+    pub name: String,
+    /// Value.
+    pub value: f64,
+    /// Unit (`cd/m²`, `1/(cd/m²)`, `lux`, `1` for dimensionless, …).
+    pub unit: String,
+}
+
+impl Derived {
+    /// A derived value.
+    pub fn new(name: &str, value: f64, unit: &str) -> Self {
+        Derived {
+            name: name.into(),
+            value,
+            unit: unit.into(),
+        }
+    }
+}
+
+/// The per-operator report for the renderer's JSON report.
+#[derive(Debug, Clone, Serialize)]
+pub struct OperatorReport {
+    /// Operator name (one of [`ALL_OPERATOR_NAMES`]).
+    pub name: String,
+    /// Colour mode used.
+    pub colour_mode: ColourMode,
+    /// The operator's parameters (after defaults).
+    pub params: serde_json::Value,
+    /// Derived values with units.
+    pub derived: Vec<Derived>,
+    /// Fraction of pixels with at least one channel clipped (above 1, or below a window).
+    pub clipped_fraction: f64,
+}
+
+/// A prepared global mapping: the curve plus what was derived.
+#[derive(Debug, Clone)]
+pub struct Prepared {
+    /// Operator name.
+    pub name: String,
+    /// Colour mode.
+    pub colour_mode: ColourMode,
+    /// The operator's parameters.
+    pub params: serde_json::Value,
+    /// Derived values.
+    pub derived: Vec<Derived>,
+    /// The curve.
+    pub curve: Curve,
+    /// Optional spatial pre-step: Gaussian blur σ in pixels (Ferwerda acuity).
+    pub blur_sigma_px: Option<f64>,
+}
+
+/// The mapped image: linear display values and the report.
+#[derive(Debug, Clone)]
+pub struct Mapped {
+    /// Width.
+    pub width: usize,
+    /// Height.
+    pub height: usize,
+    /// Linear display values n ∈ [0, 1] per channel (not encoded).
+    pub display_linear: Vec<[f32; 3]>,
+    /// The report (with the clipped fraction).
+    pub report: OperatorReport,
+}
+
+#[inline]
+fn clip01(v: f64) -> f32 {
+    if v > 0.0 {
+        (v.min(1.0)) as f32
+    } else {
+        0.0
+    }
+}
+
+impl Prepared {
+    /// A derived value by name.
+    pub fn derived(&self, name: &str) -> Option<f64> {
+        self.derived
+            .iter()
+            .find(|d| d.name == name)
+            .map(|d| d.value)
+    }
+
+    /// Map one pixel to clipped linear n; the bool says whether something clipped.
+    #[inline]
+    pub fn map_pixel(&self, c: [f32; 3]) -> ([f32; 3], bool) {
+        let c = [c[0].max(0.0), c[1].max(0.0), c[2].max(0.0)];
+        match (self.colour_mode, self.curve) {
+            (ColourMode::Ferwerda, Curve::Ferwerda { mp, ms, k, ldmax }) => {
+                let sc = k * ms * stats::scotopic_luminance(c);
+                let mut out = [0.0f32; 3];
+                let mut clipped = false;
+                for i in 0..3 {
+                    let v = (mp * c[i] as f64 + sc) / ldmax;
+                    clipped |= v > 1.0;
+                    out[i] = clip01(v);
+                }
+                (out, clipped)
+            }
+            (ColourMode::Ratio, curve) => {
+                let y = stats::luminance64(c);
+                if y <= 0.0 {
+                    return ([0.0; 3], false);
+                }
+                let f = curve.eval(y) / y;
+                let mut out = [0.0f32; 3];
+                let mut clipped = curve.below_window(y);
+                for i in 0..3 {
+                    let v = c[i] as f64 * f;
+                    clipped |= v > 1.0;
+                    out[i] = clip01(v);
+                }
+                (out, clipped)
+            }
+            (_, curve) => {
+                let mut out = [0.0f32; 3];
+                let mut clipped = false;
+                for i in 0..3 {
+                    let x = c[i] as f64;
+                    let v = curve.eval(x);
+                    clipped |= v > 1.0 || curve.below_window(x);
+                    out[i] = clip01(v);
+                }
+                (out, clipped)
+            }
+        }
+    }
+
+    /// Apply to an image (the blur pre-step, if any, then the curve per pixel).
+    pub fn apply(&self, img: &RadianceImage) -> Result<Mapped> {
+        self.apply_rgb(img.width, img.height, &img.rgb)
+    }
+
+    /// Apply to a raw RGB buffer, row-major.
+    pub fn apply_rgb(&self, width: usize, height: usize, rgb: &[[f32; 3]]) -> Result<Mapped> {
+        if rgb.len() != width * height || width == 0 {
+            return Err(Error::Config(format!(
+                "buffer has {} pixels, expected {width}×{height}",
+                rgb.len()
+            )));
+        }
+        let blurred;
+        let src = match self.blur_sigma_px {
+            Some(s) if s > 0.0 => {
+                blurred = ops::ferwerda96::gaussian_blur(width, height, rgb, s);
+                &blurred[..]
+            }
+            _ => rgb,
+        };
+        let mut out = vec![[0.0f32; 3]; rgb.len()];
+        let clipped: usize = out
+            .par_chunks_mut(width)
+            .zip(src.par_chunks(width))
+            .map(|(o, s)| {
+                let mut n = 0usize;
+                for (o, &c) in o.iter_mut().zip(s) {
+                    let (v, cl) = self.map_pixel(c);
+                    *o = v;
+                    n += cl as usize;
+                }
+                n
+            })
+            .sum();
+        Ok(Mapped {
+            width,
+            height,
+            display_linear: out,
+            report: self.report(clipped as f64 / rgb.len() as f64),
+        })
+    }
+
+    /// The report with a given clipped fraction.
+    pub fn report(&self, clipped_fraction: f64) -> OperatorReport {
+        OperatorReport {
+            name: self.name.clone(),
+            colour_mode: self.colour_mode,
+            params: self.params.clone(),
+            derived: self.derived.clone(),
+            clipped_fraction,
+        }
+    }
+}
+
+/// A global tone mapping operator.
+pub trait ToneMapper: Send + Sync {
+    /// The operator's name (one of [`ALL_OPERATOR_NAMES`]).
+    fn name(&self) -> &'static str;
+    /// Derive the curve from the statistics and the display; errors for invalid parameters.
+    fn prepare(&self, stats: &ImageStats, display: &Display) -> Result<Prepared>;
+}
+
+/// Operator parameters for [`by_name`]; `None` = the operator's default. Parameters an
+/// operator does not use are ignored (so one set can drive `--op all`).
+#[derive(Debug, Clone, Default)]
+pub struct Params {
+    /// Colour mode override.
+    pub colour_mode: Option<ColourMode>,
+    /// Interactive: aperture a (log2 steps).
+    pub aperture: Option<f64>,
+    /// Interactive / min-info-loss: contrast c (default: display contrast).
+    pub contrast: Option<f64>,
+    /// Interactive: exponent x of the non-linear form (none: linear).
+    pub exponent: Option<f64>,
+    /// Interactive: thesis affine form instead of the survey's `n^x`.
+    pub thesis_affine: bool,
+    /// Min-info-loss: unit `component` | `pixel`.
+    pub unit: Option<String>,
+    /// Incident: atmosphere factor c_atm.
+    pub atmosphere: Option<f64>,
+    /// Schlick: given p.
+    pub p: Option<f64>,
+    /// Schlick: darkest visible level M.
+    pub m: Option<f64>,
+    /// Schlick: number of levels N.
+    pub n: Option<f64>,
+    /// Schlick: non-uniform k.
+    pub nonuniform_k: Option<f64>,
+    /// Mean value: average only `0 < Y < hot` (the stats' hot).
+    pub hot: bool,
+    /// Exponential: use the log average.
+    pub log_average: bool,
+    /// Tumblin–Rushmeier 1993: tumblin.cal variant.
+    pub tumblin_cal: bool,
+    /// Tumblin–Rushmeier 1999: natural log in γ_wd (colour-hdri).
+    pub ln: bool,
+    /// World adaptation override L_wa, cd/m² (T-R, Ferwerda).
+    pub adaptation_cd_m2: Option<f64>,
+    /// Ferwerda: adaptation from the log average instead of ½ max.
+    pub adaptation_log_average: bool,
+    /// Ferwerda: `ts` ms mode.
+    pub ms_ts: bool,
+    /// Ferwerda: acuity blur with pixels per degree (None: no blur).
+    pub acuity_pixels_per_degree: Option<f64>,
+}
+
+/// Every operator name [`by_name`] knows.
+pub const ALL_OPERATOR_NAMES: &[&str] = &[
+    "linear-max",
+    "linear-max-nonemitting",
+    "mean-value",
+    "interactive",
+    "min-info-loss",
+    "incident",
+    "ward94",
+    "schlick94",
+    "exponential",
+    "tumblin-rushmeier93",
+    "tumblin-rushmeier99",
+    "ferwerda96",
+];
+
+/// Build an operator by name with `params` (unset fields take OPERATORS.md's defaults).
+pub fn by_name(name: &str, params: &Params) -> Result<Box<dyn ToneMapper>> {
+    use ops::*;
+    let cm = params.colour_mode;
+    Ok(match name {
+        "linear-max" => Box::new(linear_max::LinearMax {
+            non_emitting: false,
+            colour_mode: cm.unwrap_or(ColourMode::Scale),
+            ..Default::default()
+        }),
+        "linear-max-nonemitting" => Box::new(linear_max::LinearMax {
+            non_emitting: true,
+            colour_mode: cm.unwrap_or(ColourMode::Scale),
+            ..Default::default()
+        }),
+        "mean-value" => Box::new(mean_value::MeanValue {
+            hot: params.hot,
+            colour_mode: cm.unwrap_or(ColourMode::Scale),
+        }),
+        "interactive" => Box::new(interactive::Interactive {
+            aperture: params.aperture.unwrap_or(0.0),
+            contrast: params.contrast,
+            exponent: params.exponent,
+            thesis_affine: params.thesis_affine,
+            colour_mode: cm.unwrap_or(ColourMode::Channel),
+        }),
+        "min-info-loss" => Box::new(min_info_loss::MinInfoLoss {
+            contrast: params.contrast,
+            unit: match params.unit.as_deref() {
+                None | Some("component") => min_info_loss::Unit::Component,
+                Some("pixel") => min_info_loss::Unit::Pixel,
+                Some(u) => {
+                    return Err(Error::Config(format!(
+                        "unknown min-info-loss unit {u:?}; valid: component, pixel"
+                    )))
+                }
+            },
+            affine: false,
+            colour_mode: cm.unwrap_or(ColourMode::Channel),
+        }),
+        "incident" => Box::new(incident::Incident {
+            atmosphere: params.atmosphere.unwrap_or(1.0),
+            colour_mode: cm.unwrap_or(ColourMode::Scale),
+        }),
+        "ward94" => Box::new(ward94::Ward94 {
+            adaptation_cd_m2: params.adaptation_cd_m2,
+            colour_mode: cm.unwrap_or(ColourMode::Scale),
+        }),
+        "schlick94" => Box::new(schlick94::Schlick94 {
+            p: params.p,
+            m: params.m.unwrap_or(1.0),
+            n: params.n.unwrap_or(256.0),
+            nonuniform_k: params.nonuniform_k.unwrap_or(0.0),
+            colour_mode: cm.unwrap_or(ColourMode::Ratio),
+        }),
+        "exponential" => Box::new(exponential::Exponential {
+            log_average: params.log_average,
+            colour_mode: cm.unwrap_or(ColourMode::Ratio),
+        }),
+        "tumblin-rushmeier93" => Box::new(tumblin_rushmeier93::TumblinRushmeier93 {
+            cmax: 100.0,
+            display_adaptation_cd_m2: None,
+            adaptation_cd_m2: params.adaptation_cd_m2,
+            tumblin_cal: params.tumblin_cal,
+            colour_mode: cm.unwrap_or(ColourMode::Channel),
+        }),
+        "tumblin-rushmeier99" => Box::new(tumblin_rushmeier99::TumblinRushmeier99 {
+            cmax: 100.0,
+            display_adaptation_cd_m2: 20.0,
+            adaptation_cd_m2: params.adaptation_cd_m2,
+            natural_log: params.ln,
+            colour_mode: cm.unwrap_or(ColourMode::Ratio),
+        }),
+        "ferwerda96" => Box::new(ferwerda96::Ferwerda96 {
+            adaptation: match (params.adaptation_cd_m2, params.adaptation_log_average) {
+                (Some(l), _) => ferwerda96::Adaptation::Given(l),
+                (None, true) => ferwerda96::Adaptation::LogAverage,
+                (None, false) => ferwerda96::Adaptation::HalfMax,
+            },
+            ms_ts: params.ms_ts,
+            acuity_pixels_per_degree: params.acuity_pixels_per_degree,
+            colour_mode_override: cm,
+        }),
+        _ => {
+            return Err(Error::Config(format!(
+                "unknown tone mapping operator {name:?}; valid: {}",
+                ALL_OPERATOR_NAMES.join(", ")
+            )))
+        }
+    })
+}
+
+/// Common check: a colour mode allowed for a curve.
+pub(crate) fn check_colour_mode(op: &str, mode: ColourMode, curve: &Curve) -> Result<()> {
+    match mode {
+        ColourMode::Scale if !curve.is_linear() => Err(Error::Config(format!(
+            "{op}: colour mode scale needs a linear curve; use ratio or channel"
+        ))),
+        ColourMode::Ferwerda if !matches!(curve, Curve::Ferwerda { .. }) => Err(Error::Config(
+            format!("{op}: colour mode ferwerda is only for ferwerda96"),
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// Check a parameter is finite (and optionally positive).
+pub(crate) fn finite(op: &str, what: &str, v: f64) -> Result<f64> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(Error::Config(format!(
+            "{op}: {what} must be finite, got {v}"
+        )))
+    }
+}
+
+/// Check a parameter is finite and > 0.
+pub(crate) fn positive(op: &str, what: &str, v: f64) -> Result<f64> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(Error::Config(format!(
+            "{op}: {what} must be a finite number > 0, got {v}"
+        )))
+    }
+}

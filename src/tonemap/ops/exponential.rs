@@ -1,0 +1,49 @@
+//! Exponential mapping [FERS94] (OPERATORS.md §8): `n = 1 − exp(−L/Lave)`.
+
+use crate::tonemap::{
+    check_colour_mode, ColourMode, Curve, Derived, Display, ImageStats, Prepared, ToneMapper,
+};
+use crate::Result;
+use serde_json::json;
+
+/// Exponential mapping.
+#[derive(Debug, Clone, Copy)]
+pub struct Exponential {
+    /// Use the log average (colour-hdri / HDR Toolbox) instead of the arithmetic mean (thesis).
+    pub log_average: bool,
+    /// Colour mode (default ratio).
+    pub colour_mode: ColourMode,
+}
+
+impl Default for Exponential {
+    fn default() -> Self {
+        Exponential {
+            log_average: false,
+            colour_mode: ColourMode::Ratio,
+        }
+    }
+}
+
+impl ToneMapper for Exponential {
+    fn name(&self) -> &'static str {
+        "exponential"
+    }
+    fn prepare(&self, stats: &ImageStats, _display: &Display) -> Result<Prepared> {
+        stats.require_nonblack()?;
+        let lave = if self.log_average {
+            stats.log_average
+        } else {
+            stats.mean_luminance
+        };
+        let curve = Curve::Exponential { lave };
+        check_colour_mode(self.name(), self.colour_mode, &curve)?;
+        Ok(Prepared {
+            name: self.name().into(),
+            colour_mode: self.colour_mode,
+            params: json!({ "lave_mode": if self.log_average { "log" } else { "arithmetic" } }),
+            derived: vec![Derived::new("Lave", lave, "cd/m²")],
+            curve,
+            blur_sigma_px: None,
+        })
+    }
+}

@@ -1,0 +1,65 @@
+//! Incident light metering [NEUM97] (OPERATORS.md §5): `n = c_atm·(π/Ẽ)·C`.
+//!
+//! Deviation from the survey's text (§13.2): the survey writes `n = m·L` with m the
+//! median irradiance, which is dimensionally wrong; the thesis' intent is `m = π/Ẽ`
+//! (a white Lambertian diffusor under Ẽ has luminance Ẽ/π and displays as 1).
+
+use crate::tonemap::{
+    check_colour_mode, positive, ColourMode, Curve, Derived, Display, ImageStats, Prepared,
+    ToneMapper,
+};
+use crate::{Error, Result};
+use serde_json::json;
+use std::f64::consts::PI;
+
+/// Incident light metering.
+#[derive(Debug, Clone, Copy)]
+pub struct Incident {
+    /// Lighting-atmosphere factor c_atm (default 1).
+    pub atmosphere: f64,
+    /// Colour mode (default scale).
+    pub colour_mode: ColourMode,
+}
+
+impl Default for Incident {
+    fn default() -> Self {
+        Incident {
+            atmosphere: 1.0,
+            colour_mode: ColourMode::Scale,
+        }
+    }
+}
+
+impl ToneMapper for Incident {
+    fn name(&self) -> &'static str {
+        "incident"
+    }
+    fn prepare(&self, stats: &ImageStats, _display: &Display) -> Result<Prepared> {
+        stats.require_nonblack()?;
+        let catm = positive("incident", "atmosphere", self.atmosphere)?;
+        let e = stats.median_diffusor_lux.ok_or_else(|| {
+            Error::Config("incident needs diffusor illuminances: render with diffusors or pass --diffusors FILE.json".into())
+        })?;
+        if !(e > 0.0 && e.is_finite()) {
+            return Err(Error::Config(format!(
+                "incident: median diffusor illuminance must be > 0 lux, got {e}"
+            )));
+        }
+        let m = PI / e;
+        let curve = Curve::linear(catm * m);
+        check_colour_mode(self.name(), self.colour_mode, &curve)?;
+        Ok(Prepared {
+            name: self.name().into(),
+            colour_mode: self.colour_mode,
+            params: json!({ "atmosphere": catm, "diffusors": stats.diffusors_lux.len() }),
+            derived: vec![
+                Derived::new("E_median", e, "lux"),
+                Derived::new("white_luminance", e / PI, "cd/m²"),
+                Derived::new("m", m, "1/(cd/m²)"),
+                Derived::new("sf", catm * m, "1/(cd/m²)"),
+            ],
+            curve,
+            blur_sigma_px: None,
+        })
+    }
+}

@@ -1,0 +1,108 @@
+//! Interactive calibration [MATK96] (OPERATORS.md §3): clip to [s, e], `n = C/e`.
+
+use crate::tonemap::{
+    check_colour_mode, finite, ColourMode, Curve, Derived, Display, ImageStats, Prepared,
+    ToneMapper,
+};
+use crate::{Error, Result};
+use serde_json::json;
+
+/// Interactive calibration of aperture and contrast.
+#[derive(Debug, Clone, Copy)]
+pub struct Interactive {
+    /// Aperture a in log2 steps (+1 doubles the window: darker).
+    pub aperture: f64,
+    /// Contrast c > 1 (None: the display contrast).
+    pub contrast: Option<f64>,
+    /// Exponent x of the non-linear form (None: linear `n = C/e`).
+    pub exponent: Option<f64>,
+    /// With an exponent: the thesis' affine map of `C^x` onto [1/C_d, 1] (reconstructed, L)
+    /// instead of the survey's `n' = n^x`.
+    pub thesis_affine: bool,
+    /// Colour mode (default channel: each channel is clipped to [s, e]).
+    pub colour_mode: ColourMode,
+}
+
+impl Default for Interactive {
+    fn default() -> Self {
+        Interactive {
+            aperture: 0.0,
+            contrast: None,
+            exponent: None,
+            thesis_affine: false,
+            colour_mode: ColourMode::Channel,
+        }
+    }
+}
+
+impl ToneMapper for Interactive {
+    fn name(&self) -> &'static str {
+        "interactive"
+    }
+    fn prepare(&self, stats: &ImageStats, display: &Display) -> Result<Prepared> {
+        stats.require_nonblack()?;
+        display.validate()?;
+        let a = finite("interactive", "aperture", self.aperture)?;
+        let c = self.contrast.unwrap_or(display.contrast);
+        if !(c > 1.0 && c.is_finite()) {
+            return Err(Error::Config(format!(
+                "interactive: contrast must be > 1, got {c}"
+            )));
+        }
+        let lave = stats.mean_luminance;
+        let s = (1.0 + a).exp2() * lave / (1.0 + c);
+        let e = c * s;
+        let curve = match self.exponent {
+            None => Curve::Power {
+                lo: s,
+                hi: e,
+                scale: 1.0 / e,
+                exponent: 1.0,
+                offset: 0.0,
+            },
+            Some(x) => {
+                if !(x > 0.0 && x <= 1.0) {
+                    return Err(Error::Config(format!(
+                        "interactive: exponent must be in (0, 1], got {x}"
+                    )));
+                }
+                if self.thesis_affine {
+                    // [T node32] reconstructed (OPERATORS.md §3, L): n = u·C^x + v maps
+                    // [s, e] onto [d_min, 1], d_min = 1/C_d.
+                    let dmin = 1.0 / display.contrast;
+                    let u = (1.0 - dmin) / (e.powf(x) - s.powf(x));
+                    let v = 1.0 - u * e.powf(x);
+                    Curve::Power {
+                        lo: s,
+                        hi: e,
+                        scale: u,
+                        exponent: x,
+                        offset: v,
+                    }
+                } else {
+                    // Survey: n' = (C/e)^x.
+                    Curve::Power {
+                        lo: s,
+                        hi: e,
+                        scale: e.powf(-x),
+                        exponent: x,
+                        offset: 0.0,
+                    }
+                }
+            }
+        };
+        check_colour_mode(self.name(), self.colour_mode, &curve)?;
+        Ok(Prepared {
+            name: self.name().into(),
+            colour_mode: self.colour_mode,
+            params: json!({ "aperture": a, "contrast": c, "exponent": self.exponent, "thesis_affine": self.thesis_affine }),
+            derived: vec![
+                Derived::new("Lave", lave, "cd/m²"),
+                Derived::new("s", s, "cd/m²"),
+                Derived::new("e", e, "cd/m²"),
+            ],
+            curve,
+            blur_sigma_px: None,
+        })
+    }
+}

@@ -1,0 +1,49 @@
+//! Mean value mapping (OPERATORS.md §2): `n = clip(0.5·C/Lave)`.
+
+use crate::tonemap::{
+    check_colour_mode, ColourMode, Curve, Derived, Display, ImageStats, Prepared, ToneMapper,
+};
+use crate::{Error, Result};
+use serde_json::json;
+
+/// Mean value mapping.
+#[derive(Debug, Clone, Copy)]
+pub struct MeanValue {
+    /// Average only `0 < Y < hot` (Radiance pfilt; hot from [`crate::tonemap::StatsOptions`]).
+    pub hot: bool,
+    /// Colour mode (default scale).
+    pub colour_mode: ColourMode,
+}
+
+impl ToneMapper for MeanValue {
+    fn name(&self) -> &'static str {
+        "mean-value"
+    }
+    fn prepare(&self, stats: &ImageStats, _display: &Display) -> Result<Prepared> {
+        stats.require_nonblack()?;
+        let lave = if self.hot {
+            stats.mean_luminance_below_hot
+        } else {
+            stats.mean_luminance
+        };
+        if !(lave > 0.0) {
+            return Err(Error::Config(format!(
+                "mean-value: no pixel with 0 < Y < hot = {} cd/m²",
+                stats.hot_cd_m2
+            )));
+        }
+        let curve = Curve::linear(0.5 / lave);
+        check_colour_mode(self.name(), self.colour_mode, &curve)?;
+        Ok(Prepared {
+            name: self.name().into(),
+            colour_mode: self.colour_mode,
+            params: json!({ "hot_cd_m2": if self.hot { Some(stats.hot_cd_m2) } else { None } }),
+            derived: vec![
+                Derived::new("Lave", lave, "cd/m²"),
+                Derived::new("sf", 0.5 / lave, "1/(cd/m²)"),
+            ],
+            curve,
+            blur_sigma_px: None,
+        })
+    }
+}

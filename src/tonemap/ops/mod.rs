@@ -1,0 +1,14 @@
+//! One file per operator of the survey (OPERATORS.md §1–§10). Each maps
+//! (`ImageStats`, `Display`) to a [`super::Prepared`] curve and never touches pixels.
+
+pub mod exponential;
+pub mod ferwerda96;
+pub mod incident;
+pub mod interactive;
+pub mod linear_max;
+pub mod mean_value;
+pub mod min_info_loss;
+pub mod schlick94;
+pub mod tumblin_rushmeier93;
+pub mod tumblin_rushmeier99;
+pub mod ward94;

@@ -1,0 +1,112 @@
+//! Revised Tumblin–Rushmeier (Tumblin, Hodgins, Guenter 1999; OPERATORS.md §9b).
+
+use crate::tonemap::{
+    check_colour_mode, positive, ColourMode, Curve, Derived, Display, ImageStats, Prepared,
+    ToneMapper,
+};
+use crate::{Error, Result};
+use serde_json::json;
+
+/// γ(L) = 2.655 if L > 100 cd/m², else 1.855 + 0.4·log10(L + 2.3·10⁻⁵).
+pub fn gamma(l: f64) -> f64 {
+    if l > 100.0 {
+        2.655
+    } else {
+        1.855 + 0.4 * (l + 2.3e-5).log10()
+    }
+}
+
+/// Tumblin–Rushmeier 1999.
+#[derive(Debug, Clone, Copy)]
+pub struct TumblinRushmeier99 {
+    /// Display contrast Cmax (default 100).
+    pub cmax: f64,
+    /// Display adaptation L_da, cd/m² (default 20).
+    pub display_adaptation_cd_m2: f64,
+    /// World adaptation override, cd/m² (default: the log average of OPERATORS.md §0 —
+    /// the §11 vector uses it; colour-hdri's `exp(mean ln(L + 2.3e-5))` is not the default).
+    pub adaptation_cd_m2: Option<f64>,
+    /// Natural log in γ_wd (colour-hdri / HDR Toolbox / RenderPark) instead of log10.
+    pub natural_log: bool,
+    /// Colour mode (default ratio).
+    pub colour_mode: ColourMode,
+}
+
+impl Default for TumblinRushmeier99 {
+    fn default() -> Self {
+        TumblinRushmeier99 {
+            cmax: 100.0,
+            display_adaptation_cd_m2: 20.0,
+            adaptation_cd_m2: None,
+            natural_log: false,
+            colour_mode: ColourMode::Ratio,
+        }
+    }
+}
+
+impl ToneMapper for TumblinRushmeier99 {
+    fn name(&self) -> &'static str {
+        "tumblin-rushmeier99"
+    }
+    fn prepare(&self, stats: &ImageStats, display: &Display) -> Result<Prepared> {
+        stats.require_nonblack()?;
+        stats.require_absolute(self.name())?;
+        display.validate()?;
+        if !(self.cmax > 1.0 && self.cmax.is_finite()) {
+            return Err(Error::Config(format!(
+                "tumblin-rushmeier99: Cmax must be > 1, got {}",
+                self.cmax
+            )));
+        }
+        let lda = positive(
+            self.name(),
+            "display adaptation",
+            self.display_adaptation_cd_m2,
+        )?;
+        let lwa = match self.adaptation_cd_m2 {
+            Some(l) => positive(self.name(), "world adaptation", l)?,
+            None => stats.log_average,
+        };
+        if !(lwa > 0.0) {
+            return Err(Error::Config(
+                "tumblin-rushmeier99: world adaptation luminance is 0".into(),
+            ));
+        }
+        let ldmax = display.max_luminance_cd_m2;
+        let (gw, gd) = (gamma(lwa), gamma(lda));
+        let log = if self.natural_log {
+            lda.ln()
+        } else {
+            lda.log10()
+        };
+        let gwd = gw / (1.855 + 0.4 * log);
+        let m = self.cmax.sqrt().powf(gwd - 1.0);
+        let r = gw / gd;
+        // n = Lda·m·(Lw/Lwa)^r / Ldmax.
+        let scale = lda * m * lwa.powf(-r) / ldmax;
+        let curve = Curve::Power {
+            lo: 0.0,
+            hi: f64::INFINITY,
+            scale,
+            exponent: r,
+            offset: 0.0,
+        };
+        check_colour_mode(self.name(), self.colour_mode, &curve)?;
+        Ok(Prepared {
+            name: self.name().into(),
+            colour_mode: self.colour_mode,
+            params: json!({ "ldmax_cd_m2": ldmax, "cmax": self.cmax, "display_adaptation_cd_m2": lda,
+                            "adaptation_cd_m2": self.adaptation_cd_m2, "log_base": if self.natural_log { "e" } else { "10" } }),
+            derived: vec![
+                Derived::new("Lwa", lwa, "cd/m²"),
+                Derived::new("Lda", lda, "cd/m²"),
+                Derived::new("gamma_w", gw, "1"),
+                Derived::new("gamma_d", gd, "1"),
+                Derived::new("gamma_wd", gwd, "1"),
+                Derived::new("m", m, "1"),
+            ],
+            curve,
+            blur_sigma_px: None,
+        })
+    }
+}

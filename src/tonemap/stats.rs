@@ -1,0 +1,465 @@
+//! Image statistics, computed once per image and shared by every operator
+//! (Radiance's `tmAddHisto` stage).
+//!
+//! Parallel but deterministic: floating-point sums are taken over fixed chunks of
+//! [`CHUNK`] pixels, collected by index and added sequentially (CRATES.md: rayon float
+//! sums depend on the thread count); maxima, minima and integer histogram counts do not
+//! depend on the order.
+
+use crate::image::{RadianceImage, Units, LOG_AVERAGE_MIN_CD_M2};
+use crate::{Error, Result};
+use rayon::prelude::*;
+use std::collections::HashMap;
+
+/// Pixels per chunk of the deterministic parallel sums.
+pub const CHUNK: usize = 4096;
+/// Octaves covered by the base-2 log histogram below the largest component (OPERATORS.md §4).
+pub const HIST_OCTAVES: f64 = 30.0;
+/// Width of one histogram bin in log2 units (thesis example d = 0.005).
+pub const HIST_BIN_WIDTH: f64 = 0.005;
+/// Number of histogram bins, `round(30/d) + 1`.
+pub const HIST_BINS: usize = 6001;
+/// Radiance `pfilt`'s "hot" threshold, 100 W/sr/m² × 179 lm/W ≈ 17 900 cd/m².
+pub const DEFAULT_HOT_CD_M2: f64 = 17_900.0;
+
+/// Luminance Y in f64 with OPERATORS.md §0's weights (f32 weights would not sum to 1 in
+/// f32 arithmetic, and a grey pixel would not have Y = L).
+#[inline]
+pub fn luminance64(c: [f32; 3]) -> f64 {
+    0.21263901 * c[0] as f64 + 0.71516868 * c[1] as f64 + 0.07219232 * c[2] as f64
+}
+
+/// Rec.709 RGB → CIE XYZ (OPERATORS.md §0).
+pub fn rgb_to_xyz(c: [f32; 3]) -> [f64; 3] {
+    let (r, g, b) = (c[0] as f64, c[1] as f64, c[2] as f64);
+    [
+        0.4124564 * r + 0.3575761 * g + 0.1804375 * b,
+        0.2126729 * r + 0.7151522 * g + 0.0721750 * b,
+        0.0193339 * r + 0.1191920 * g + 0.9503041 * b,
+    ]
+}
+
+/// Scotopic luminance `V = Y·[1.33·(1 + (Y+Z)/X) − 1.68]` (OPERATORS.md §10); 0 if X ≤ 0.
+#[inline]
+pub fn scotopic_luminance(c: [f32; 3]) -> f64 {
+    let [x, y, z] = rgb_to_xyz(c);
+    if x <= 0.0 {
+        0.0
+    } else {
+        (y * (1.33 * (1.0 + (y + z) / x) - 1.68)).max(0.0)
+    }
+}
+
+/// Median of a list (numpy convention: mean of the two middle values for an even count).
+pub fn median(values: &[f64]) -> Option<f64> {
+    if values.is_empty() {
+        return None;
+    }
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    Some(if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    })
+}
+
+/// The base-2 log histogram of OPERATORS.md §4, for the component and the pixel unit.
+#[derive(Debug, Clone)]
+pub struct LogHistogram {
+    /// Lower end `lo = top·2^-30`; values ≤ lo (zeros included) go to bin 0.
+    pub lo: f64,
+    /// log2 of `lo`.
+    pub log2_lo: f64,
+    /// Bin width d in log2 units.
+    pub bin_width: f64,
+    /// Component unit: one entry per R, G, B value (3 per pixel), `HIST_BINS` bins.
+    pub component: Vec<u64>,
+    /// Pixel unit: distinct `(klo, khi, count)`, the min/max component bin of each pixel,
+    /// sorted; enough to build the pixel-unit window counts in O(P + K).
+    pub pixel_pairs: Vec<(u32, u32, u64)>,
+    /// Pixel luminance Y histogram on the same bins (for plots).
+    pub luminance: Vec<u64>,
+}
+
+impl LogHistogram {
+    /// Number of bins.
+    pub fn bins(&self) -> usize {
+        self.component.len()
+    }
+    /// Bin index of a value.
+    #[inline]
+    pub fn bin_of(&self, x: f64) -> usize {
+        bin_of(
+            x,
+            self.lo,
+            self.log2_lo,
+            self.bin_width,
+            self.component.len(),
+        )
+    }
+    /// Value at the (lower) centre of bin `k`: `lo·2^(k·d)`.
+    pub fn value_of_bin(&self, k: f64) -> f64 {
+        self.lo * (k * self.bin_width).exp2()
+    }
+}
+
+/// Bin of `x` (OPERATORS.md §4): `clamp(floor((log2 max(x,lo) − log2 lo)/d + 0.5), 0, K−1)`.
+#[inline]
+pub fn bin_of(x: f64, lo: f64, log2_lo: f64, d: f64, bins: usize) -> usize {
+    if !(x > lo) {
+        return 0;
+    }
+    let k = ((x.log2() - log2_lo) / d + 0.5).floor();
+    (k.max(0.0) as usize).min(bins - 1)
+}
+
+/// Options of the statistics pass.
+#[derive(Debug, Clone)]
+pub struct StatsOptions {
+    /// `hot` of the pfilt-style mean (only `0 < Y < hot` is averaged), cd/m².
+    pub hot_cd_m2: f64,
+    /// Diffusor illuminances in lux; `None` takes them from the image metadata.
+    pub diffusors_lux: Option<Vec<f64>>,
+}
+
+impl Default for StatsOptions {
+    fn default() -> Self {
+        StatsOptions {
+            hot_cd_m2: DEFAULT_HOT_CD_M2,
+            diffusors_lux: None,
+        }
+    }
+}
+
+/// Everything the operators read about an image.
+#[derive(Debug, Clone)]
+pub struct ImageStats {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// Units of the pixel values.
+    pub units: Units,
+    /// Largest channel value over all pixels.
+    pub max_component: f64,
+    /// Largest pixel luminance Y.
+    pub max_luminance: f64,
+    /// Smallest non-zero luminance (0 if none).
+    pub min_nonzero_luminance: f64,
+    /// Smallest non-zero channel value (0 if none).
+    pub min_nonzero_component: f64,
+    /// Arithmetic mean luminance over all pixels (zeros included).
+    pub mean_luminance: f64,
+    /// The `hot` used for [`Self::mean_luminance_below_hot`], cd/m².
+    pub hot_cd_m2: f64,
+    /// pfilt-style mean over pixels with `0 < Y < hot` (0 if none).
+    pub mean_luminance_below_hot: f64,
+    /// `exp(mean ln Y)` over pixels with `Y > 1e-7` (0 if none).
+    pub log_average: f64,
+    /// Largest scotopic luminance V.
+    pub max_scotopic: f64,
+    /// Number of pixels with `emitter_fraction > 0.5` (0 without a mask).
+    pub emitter_pixels: usize,
+    /// Largest channel value over non-emitting pixels (`None`: no mask, or all emitters).
+    pub max_component_non_emitting: Option<f64>,
+    /// Largest luminance over non-emitting pixels (`None`: no mask, or all emitters).
+    pub max_luminance_non_emitting: Option<f64>,
+    /// The base-2 log histogram (component and pixel unit).
+    pub histogram: LogHistogram,
+    /// Diffusor illuminances, lux.
+    pub diffusors_lux: Vec<f64>,
+    /// Median diffusor illuminance, lux.
+    pub median_diffusor_lux: Option<f64>,
+}
+
+#[derive(Clone, Copy)]
+struct Partial {
+    max_c: f64,
+    max_y: f64,
+    min_y: f64,
+    min_c: f64,
+    sum_y: f64,
+    sum_hot: f64,
+    n_hot: usize,
+    sum_ln: f64,
+    n_ln: usize,
+    max_v: f64,
+    emit: usize,
+    max_c_ne: f64,
+    max_y_ne: f64,
+    n_ne: usize,
+}
+
+/// A tiny multiplicative hasher for the pair counts (SipHash is needlessly slow here).
+#[derive(Default, Clone, Copy)]
+struct FxHasher(u64);
+impl std::hash::Hasher for FxHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = (self.0.rotate_left(5) ^ b as u64).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+        }
+    }
+    fn write_u32(&mut self, i: u32) {
+        self.0 = (self.0.rotate_left(5) ^ i as u64).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+}
+type FxMap = HashMap<u32, u64, std::hash::BuildHasherDefault<FxHasher>>;
+
+#[inline]
+fn clamp0(v: f32) -> f32 {
+    if v > 0.0 {
+        v
+    } else {
+        0.0
+    }
+}
+
+impl ImageStats {
+    /// Statistics with default options (hot = 17 900 cd/m², diffusors from the metadata).
+    pub fn from_image(img: &RadianceImage) -> Result<Self> {
+        Self::from_image_with(img, &StatsOptions::default())
+    }
+
+    /// Statistics of `img`. Fails for an empty image, a size mismatch, or NaN/infinite
+    /// pixels (negative channels are clamped to 0, OPERATORS.md §0).
+    pub fn from_image_with(img: &RadianceImage, opts: &StatsOptions) -> Result<Self> {
+        let n = img.rgb.len();
+        if n == 0 || n != img.width * img.height {
+            return Err(Error::Config(format!(
+                "image has {} pixels, expected {}×{} (> 0)",
+                n, img.width, img.height
+            )));
+        }
+        if let Some(i) = img
+            .rgb
+            .par_iter()
+            .position_first(|c| c.iter().any(|v| !v.is_finite()))
+        {
+            return Err(Error::Config(format!(
+                "pixel ({}, {}) is not finite ({:?}): cannot tone map NaN or infinite radiance",
+                i % img.width,
+                i / img.width,
+                img.rgb[i]
+            )));
+        }
+        if !(opts.hot_cd_m2 > 0.0) {
+            return Err(Error::Config(format!(
+                "hot must be > 0 cd/m², got {}",
+                opts.hot_cd_m2
+            )));
+        }
+        let mask = img.emitter_fraction.as_deref().filter(|m| m.len() == n);
+        let hot = opts.hot_cd_m2;
+        let partials: Vec<Partial> = img
+            .rgb
+            .par_chunks(CHUNK)
+            .enumerate()
+            .map(|(ci, chunk)| {
+                let mut p = Partial {
+                    max_c: 0.0,
+                    max_y: 0.0,
+                    min_y: f64::INFINITY,
+                    min_c: f64::INFINITY,
+                    sum_y: 0.0,
+                    sum_hot: 0.0,
+                    n_hot: 0,
+                    sum_ln: 0.0,
+                    n_ln: 0,
+                    max_v: 0.0,
+                    emit: 0,
+                    max_c_ne: 0.0,
+                    max_y_ne: 0.0,
+                    n_ne: 0,
+                };
+                for (j, c) in chunk.iter().enumerate() {
+                    let c = [clamp0(c[0]), clamp0(c[1]), clamp0(c[2])];
+                    let y = luminance64(c);
+                    let mc = c[0].max(c[1]).max(c[2]) as f64;
+                    p.max_c = p.max_c.max(mc);
+                    p.max_y = p.max_y.max(y);
+                    if y > 0.0 {
+                        p.min_y = p.min_y.min(y);
+                        if y < hot {
+                            p.sum_hot += y;
+                            p.n_hot += 1;
+                        }
+                    }
+                    for &v in &c {
+                        if v > 0.0 {
+                            p.min_c = p.min_c.min(v as f64);
+                        }
+                    }
+                    p.sum_y += y;
+                    if y > LOG_AVERAGE_MIN_CD_M2 {
+                        p.sum_ln += y.ln();
+                        p.n_ln += 1;
+                    }
+                    p.max_v = p.max_v.max(scotopic_luminance(c));
+                    if let Some(m) = mask {
+                        if m[ci * CHUNK + j] > 0.5 {
+                            p.emit += 1;
+                        } else {
+                            p.n_ne += 1;
+                            p.max_c_ne = p.max_c_ne.max(mc);
+                            p.max_y_ne = p.max_y_ne.max(y);
+                        }
+                    }
+                }
+                p
+            })
+            .collect();
+        let mut t = partials[0];
+        for p in &partials[1..] {
+            t.max_c = t.max_c.max(p.max_c);
+            t.max_y = t.max_y.max(p.max_y);
+            t.min_y = t.min_y.min(p.min_y);
+            t.min_c = t.min_c.min(p.min_c);
+            t.sum_y += p.sum_y;
+            t.sum_hot += p.sum_hot;
+            t.n_hot += p.n_hot;
+            t.sum_ln += p.sum_ln;
+            t.n_ln += p.n_ln;
+            t.max_v = t.max_v.max(p.max_v);
+            t.emit += p.emit;
+            t.max_c_ne = t.max_c_ne.max(p.max_c_ne);
+            t.max_y_ne = t.max_y_ne.max(p.max_y_ne);
+            t.n_ne += p.n_ne;
+        }
+        let histogram = build_histogram(&img.rgb, t.max_c);
+        let diffusors_lux = match &opts.diffusors_lux {
+            Some(d) => d.clone(),
+            None => img
+                .meta
+                .diffusors
+                .iter()
+                .map(|d| d.illuminance_lux)
+                .collect(),
+        };
+        let median_diffusor_lux = median(&diffusors_lux);
+        let has_ne = mask.is_some() && t.n_ne > 0;
+        Ok(ImageStats {
+            width: img.width,
+            height: img.height,
+            units: img.meta.units,
+            max_component: t.max_c,
+            max_luminance: t.max_y,
+            min_nonzero_luminance: if t.min_y.is_finite() { t.min_y } else { 0.0 },
+            min_nonzero_component: if t.min_c.is_finite() { t.min_c } else { 0.0 },
+            mean_luminance: t.sum_y / n as f64,
+            hot_cd_m2: hot,
+            mean_luminance_below_hot: if t.n_hot > 0 {
+                t.sum_hot / t.n_hot as f64
+            } else {
+                0.0
+            },
+            log_average: if t.n_ln > 0 {
+                (t.sum_ln / t.n_ln as f64).exp()
+            } else {
+                0.0
+            },
+            max_scotopic: t.max_v,
+            emitter_pixels: t.emit,
+            max_component_non_emitting: has_ne.then_some(t.max_c_ne),
+            max_luminance_non_emitting: has_ne.then_some(t.max_y_ne),
+            histogram,
+            diffusors_lux,
+            median_diffusor_lux,
+        })
+    }
+
+    /// Replace the diffusor illuminances (lux) and their median.
+    pub fn with_diffusors(mut self, lux: &[f64]) -> Self {
+        self.diffusors_lux = lux.to_vec();
+        self.median_diffusor_lux = median(lux);
+        self
+    }
+
+    /// Number of pixels.
+    pub fn pixels(&self) -> usize {
+        self.width * self.height
+    }
+
+    /// Error unless the image has some light.
+    pub fn require_nonblack(&self) -> Result<()> {
+        if self.max_component > 0.0 && self.max_luminance > 0.0 {
+            Ok(())
+        } else {
+            Err(Error::Config(
+                "the image is all black: there is no luminance to tone map".into(),
+            ))
+        }
+    }
+
+    /// Error for an operator that needs absolute units when the image is relative.
+    pub fn require_absolute(&self, op: &str) -> Result<()> {
+        match self.units {
+            Units::AbsoluteCdM2 => Ok(()),
+            Units::Relative => Err(Error::Config(format!(
+                "{op} needs absolute units (cd/m²) but the image has relative units; pass \
+                 --units-scale K (cd/m² per unit) or --assume-absolute"
+            ))),
+        }
+    }
+}
+
+fn build_histogram(rgb: &[[f32; 3]], top: f64) -> LogHistogram {
+    let top = if top > 0.0 { top } else { 1.0 };
+    let lo = top * (-HIST_OCTAVES).exp2();
+    let log2_lo = lo.log2();
+    let d = HIST_BIN_WIDTH;
+    let k = HIST_BINS;
+    let (component, luminance_h, pairs) = rgb
+        .par_chunks(65536)
+        .fold(
+            || (vec![0u64; k], vec![0u64; k], FxMap::default()),
+            |(mut hc, mut hy, mut pm), chunk| {
+                for c in chunk {
+                    let c = [clamp0(c[0]), clamp0(c[1]), clamp0(c[2])];
+                    let b = [
+                        bin_of(c[0] as f64, lo, log2_lo, d, k),
+                        bin_of(c[1] as f64, lo, log2_lo, d, k),
+                        bin_of(c[2] as f64, lo, log2_lo, d, k),
+                    ];
+                    hc[b[0]] += 1;
+                    hc[b[1]] += 1;
+                    hc[b[2]] += 1;
+                    hy[bin_of(luminance64(c), lo, log2_lo, d, k)] += 1;
+                    let klo = b[0].min(b[1]).min(b[2]) as u32;
+                    let khi = b[0].max(b[1]).max(b[2]) as u32;
+                    *pm.entry(klo * k as u32 + khi).or_insert(0) += 1;
+                }
+                (hc, hy, pm)
+            },
+        )
+        .reduce(
+            || (vec![0u64; k], vec![0u64; k], FxMap::default()),
+            |(mut a1, mut a2, mut am), (b1, b2, bm)| {
+                for i in 0..k {
+                    a1[i] += b1[i];
+                    a2[i] += b2[i];
+                }
+                for (key, v) in bm {
+                    *am.entry(key).or_insert(0) += v;
+                }
+                (a1, a2, am)
+            },
+        );
+    let mut pixel_pairs: Vec<(u32, u32, u64)> = pairs
+        .into_iter()
+        .map(|(key, v)| (key / k as u32, key % k as u32, v))
+        .collect();
+    pixel_pairs.sort_unstable();
+    LogHistogram {
+        lo,
+        log2_lo,
+        bin_width: d,
+        component,
+        pixel_pairs,
+        luminance: luminance_h,
+    }
+}
