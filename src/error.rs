@@ -54,18 +54,36 @@ pub enum Error {
 impl Error {
     /// A scene error without a location.
     pub fn scene(path: impl Into<PathBuf>, message: impl Into<String>) -> Self {
-        Error::Scene { path: path.into(), location: None, message: message.into() }
+        Error::Scene {
+            path: path.into(),
+            location: None,
+            message: message.into(),
+        }
     }
     /// A scene error at a location (line or glTF path).
-    pub fn scene_at(path: impl Into<PathBuf>, location: impl Into<String>, message: impl Into<String>) -> Self {
-        Error::Scene { path: path.into(), location: Some(location.into()), message: message.into() }
+    pub fn scene_at(
+        path: impl Into<PathBuf>,
+        location: impl Into<String>,
+        message: impl Into<String>,
+    ) -> Self {
+        Error::Scene {
+            path: path.into(),
+            location: Some(location.into()),
+            message: message.into(),
+        }
     }
     /// An image error.
     pub fn image(path: impl Into<PathBuf>, message: impl Into<String>) -> Self {
-        Error::Image { path: path.into(), message: message.into() }
+        Error::Image {
+            path: path.into(),
+            message: message.into(),
+        }
     }
     /// An I/O error on a path.
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        Error::Io { path: path.into(), source }
+        Error::Io {
+            path: path.into(),
+            source,
+        }
     }
 }

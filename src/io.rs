@@ -7,7 +7,10 @@ use std::path::{Path, PathBuf};
 
 /// The temporary sibling used while `path` is being written.
 pub fn temp_path_for(path: &Path) -> PathBuf {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     path.with_file_name(format!(".{name}.{}.tmp", std::process::id()))
 }
 
@@ -22,7 +25,10 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> crate::Result<()> {
 
 /// Let `write` create the file at the temporary path it is given, then rename it over
 /// `path`. On error the temporary file is removed and `path` is untouched.
-pub fn write_atomic_with(path: &Path, write: impl FnOnce(&Path) -> crate::Result<()>) -> crate::Result<()> {
+pub fn write_atomic_with(
+    path: &Path,
+    write: impl FnOnce(&Path) -> crate::Result<()>,
+) -> crate::Result<()> {
     let tmp = temp_path_for(path);
     match write(&tmp) {
         Ok(()) => fs::rename(&tmp, path).map_err(|e| {

@@ -14,6 +14,7 @@ pub mod color;
 pub mod error;
 pub mod image;
 pub mod io;
+pub mod output;
 pub mod render;
 pub mod scene;
 pub mod tonemap;

@@ -61,7 +61,14 @@ pub struct ImageMeta {
 
 impl Default for ImageMeta {
     fn default() -> Self {
-        ImageMeta { units: Units::Relative, spp: None, seed: None, scene: None, camera: None, diffusors: Vec::new() }
+        ImageMeta {
+            units: Units::Relative,
+            spp: None,
+            seed: None,
+            scene: None,
+            camera: None,
+            diffusors: Vec::new(),
+        }
     }
 }
 
@@ -85,7 +92,14 @@ pub struct RadianceImage {
 impl RadianceImage {
     /// A black image with default metadata.
     pub fn new(width: usize, height: usize) -> Self {
-        RadianceImage { width, height, rgb: vec![[0.0; 3]; width * height], emitter_fraction: None, variance: None, meta: ImageMeta::default() }
+        RadianceImage {
+            width,
+            height,
+            rgb: vec![[0.0; 3]; width * height],
+            emitter_fraction: None,
+            variance: None,
+            meta: ImageMeta::default(),
+        }
     }
 
     /// Pixel luminances Y, same unit as the channels.
@@ -95,7 +109,9 @@ impl RadianceImage {
 
     /// Index of the first pixel that is NaN, infinite or negative, if any.
     pub fn first_invalid_pixel(&self) -> Option<usize> {
-        self.rgb.iter().position(|c| c.iter().any(|v| !v.is_finite() || *v < 0.0))
+        self.rgb
+            .iter()
+            .position(|c| c.iter().any(|v| !v.is_finite() || *v < 0.0))
     }
 }
 
@@ -122,7 +138,13 @@ impl LuminanceStats {
     /// does not depend on the thread count.
     pub fn compute(y: &[f32]) -> Self {
         if y.is_empty() {
-            return LuminanceStats { min_nonzero: 0.0, max: 0.0, mean: 0.0, log_mean: 0.0, median: 0.0 };
+            return LuminanceStats {
+                min_nonzero: 0.0,
+                max: 0.0,
+                mean: 0.0,
+                log_mean: 0.0,
+                median: 0.0,
+            };
         }
         let (mut sum, mut log_sum, mut log_n) = (0.0f64, 0.0f64, 0usize);
         let (mut min_nz, mut max) = (f64::INFINITY, 0.0f64);
@@ -147,7 +169,10 @@ impl LuminanceStats {
             if n % 2 == 1 {
                 hi as f64
             } else {
-                let lo = sorted[..n / 2].iter().copied().fold(f32::NEG_INFINITY, f32::max);
+                let lo = sorted[..n / 2]
+                    .iter()
+                    .copied()
+                    .fold(f32::NEG_INFINITY, f32::max);
                 0.5 * (lo as f64 + hi as f64)
             }
         };
@@ -155,7 +180,11 @@ impl LuminanceStats {
             min_nonzero: if min_nz.is_finite() { min_nz } else { 0.0 },
             max,
             mean: sum / n as f64,
-            log_mean: if log_n > 0 { (log_sum / log_n as f64).exp() } else { 0.0 },
+            log_mean: if log_n > 0 {
+                (log_sum / log_n as f64).exp()
+            } else {
+                0.0
+            },
             median,
         }
     }

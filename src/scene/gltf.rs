@@ -4,5 +4,8 @@ use std::path::Path;
 
 /// Load a glTF or GLB file.
 pub fn load(path: &Path) -> crate::Result<SceneDesc> {
-    Err(crate::Error::scene(path, "glTF loading is not implemented yet"))
+    Err(crate::Error::scene(
+        path,
+        "glTF loading is not implemented yet",
+    ))
 }

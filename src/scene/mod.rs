@@ -228,7 +228,10 @@ impl SceneDesc {
     pub fn has_light(&self) -> bool {
         !self.lights.is_empty()
             || self.sky_cd_m2.is_some_and(|s| s.iter().any(|&c| c > 0.0))
-            || self.meshes.iter().any(|m| self.materials[m.material].is_emissive())
+            || self
+                .meshes
+                .iter()
+                .any(|m| self.materials[m.material].is_emissive())
     }
 
     /// Find a camera by name, or the first one.
@@ -244,7 +247,10 @@ impl SceneDesc {
 /// `.toml` through [`sidecar`] (which names the geometry file and adds what it lacks).
 /// A `.obj` with a `.toml` of the same stem beside it uses that sidecar.
 pub fn load(path: &Path) -> crate::Result<SceneDesc> {
-    let ext = path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase());
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase());
     let scene = match ext.as_deref() {
         Some("gltf") | Some("glb") => gltf::load(path)?,
         Some("toml") => sidecar::load(path)?,
@@ -272,7 +278,11 @@ impl SceneDesc {
     pub fn validate(&self) -> crate::Result<()> {
         for (mi, m) in self.meshes.iter().enumerate() {
             if m.material >= self.materials.len() {
-                return Err(crate::Error::scene_at(&self.source, format!("mesh {mi} '{}'", m.name), "material index out of range"));
+                return Err(crate::Error::scene_at(
+                    &self.source,
+                    format!("mesh {mi} '{}'", m.name),
+                    "material index out of range",
+                ));
             }
             let n = m.positions.len() as u32;
             if let Some(t) = m.indices.iter().position(|t| t.iter().any(|&i| i >= n)) {
@@ -283,20 +293,37 @@ impl SceneDesc {
                 ));
             }
             if let Some(v) = m.positions.iter().position(|p| !p.is_finite()) {
-                return Err(crate::Error::scene_at(&self.source, format!("mesh {mi} '{}' vertex {v}", m.name), "position is NaN or infinite"));
+                return Err(crate::Error::scene_at(
+                    &self.source,
+                    format!("mesh {mi} '{}' vertex {v}", m.name),
+                    "position is NaN or infinite",
+                ));
             }
-            for (what, len) in [("normals", m.normals.as_ref().map(|v| v.len())), ("uvs", m.uvs.as_ref().map(|v| v.len()))] {
+            for (what, len) in [
+                ("normals", m.normals.as_ref().map(|v| v.len())),
+                ("uvs", m.uvs.as_ref().map(|v| v.len())),
+            ] {
                 if let Some(len) = len {
                     if len != m.positions.len() {
-                        return Err(crate::Error::scene_at(&self.source, format!("mesh {mi} '{}'", m.name), format!("{what} count {len} != vertex count {}", m.positions.len())));
+                        return Err(crate::Error::scene_at(
+                            &self.source,
+                            format!("mesh {mi} '{}'", m.name),
+                            format!("{what} count {len} != vertex count {}", m.positions.len()),
+                        ));
                     }
                 }
             }
         }
         for mat in &self.materials {
-            for t in [mat.base_color_texture, mat.emission_texture].into_iter().flatten() {
+            for t in [mat.base_color_texture, mat.emission_texture]
+                .into_iter()
+                .flatten()
+            {
                 if t.texture >= self.textures.len() {
-                    return Err(crate::Error::scene(&self.source, format!("material '{}': texture index out of range", mat.name)));
+                    return Err(crate::Error::scene(
+                        &self.source,
+                        format!("material '{}': texture index out of range", mat.name),
+                    ));
                 }
             }
         }

@@ -11,11 +11,16 @@ pub struct ObjOptions {
 
 impl Default for ObjOptions {
     fn default() -> Self {
-        ObjOptions { metres_per_unit: 1.0 }
+        ObjOptions {
+            metres_per_unit: 1.0,
+        }
     }
 }
 
 /// Load an OBJ file and its MTL files.
 pub fn load(path: &Path, _options: &ObjOptions) -> crate::Result<SceneDesc> {
-    Err(crate::Error::scene(path, "OBJ loading is not implemented yet"))
+    Err(crate::Error::scene(
+        path,
+        "OBJ loading is not implemented yet",
+    ))
 }

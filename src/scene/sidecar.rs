@@ -4,5 +4,8 @@ use std::path::Path;
 
 /// Load a sidecar and the geometry file it names.
 pub fn load(path: &Path) -> crate::Result<SceneDesc> {
-    Err(crate::Error::scene(path, "sidecar loading is not implemented yet"))
+    Err(crate::Error::scene(
+        path,
+        "sidecar loading is not implemented yet",
+    ))
 }

@@ -160,12 +160,6 @@ impl Curve {
             }
         }
     }
-
-    /// Is x outside the clipping window (counts as clipped)?
-    #[inline]
-    fn below_window(&self, x: f64) -> bool {
-        matches!(*self, Curve::Power { lo, .. } if lo > 0.0 && x < lo)
-    }
 }
 
 /// One derived value with its unit.
@@ -256,45 +250,9 @@ impl Prepared {
     /// Map one pixel to clipped linear n; the bool says whether something clipped.
     #[inline]
     pub fn map_pixel(&self, c: [f32; 3]) -> ([f32; 3], bool) {
-        let c = [c[0].max(0.0), c[1].max(0.0), c[2].max(0.0)];
-        match (self.colour_mode, self.curve) {
-            (ColourMode::Ferwerda, Curve::Ferwerda { mp, ms, k, ldmax }) => {
-                let sc = k * ms * stats::scotopic_luminance(c);
-                let mut out = [0.0f32; 3];
-                let mut clipped = false;
-                for i in 0..3 {
-                    let v = (mp * c[i] as f64 + sc) / ldmax;
-                    clipped |= v > 1.0;
-                    out[i] = clip01(v);
-                }
-                (out, clipped)
-            }
-            (ColourMode::Ratio, curve) => {
-                let y = stats::luminance64(c);
-                if y <= 0.0 {
-                    return ([0.0; 3], false);
-                }
-                let f = curve.eval(y) / y;
-                let mut out = [0.0f32; 3];
-                let mut clipped = curve.below_window(y);
-                for i in 0..3 {
-                    let v = c[i] as f64 * f;
-                    clipped |= v > 1.0;
-                    out[i] = clip01(v);
-                }
-                (out, clipped)
-            }
-            (_, curve) => {
-                let mut out = [0.0f32; 3];
-                let mut clipped = false;
-                for i in 0..3 {
-                    let x = c[i] as f64;
-                    let v = curve.eval(x);
-                    clipped |= v > 1.0 || curve.below_window(x);
-                    out[i] = clip01(v);
-                }
-                (out, clipped)
-            }
+        match self.curve {
+            Curve::Ferwerda { mp, ms, k, ldmax } => map_ferwerda(mp, ms, k, ldmax, c),
+            curve => map_generic(self.colour_mode, &|x| curve.eval(x), window_lo(&curve), c),
         }
     }
 
@@ -320,19 +278,39 @@ impl Prepared {
             _ => rgb,
         };
         let mut out = vec![[0.0f32; 3]; rgb.len()];
-        let clipped: usize = out
-            .par_chunks_mut(width)
-            .zip(src.par_chunks(width))
-            .map(|(o, s)| {
-                let mut n = 0usize;
-                for (o, &c) in o.iter_mut().zip(s) {
-                    let (v, cl) = self.map_pixel(c);
-                    *o = v;
-                    n += cl as usize;
-                }
-                n
-            })
-            .sum();
+        let mode = self.colour_mode;
+        // Dispatch on the curve once, so each pixel loop is monomorphic.
+        let clipped = match self.curve {
+            Curve::Ferwerda { mp, ms, k, ldmax } => {
+                run_rows(&mut out, src, width, |c| map_ferwerda(mp, ms, k, ldmax, c))
+            }
+            Curve::Power {
+                lo,
+                hi,
+                scale,
+                exponent,
+                offset,
+            } if exponent == 1.0 => {
+                let f = move |x: f64| scale * x.max(lo).min(hi) + offset;
+                run_rows(&mut out, src, width, |c| map_generic(mode, &f, lo, c))
+            }
+            Curve::Power {
+                lo,
+                hi,
+                scale,
+                exponent,
+                offset,
+            } => {
+                // f32 powf: ~1e-7 relative, far inside the 1e-5 of the test vectors.
+                let e = exponent as f32;
+                let f = move |x: f64| scale * ((x.max(lo).min(hi)) as f32).powf(e) as f64 + offset;
+                run_rows(&mut out, src, width, |c| map_generic(mode, &f, lo, c))
+            }
+            curve @ (Curve::Schlick { .. } | Curve::Exponential { .. }) => {
+                let f = move |x: f64| curve.eval(x);
+                run_rows(&mut out, src, width, |c| map_generic(mode, &f, 0.0, c))
+            }
+        };
         Ok(Mapped {
             width,
             height,
@@ -351,6 +329,85 @@ impl Prepared {
             clipped_fraction,
         }
     }
+}
+
+#[inline]
+fn window_lo(curve: &Curve) -> f64 {
+    match *curve {
+        Curve::Power { lo, .. } => lo,
+        _ => 0.0,
+    }
+}
+
+/// Ferwerda's own colour formula `n_c = (mp·C_c + k·ms·V)/Ldmax`.
+#[inline(always)]
+fn map_ferwerda(mp: f64, ms: f64, k: f64, ldmax: f64, c: [f32; 3]) -> ([f32; 3], bool) {
+    let c = [c[0].max(0.0), c[1].max(0.0), c[2].max(0.0)];
+    let sc = k * ms * stats::scotopic_luminance(c);
+    let mut out = [0.0f32; 3];
+    let mut clipped = false;
+    for i in 0..3 {
+        let v = (mp * c[i] as f64 + sc) / ldmax;
+        clipped |= v > 1.0;
+        out[i] = clip01(v);
+    }
+    (out, clipped)
+}
+
+/// A curve applied in ratio mode (on Y) or per channel; `lo` > 0 marks a clipping window.
+#[inline(always)]
+fn map_generic<F: Fn(f64) -> f64>(
+    mode: ColourMode,
+    f: &F,
+    lo: f64,
+    c: [f32; 3],
+) -> ([f32; 3], bool) {
+    let c = [c[0].max(0.0), c[1].max(0.0), c[2].max(0.0)];
+    let mut out = [0.0f32; 3];
+    if mode == ColourMode::Ratio {
+        let y = stats::luminance64(c);
+        if y <= 0.0 {
+            return (out, false);
+        }
+        let g = f(y) / y;
+        let mut clipped = lo > 0.0 && y < lo;
+        for i in 0..3 {
+            let v = c[i] as f64 * g;
+            clipped |= v > 1.0;
+            out[i] = clip01(v);
+        }
+        (out, clipped)
+    } else {
+        let mut clipped = false;
+        for i in 0..3 {
+            let x = c[i] as f64;
+            let v = f(x);
+            clipped |= v > 1.0 || (lo > 0.0 && x < lo);
+            out[i] = clip01(v);
+        }
+        (out, clipped)
+    }
+}
+
+/// Map rows in parallel; returns the number of clipped pixels (integer sum: deterministic).
+fn run_rows<M: Fn([f32; 3]) -> ([f32; 3], bool) + Sync>(
+    out: &mut [[f32; 3]],
+    src: &[[f32; 3]],
+    width: usize,
+    m: M,
+) -> usize {
+    out.par_chunks_mut(width)
+        .zip(src.par_chunks(width))
+        .map(|(o, s)| {
+            let mut n = 0usize;
+            for (o, &c) in o.iter_mut().zip(s) {
+                let (v, cl) = m(c);
+                *o = v;
+                n += cl as usize;
+            }
+            n
+        })
+        .sum()
 }
 
 /// A global tone mapping operator.

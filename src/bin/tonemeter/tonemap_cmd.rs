@@ -1,10 +1,330 @@
-//! `tonemeter tonemap`.
+//! `tonemeter tonemap`: tone map an RGB EXR to PNG with one or all of the survey's operators.
+
+use anyhow::{bail, Context};
+use std::path::{Path, PathBuf};
+use tonemeter::image::Units;
+use tonemeter::output::{histogram, sheet};
+use tonemeter::tonemap::{self, ColourMode, Display, Encoding, ImageStats, Params, StatsOptions};
 
 /// Arguments of `tonemeter tonemap`.
 #[derive(clap::Args)]
-pub struct TonemapArgs {}
+pub struct TonemapArgs {
+    /// Input EXR (linear Rec.709 RGB).
+    input: PathBuf,
+    /// Operator name, or `all` (one PNG per operator).
+    #[arg(long, default_value = "mean-value")]
+    op: String,
+    /// Colour mode: scale | ratio | channel (default: the operator's own).
+    #[arg(long)]
+    colour_mode: Option<String>,
+    /// Interactive: aperture a (log2 steps; +1 darkens).
+    #[arg(long, allow_hyphen_values = true)]
+    aperture: Option<f64>,
+    /// Interactive / min-info-loss: contrast c (default: display contrast).
+    #[arg(long)]
+    contrast: Option<f64>,
+    /// Interactive: exponent x of the non-linear form (survey: 0.4).
+    #[arg(long)]
+    exponent: Option<f64>,
+    /// Interactive: thesis affine form of the exponent.
+    #[arg(long)]
+    thesis_affine: bool,
+    /// Min-info-loss unit: component | pixel.
+    #[arg(long)]
+    unit: Option<String>,
+    /// Incident: atmosphere factor c_atm.
+    #[arg(long)]
+    atmosphere: Option<f64>,
+    /// Schlick: p (≥ 1; default automatic).
+    #[arg(long)]
+    p: Option<f64>,
+    /// Schlick: darkest visible level M.
+    #[arg(long)]
+    m: Option<f64>,
+    /// Schlick: number of levels N.
+    #[arg(long)]
+    n: Option<f64>,
+    /// Display maximum luminance, cd/m².
+    #[arg(long, default_value_t = 100.0)]
+    display_max_cd_m2: f64,
+    /// Display contrast (dynamic range).
+    #[arg(long, default_value_t = 50.0)]
+    display_contrast: f64,
+    /// Encoding: srgb | gamma.
+    #[arg(long, default_value = "srgb")]
+    encoding: String,
+    /// Gamma of `--encoding gamma`.
+    #[arg(long, default_value_t = 2.2)]
+    gamma: f64,
+    /// Diffusor readings: a render report JSON (key `diffusors`) or an array of objects
+    /// with `illuminance_lux`, or of numbers (lux).
+    #[arg(long)]
+    diffusors: Option<PathBuf>,
+    /// Multiply the input by K (cd/m² per unit) and treat it as absolute.
+    #[arg(long, conflicts_with = "assume_absolute")]
+    units_scale: Option<f64>,
+    /// Treat the input values as cd/m².
+    #[arg(long)]
+    assume_absolute: bool,
+    /// Also write a contact sheet of all operators (OUT_sheet.png) and the histogram (OUT_histogram.png).
+    #[arg(long)]
+    sheet: bool,
+    /// Write a bracket sheet for interactive calibration (aperture −3…+3 × contrasts).
+    #[arg(long)]
+    bracket: bool,
+    /// Output PNG.
+    #[arg(short = 'o', long)]
+    output: PathBuf,
+}
+
+fn sibling(out: &Path, suffix: &str) -> PathBuf {
+    let stem = out
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    out.with_file_name(format!("{stem}_{suffix}.png"))
+}
+
+fn read_diffusors(path: &Path) -> anyhow::Result<Vec<f64>> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+    let arr = match &v {
+        serde_json::Value::Array(a) => a,
+        serde_json::Value::Object(o) => match o.get("diffusors") {
+            Some(serde_json::Value::Array(a)) => a,
+            _ => bail!(
+                "{}: expected a key \"diffusors\" with an array",
+                path.display()
+            ),
+        },
+        _ => bail!(
+            "{}: expected an array or an object with \"diffusors\"",
+            path.display()
+        ),
+    };
+    arr.iter()
+        .map(|e| match e {
+            serde_json::Value::Number(n) => n.as_f64().context("bad number"),
+            serde_json::Value::Object(o) => o
+                .get("illuminance_lux")
+                .and_then(|x| x.as_f64())
+                .context("diffusor without a numeric illuminance_lux"),
+            _ => bail!("diffusor entries must be numbers or objects with illuminance_lux"),
+        })
+        .collect::<anyhow::Result<Vec<f64>>>()
+        .with_context(|| format!("in {}", path.display()))
+}
+
+fn as_tiles(mapped: &[(String, tonemap::Mapped)]) -> Vec<sheet::Tile<'_>> {
+    mapped
+        .iter()
+        .map(|(l, m)| sheet::Tile {
+            label: l.clone(),
+            width: m.width,
+            height: m.height,
+            display_linear: &m.display_linear,
+        })
+        .collect()
+}
+
+fn print_report(r: &tonemap::OperatorReport) {
+    println!("{} (colour mode {})", r.name, r.colour_mode.as_str());
+    for d in &r.derived {
+        println!("  {:24} {:>14.6} {}", d.name, d.value, d.unit);
+    }
+    println!(
+        "  {:24} {:>14.6} % of pixels",
+        "clipped",
+        100.0 * r.clipped_fraction
+    );
+}
 
 /// Run `tonemeter tonemap`; returns the exit code.
-pub fn run(_args: TonemapArgs) -> anyhow::Result<u8> {
-    anyhow::bail!("tonemap is not implemented yet")
+pub fn run(a: TonemapArgs) -> anyhow::Result<u8> {
+    let mut img = tonemeter::image::exr::read(&a.input)?;
+    if let Some(k) = a.units_scale {
+        if !(k > 0.0 && k.is_finite()) {
+            bail!("--units-scale must be > 0 (cd/m² per unit), got {k}");
+        }
+        img.rgb
+            .iter_mut()
+            .for_each(|c| c.iter_mut().for_each(|v| *v *= k as f32));
+        img.meta.units = Units::AbsoluteCdM2;
+    } else if a.assume_absolute {
+        img.meta.units = Units::AbsoluteCdM2;
+    }
+    let encoding = match a.encoding.as_str() {
+        "srgb" => Encoding::Srgb,
+        "gamma" => Encoding::Gamma(a.gamma),
+        e => bail!("unknown encoding {e:?}; valid: srgb, gamma"),
+    };
+    let display = Display {
+        max_luminance_cd_m2: a.display_max_cd_m2,
+        contrast: a.display_contrast,
+        encoding,
+    };
+    display.validate()?;
+    let diffusors = a.diffusors.as_deref().map(read_diffusors).transpose()?;
+    let stats = ImageStats::from_image_with(
+        &img,
+        &StatsOptions {
+            diffusors_lux: diffusors,
+            ..Default::default()
+        },
+    )?;
+    stats.require_nonblack()?;
+    println!(
+        "{}: {}×{} px, {:?}; mean {:.6} cd/m², log average {:.6} cd/m², max {:.6} cd/m², min>0 {:.6} cd/m²",
+        a.input.display(),
+        img.width,
+        img.height,
+        stats.units,
+        stats.mean_luminance,
+        stats.log_average,
+        stats.max_luminance,
+        stats.min_nonzero_luminance
+    );
+    if let Some(e) = stats.median_diffusor_lux {
+        println!(
+            "  {} diffusors, median E {:.6} lux (white diffusor luminance {:.6} cd/m²)",
+            stats.diffusors_lux.len(),
+            e,
+            e / std::f64::consts::PI
+        );
+    }
+    let params = Params {
+        colour_mode: a
+            .colour_mode
+            .as_deref()
+            .map(ColourMode::parse)
+            .transpose()?,
+        aperture: a.aperture,
+        contrast: a.contrast,
+        exponent: a.exponent,
+        thesis_affine: a.thesis_affine,
+        unit: a.unit.clone(),
+        atmosphere: a.atmosphere,
+        p: a.p,
+        m: a.m,
+        n: a.n,
+        ..Default::default()
+    };
+    let all = a.op == "all";
+    let names: Vec<&str> = if all || a.sheet {
+        tonemap::ALL_OPERATOR_NAMES.to_vec()
+    } else {
+        vec![a.op.as_str()]
+    };
+    if !all {
+        tonemap::by_name(&a.op, &params)?; // unknown name → error listing the valid names
+    }
+    let mut tiles = Vec::new();
+    let mut written = 0;
+    for name in names {
+        let wanted = all || name == a.op;
+        let res = tonemap::by_name(name, &params)
+            .and_then(|op| op.prepare(&stats, &display))
+            .and_then(|p| p.apply(&img));
+        let mapped = match res {
+            Ok(m) => m,
+            Err(e) if !wanted => {
+                eprintln!("  (sheet: skipping {name}: {e})");
+                continue;
+            }
+            Err(e) if all => {
+                eprintln!("tonemeter: skipping {name}: {e}");
+                continue;
+            }
+            Err(e) => return Err(e.into()),
+        };
+        if wanted {
+            print_report(&mapped.report);
+            let out = if all {
+                sibling(&a.output, name)
+            } else {
+                a.output.clone()
+            };
+            tonemeter::image::png::write_srgb8(
+                &out,
+                mapped.width,
+                mapped.height,
+                &mapped.display_linear,
+                encoding,
+            )?;
+            println!("  wrote {}", out.display());
+            written += 1;
+        }
+        let key = mapped.report.derived.iter().find(|d| {
+            ["p", "sf", "A", "s", "mp", "exponent", "gamma_wd", "Lave"].contains(&d.name.as_str())
+        });
+        let label = match key {
+            Some(d) => format!(
+                "{name}  {}={:.4} {}",
+                d.name,
+                d.value,
+                if d.unit == "1" { "" } else { &d.unit }
+            ),
+            None => name.to_string(),
+        };
+        tiles.push((label, mapped));
+    }
+    if written == 0 {
+        bail!("no operator could be applied");
+    }
+    if a.sheet {
+        let t = as_tiles(&tiles);
+        let out = sibling(&a.output, "sheet");
+        sheet::write(&out, &t, 4, 320, encoding)?;
+        println!("wrote {}", out.display());
+        let mil = tiles
+            .iter()
+            .find(|(_, m)| m.report.name == "min-info-loss")
+            .map(|(_, m)| {
+                let g = |k: &str| {
+                    m.report
+                        .derived
+                        .iter()
+                        .find(|d| d.name == k)
+                        .map(|d| d.value)
+                        .unwrap_or(0.0)
+                };
+                (g("A"), g("B"))
+            });
+        let out = sibling(&a.output, "histogram");
+        histogram::write(
+            &out,
+            &stats,
+            &histogram::Marks { min_info_loss: mil },
+            900,
+            500,
+        )?;
+        println!("wrote {}", out.display());
+    }
+    if a.bracket {
+        let mut mapped = Vec::new();
+        for c in [10.0, 50.0, 200.0] {
+            for step in -6..=6 {
+                let ap = step as f64 * 0.5;
+                let p = Params {
+                    aperture: Some(ap),
+                    contrast: Some(c),
+                    ..params.clone()
+                };
+                let m = tonemap::by_name("interactive", &p)?
+                    .prepare(&stats, &display)?
+                    .apply(&img)?;
+                mapped.push((format!("a={ap:+.1} c={c}"), m));
+            }
+        }
+        let t = as_tiles(&mapped);
+        let out = sibling(&a.output, "bracket");
+        sheet::write(&out, &t, 13, 160, encoding)?;
+        println!(
+            "wrote {} (aperture −3…+3 in 0.5 steps × contrast 10, 50, 200)",
+            out.display()
+        );
+    }
+    Ok(0)
 }

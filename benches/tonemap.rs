@@ -1,0 +1,108 @@
+//! Tone mapping throughput on a 3840×2160 synthetic HDR image: statistics once, each
+//! operator's mapping, and a plain streaming pass (read RGB, write RGB) as the
+//! memory-bandwidth floor. Prints ms per operator and the ratio to the floor.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use rayon::prelude::*;
+use std::hint::black_box;
+use std::time::Instant;
+use tonemeter::image::{RadianceImage, Units};
+use tonemeter::tonemap::{by_name, Display, ImageStats, Params, ALL_OPERATOR_NAMES};
+
+fn synthetic(w: usize, h: usize) -> RadianceImage {
+    let mut img = RadianceImage::new(w, h);
+    img.meta.units = Units::AbsoluteCdM2;
+    img.rgb.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        for (x, p) in row.iter_mut().enumerate() {
+            // Log-uniform luminance over ~7 decades with coloured variation, a bright window.
+            let u = ((x * 7919 + y * 104_729) % 10_007) as f32 / 10_007.0;
+            let l = 10f32.powf(-2.0 + 5.0 * u) * if x < w / 5 { 100.0 } else { 1.0 };
+            *p = [l, l * (0.6 + 0.4 * u), l * (1.0 - 0.5 * u)];
+        }
+    });
+    img.emitter_fraction = Some(
+        (0..w * h)
+            .map(|i| if i % 997 == 0 { 1.0 } else { 0.0 })
+            .collect(),
+    );
+    img
+}
+
+fn stream_floor(src: &[[f32; 3]], dst: &mut [[f32; 3]], w: usize) {
+    dst.par_chunks_mut(w)
+        .zip(src.par_chunks(w))
+        .for_each(|(d, s)| {
+            for (d, s) in d.iter_mut().zip(s) {
+                *d = [s[0] * 0.5, s[1] * 0.5, s[2] * 0.5];
+            }
+        });
+}
+
+fn time_ms(mut f: impl FnMut(), reps: usize) -> f64 {
+    f();
+    let t = Instant::now();
+    for _ in 0..reps {
+        f();
+    }
+    t.elapsed().as_secs_f64() * 1e3 / reps as f64
+}
+
+fn bench(c: &mut Criterion) {
+    let (w, h) = (3840, 2160);
+    let mpix = (w * h) as f64 / 1e6;
+    let img = synthetic(w, h);
+    let display = Display::default();
+    let stats_ms = time_ms(|| drop(black_box(ImageStats::from_image(&img).unwrap())), 3);
+    let stats = ImageStats::from_image(&img)
+        .unwrap()
+        .with_diffusors(&[100.0, 300.0, 1000.0]);
+    let mut dst = vec![[0.0f32; 3]; w * h];
+    let floor_ms = time_ms(|| stream_floor(&img.rgb, &mut dst, w), 5);
+    println!(
+        "tonemap bench {w}×{h} ({mpix:.2} MP), {} threads",
+        rayon::current_num_threads()
+    );
+    println!(
+        "  stats (once)            {stats_ms:8.1} ms  {:6.2} ms/MP",
+        stats_ms / mpix
+    );
+    println!(
+        "  streaming floor         {floor_ms:8.1} ms  {:6.2} ms/MP",
+        floor_ms / mpix
+    );
+    let mut total = 0.0;
+    for name in ALL_OPERATOR_NAMES {
+        let p = by_name(name, &Params::default())
+            .unwrap()
+            .prepare(&stats, &display)
+            .unwrap();
+        let ms = time_ms(|| drop(black_box(p.apply(&img).unwrap())), 3);
+        total += ms;
+        println!(
+            "  {name:24}{ms:8.1} ms  {:6.2} ms/MP  ×{:.1} floor",
+            ms / mpix,
+            ms / floor_ms
+        );
+    }
+    println!("  all operators           {total:8.1} ms (+ stats {stats_ms:.1} ms)");
+
+    let mut g = c.benchmark_group("tonemap_4k");
+    g.sample_size(10);
+    g.bench_function("stats", |b| {
+        b.iter(|| black_box(ImageStats::from_image(&img).unwrap()))
+    });
+    g.bench_function("streaming_floor", |b| {
+        b.iter(|| stream_floor(&img.rgb, &mut dst, w))
+    });
+    for name in ALL_OPERATOR_NAMES {
+        let p = by_name(name, &Params::default())
+            .unwrap()
+            .prepare(&stats, &display)
+            .unwrap();
+        g.bench_function(*name, |b| b.iter(|| black_box(p.apply(&img).unwrap())));
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
