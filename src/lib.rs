@@ -16,6 +16,7 @@ pub mod error;
 pub mod image;
 pub mod io;
 pub mod meter;
+pub mod output;
 pub mod render;
 pub mod report;
 pub mod scene;
