@@ -191,6 +191,7 @@ fn load_bytes(path: &Path, bytes: &[u8]) -> crate::Result<SceneDesc> {
             }
         }
     }
+    check_primitive_accessors(path, &raw)?;
     let gltf::Gltf { document, blob } =
         gltf::Gltf::from_slice(bytes).map_err(|e| gltf_error(path, e))?;
     let folder = match path.parent() {
@@ -239,6 +240,48 @@ fn load_bytes(path: &Path, bytes: &[u8]) -> crate::Result<SceneDesc> {
         ctx.warn(w);
     }
     Ok(ctx.scene)
+}
+
+/// Check that every primitive's attribute and index accessors exist, before the gltf crate
+/// validates: gltf-json 1.4.1's `primitive_validate_hook` indexes `root.accessors` with the
+/// POSITION index unchecked and panics on an out-of-range one.
+fn check_primitive_accessors(path: &Path, raw: &Value) -> crate::Result<()> {
+    let n = raw
+        .get("accessors")
+        .and_then(Value::as_array)
+        .map_or(0, Vec::len);
+    let meshes = raw
+        .get("meshes")
+        .and_then(Value::as_array)
+        .map(Vec::as_slice)
+        .unwrap_or(&[]);
+    for (mi, m) in meshes.iter().enumerate() {
+        let prims = m
+            .get("primitives")
+            .and_then(Value::as_array)
+            .map(Vec::as_slice)
+            .unwrap_or(&[]);
+        for (pi, p) in prims.iter().enumerate() {
+            let attrs = p
+                .get("attributes")
+                .and_then(Value::as_object)
+                .into_iter()
+                .flatten();
+            let refs = attrs
+                .map(|(k, v)| (format!("attributes.{k}"), v))
+                .chain(p.get("indices").map(|v| ("indices".to_string(), v)));
+            for (what, v) in refs {
+                if let Some(i) = v.as_u64().filter(|&i| i >= n as u64) {
+                    return Err(Error::scene_at(
+                        path,
+                        format!("meshes[{mi}].primitives[{pi}].{what}"),
+                        format!("accessor index {i} out of range (the file has {n} accessors)"),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Check external buffer URIs before `gltf::import_buffers` sees them: it panics on a URI

@@ -1,8 +1,460 @@
 //! TOML sidecar: what OBJ lacks (units, camera, lights, sky, diffusors, render settings).
-use super::SceneDesc;
-use std::path::Path;
+//!
+//! The format is documented in `docs/scene-format.md`. Every table denies unknown keys, and
+//! every error names the sidecar and the line.
+use super::{Camera, Diffusor, DiffusorSource, Light, SceneDesc};
+use crate::color::with_luminance;
+use crate::Error;
+use glam::{Mat4, Vec3};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+use toml::Spanned;
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct File {
+    geometry: Spanned<String>,
+    metres_per_unit: Option<Spanned<f32>>,
+    camera: Option<Spanned<CameraT>>,
+    render: Option<Spanned<RenderT>>,
+    sky: Option<Spanned<SkyT>>,
+    #[serde(default)]
+    light: Vec<Spanned<LightT>>,
+    #[serde(default)]
+    emitter: Vec<Spanned<EmitterT>>,
+    #[serde(default)]
+    diffusor: Vec<Spanned<DiffusorT>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CameraT {
+    name: Option<String>,
+    position: [f32; 3],
+    look_at: [f32; 3],
+    up: Option<[f32; 3]>,
+    yfov_deg: f32,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RenderT {
+    spp: Option<u32>,
+    resolution: Option<[u32; 2]>,
+    max_depth: Option<u32>,
+    seed: Option<u64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SkyT {
+    luminance_cd_m2: f32,
+    color: Option<[f32; 3]>,
+}
+
+#[derive(Deserialize, Clone, Copy, PartialEq, Debug)]
+#[serde(rename_all = "lowercase")]
+enum LightType {
+    Point,
+    Spot,
+    Directional,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LightT {
+    #[serde(rename = "type")]
+    kind: LightType,
+    name: Option<String>,
+    position: Option<[f32; 3]>,
+    intensity_cd: Option<f32>,
+    direction: Option<[f32; 3]>,
+    inner_cone_deg: Option<f32>,
+    outer_cone_deg: Option<f32>,
+    illuminance_lux: Option<f32>,
+    color: Option<[f32; 3]>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct EmitterT {
+    material: String,
+    luminance_cd_m2: f32,
+    color: Option<[f32; 3]>,
+    double_sided: Option<bool>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DiffusorT {
+    name: Option<String>,
+    position: [f32; 3],
+    normal: [f32; 3],
+}
+
+/// Errors at a byte span of the sidecar, reported as `line N`.
+struct Src<'a> {
+    path: &'a Path,
+    text: &'a str,
+}
+
+impl Src<'_> {
+    fn line(&self, byte: usize) -> usize {
+        self.text
+            .as_bytes()
+            .iter()
+            .take(byte)
+            .filter(|&&b| b == b'\n')
+            .count()
+            + 1
+    }
+    fn err(&self, span: std::ops::Range<usize>, msg: impl Into<String>) -> Error {
+        Error::scene_at(self.path, format!("line {}", self.line(span.start)), msg)
+    }
+}
+
+fn finite3(v: [f32; 3]) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
+/// A colour given in the sidecar: finite, non-negative, not black (its luminance is scaled).
+fn colour(
+    src: &Src,
+    span: std::ops::Range<usize>,
+    c: Option<[f32; 3]>,
+    what: &str,
+) -> crate::Result<[f32; 3]> {
+    let c = c.unwrap_or([1.0; 3]);
+    if !finite3(c) || c.iter().any(|&x| x < 0.0) || c.iter().all(|&x| x == 0.0) {
+        return Err(src.err(
+            span,
+            format!("{what}: color must be finite, non-negative and not black"),
+        ));
+    }
+    Ok(c)
+}
+
+fn non_negative(src: &Src, span: std::ops::Range<usize>, v: f32, what: &str) -> crate::Result<f32> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(src.err(
+            span,
+            format!("{what} must be a finite non-negative number, got {v}"),
+        ))
+    }
+}
+
+fn unit(src: &Src, span: std::ops::Range<usize>, v: [f32; 3], what: &str) -> crate::Result<Vec3> {
+    let n = Vec3::from_array(v).normalize_or_zero();
+    if n == Vec3::ZERO || !n.is_finite() {
+        return Err(src.err(span, format!("{what} must be a non-zero finite vector")));
+    }
+    Ok(n)
+}
 
 /// Load a sidecar and the geometry file it names.
 pub fn load(path: &Path) -> crate::Result<SceneDesc> {
-    Err(crate::Error::scene(path, "sidecar loading is not implemented yet"))
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let src = Src { path, text: &text };
+    let file: File = toml::from_str(&text).map_err(|e| match e.span() {
+        Some(span) => src.err(span, e.message().to_string()),
+        None => Error::scene(path, e.message().to_string()),
+    })?;
+    let folder = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+
+    // ---- geometry
+    let gspan = file.geometry.span();
+    let geom = folder.join(file.geometry.get_ref());
+    let same = match (std::fs::canonicalize(&geom), std::fs::canonicalize(path)) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    };
+    if same {
+        return Err(src.err(
+            gspan,
+            "geometry names this sidecar itself; a sidecar must name a .obj, .gltf or .glb file",
+        ));
+    }
+    let ext = geom
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    if !geom.is_file() && matches!(ext.as_deref(), Some("obj" | "gltf" | "glb")) {
+        return Err(src.err(
+            gspan,
+            format!("geometry file not found: {}", geom.display()),
+        ));
+    }
+    let mpu = match &file.metres_per_unit {
+        Some(m) => {
+            let v = *m.get_ref();
+            if !(v.is_finite() && v > 0.0) {
+                return Err(src.err(
+                    m.span(),
+                    format!("metres_per_unit must be positive, got {v}"),
+                ));
+            }
+            v
+        }
+        None => 1.0,
+    };
+    let mut scene = match ext.as_deref() {
+        Some("obj") => super::obj::load(
+            &geom,
+            &super::obj::ObjOptions {
+                metres_per_unit: mpu,
+            },
+        )?,
+        Some("gltf" | "glb") => super::gltf::load(&geom)?,
+        Some("toml") => {
+            return Err(src.err(
+                gspan,
+                "geometry is a .toml file; sidecars cannot include other sidecars",
+            ))
+        }
+        _ => {
+            return Err(src.err(
+                gspan,
+                format!(
+                    "geometry must be a .obj, .gltf or .glb file: {}",
+                    geom.display()
+                ),
+            ))
+        }
+    };
+    let warn =
+        |scene: &mut SceneDesc, m: String| scene.warnings.push(format!("{}: {m}", path.display()));
+    if ext.as_deref() != Some("obj") && file.metres_per_unit.is_some() && mpu != 1.0 {
+        warn(
+            &mut scene,
+            "metres_per_unit ignored: glTF is always in metres".into(),
+        );
+    }
+    scene.source = path.to_path_buf();
+
+    // ---- camera (becomes the first, so it is the default)
+    if let Some(c) = &file.camera {
+        let (span, c) = (c.span(), c.get_ref());
+        let eye = Vec3::from_array(c.position);
+        let at = Vec3::from_array(c.look_at);
+        let up = Vec3::from_array(c.up.unwrap_or([0.0, 1.0, 0.0]));
+        let fwd = at - eye;
+        if !(eye.is_finite() && at.is_finite() && up.is_finite())
+            || fwd.length() == 0.0
+            || fwd.normalize().cross(up.normalize_or_zero()).length() < 1e-6
+        {
+            return Err(src.err(span, "camera: position, look_at and up must be finite, position ≠ look_at, and up not parallel to the view direction"));
+        }
+        if !(c.yfov_deg.is_finite() && c.yfov_deg > 0.0 && c.yfov_deg < 180.0) {
+            return Err(src.err(
+                span,
+                format!("camera: yfov_deg must be in (0, 180), got {}", c.yfov_deg),
+            ));
+        }
+        // Camera looks along its −Z with +Y up and +X right (see `Camera`).
+        let f = fwd.normalize();
+        let r = f.cross(up).normalize();
+        let u = r.cross(f);
+        let world_from_camera = Mat4::from_cols(
+            r.extend(0.0),
+            u.extend(0.0),
+            (-f).extend(0.0),
+            eye.extend(1.0),
+        );
+        let cam = Camera {
+            name: c.name.clone().unwrap_or_else(|| "sidecar".into()),
+            world_from_camera,
+            yfov_rad: c.yfov_deg.to_radians(),
+            aspect_ratio: None,
+        };
+        scene.cameras.insert(0, cam);
+    }
+
+    // ---- render hints
+    if let Some(r) = &file.render {
+        let (span, r) = (r.span(), r.get_ref());
+        if r.spp == Some(0)
+            || r.resolution.is_some_and(|[w, h]| w == 0 || h == 0)
+            || r.max_depth == Some(0)
+        {
+            return Err(src.err(
+                span,
+                "render: spp, resolution and max_depth must be positive",
+            ));
+        }
+        scene.hints.spp = r.spp.or(scene.hints.spp);
+        scene.hints.resolution = r.resolution.map(|[w, h]| (w, h)).or(scene.hints.resolution);
+        scene.hints.max_depth = r.max_depth.or(scene.hints.max_depth);
+        scene.hints.seed = r.seed.or(scene.hints.seed);
+    }
+
+    // ---- sky
+    if let Some(s) = &file.sky {
+        let (span, s) = (s.span(), s.get_ref());
+        let l = non_negative(&src, span.clone(), s.luminance_cd_m2, "sky.luminance_cd_m2")?;
+        let c = colour(&src, span, s.color, "sky")?;
+        scene.sky_cd_m2 = Some(with_luminance(c, l));
+    }
+
+    // ---- lights (added)
+    for l in &file.light {
+        let (span, l) = (l.span(), l.get_ref());
+        let name = l
+            .name
+            .clone()
+            .unwrap_or_else(|| format!("light{}", scene.lights.len()));
+        let what = format!("light '{name}'");
+        let allowed: &[&str] = match l.kind {
+            LightType::Point => &["position", "intensity_cd"],
+            LightType::Spot => &[
+                "position",
+                "intensity_cd",
+                "direction",
+                "inner_cone_deg",
+                "outer_cone_deg",
+            ],
+            LightType::Directional => &["direction", "illuminance_lux"],
+        };
+        let given = [
+            ("position", l.position.is_some()),
+            ("intensity_cd", l.intensity_cd.is_some()),
+            ("direction", l.direction.is_some()),
+            ("inner_cone_deg", l.inner_cone_deg.is_some()),
+            ("outer_cone_deg", l.outer_cone_deg.is_some()),
+            ("illuminance_lux", l.illuminance_lux.is_some()),
+        ];
+        if let Some((k, _)) = given.iter().find(|(k, g)| *g && !allowed.contains(k)) {
+            return Err(src.err(
+                span,
+                format!("{what}: '{k}' does not apply to a {:?} light", l.kind).to_lowercase(),
+            ));
+        }
+        let need = |v: Option<[f32; 3]>, k: &str| -> crate::Result<[f32; 3]> {
+            match v {
+                Some(v) if finite3(v) => Ok(v),
+                Some(_) => Err(src.err(span.clone(), format!("{what}: '{k}' must be finite"))),
+                None => Err(src.err(span.clone(), format!("{what}: '{k}' is required"))),
+            }
+        };
+        let need_f = |v: Option<f32>, k: &str| -> crate::Result<f32> {
+            match v {
+                Some(v) => non_negative(&src, span.clone(), v, &format!("{what}: {k}")),
+                None => Err(src.err(span.clone(), format!("{what}: '{k}' is required"))),
+            }
+        };
+        let direction = || {
+            let d = need(l.direction, "direction")?;
+            unit(&src, span.clone(), d, &format!("{what}: direction"))
+        };
+        let c = colour(&src, span.clone(), l.color, &what)?;
+        let light = match l.kind {
+            LightType::Point => Light::Point {
+                position: Vec3::from_array(need(l.position, "position")?),
+                intensity_cd: with_luminance(c, need_f(l.intensity_cd, "intensity_cd")?),
+                name,
+            },
+            LightType::Spot => {
+                let inner = l.inner_cone_deg.unwrap_or(0.0);
+                let outer = l.outer_cone_deg.unwrap_or(45.0);
+                if !(inner.is_finite()
+                    && outer.is_finite()
+                    && inner >= 0.0
+                    && inner < outer
+                    && outer <= 90.0)
+                {
+                    return Err(src.err(
+                        span,
+                        format!("{what}: need 0 ≤ inner_cone_deg < outer_cone_deg ≤ 90"),
+                    ));
+                }
+                Light::Spot {
+                    position: Vec3::from_array(need(l.position, "position")?),
+                    direction: direction()?,
+                    intensity_cd: with_luminance(c, need_f(l.intensity_cd, "intensity_cd")?),
+                    inner_cone_rad: inner.to_radians(),
+                    outer_cone_rad: outer.to_radians(),
+                    name,
+                }
+            }
+            LightType::Directional => Light::Directional {
+                direction: direction()?,
+                illuminance_lux: with_luminance(c, need_f(l.illuminance_lux, "illuminance_lux")?),
+                name,
+            },
+        };
+        scene.lights.push(light);
+    }
+
+    // ---- emitter overrides
+    for e in &file.emitter {
+        let (span, e) = (e.span(), e.get_ref());
+        let l = non_negative(
+            &src,
+            span.clone(),
+            e.luminance_cd_m2,
+            &format!("emitter '{}': luminance_cd_m2", e.material),
+        )?;
+        let hits: Vec<usize> = scene
+            .materials
+            .iter()
+            .enumerate()
+            .filter(|(_, m)| m.name == e.material)
+            .map(|(i, _)| i)
+            .collect();
+        if hits.is_empty() {
+            let names: Vec<&str> = scene.materials.iter().map(|m| m.name.as_str()).collect();
+            return Err(src.err(
+                span,
+                format!(
+                    "emitter: unknown material '{}'; the geometry's materials are: {}",
+                    e.material,
+                    names.join(", ")
+                ),
+            ));
+        }
+        for i in hits {
+            let m = &mut scene.materials[i];
+            let c = match e.color {
+                Some(c) => colour(
+                    &src,
+                    span.clone(),
+                    Some(c),
+                    &format!("emitter '{}'", e.material),
+                )?,
+                None if m.is_emissive() => m.emission_cd_m2,
+                None => [1.0; 3],
+            };
+            m.emission_cd_m2 = with_luminance(c, l);
+            if let Some(ds) = e.double_sided {
+                m.double_sided = ds;
+            }
+        }
+        // The OBJ loader's hint to add an emitter is answered now.
+        let hint = format!("material '{}': Ka above 1", e.material);
+        scene.warnings.retain(|w| !w.contains(&hint));
+    }
+
+    // ---- diffusors (added)
+    for d in &file.diffusor {
+        let (span, d) = (d.span(), d.get_ref());
+        let name = d
+            .name
+            .clone()
+            .unwrap_or_else(|| format!("diffusor{}", scene.diffusors.len()));
+        if !finite3(d.position) {
+            return Err(src.err(span, format!("diffusor '{name}': position must be finite")));
+        }
+        let normal = unit(&src, span, d.normal, &format!("diffusor '{name}': normal"))?;
+        scene.diffusors.push(Diffusor {
+            name,
+            position: Vec3::from_array(d.position),
+            normal,
+            source: DiffusorSource::Sidecar,
+        });
+    }
+    Ok(scene)
 }
