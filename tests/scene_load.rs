@@ -1055,7 +1055,7 @@ fn sidecar_errors_name_file_and_line() {
         msg.contains("unknown.toml")
             && msg.contains("unknown field")
             && msg.contains("fov")
-            && msg.contains("line 7"),
+            && msg.contains("line 7 column 1"),
         "{msg}"
     );
     let msg = err_text(case(
@@ -1152,4 +1152,44 @@ fn sidecar_over_gltf_adds_and_overrides() {
     let names: Vec<&str> = s.diffusors.iter().map(|d| d.name.as_str()).collect();
     assert_eq!(names, ["p", "extra"]);
     assert_eq!(s.diffusors[1].source, DiffusorSource::Sidecar);
+}
+
+/// Every truncation and many single-byte corruptions of a small GLB give `Ok` or a proper
+/// error, never a caught panic ("the reader failed") nor an uncaught one.
+#[test]
+fn glb_truncations_and_corruptions_never_panic() {
+    let dir = tmp("glb-fuzz");
+    let mut g = G::default();
+    let mut doc = one_triangle_doc(&mut g, json!({"extras": {"diffusor": true}}));
+    doc["meshes"][0]["primitives"][0]["material"] = json!(0);
+    doc["materials"] = json!([{"emissiveFactor": [1.0, 1.0, 1.0]}]);
+    let glb = g.glb_bytes(doc);
+    let p = dir.join("f.glb");
+    let mut internal = Vec::new();
+    let mut check = |bytes: &[u8], what: String| {
+        std::fs::write(&p, bytes).unwrap();
+        if let Err(e) = scene::load(&p) {
+            let m = e.to_string();
+            assert!(m.contains("f.glb"), "{what}: {m}");
+            if m.contains("reader failed") {
+                internal.push(format!("{what}: {m}"));
+            }
+        }
+    };
+    for n in 0..glb.len() {
+        check(&glb[..n], format!("truncated to {n}"));
+    }
+    for i in 0..glb.len() {
+        for v in [0u8, b'9', 0xFF] {
+            let mut b = glb.clone();
+            b[i] = v;
+            check(&b, format!("byte {i} = {v}"));
+        }
+    }
+    assert!(
+        internal.is_empty(),
+        "{} internal panics, e.g. {:?}",
+        internal.len(),
+        &internal[..internal.len().min(5)]
+    );
 }

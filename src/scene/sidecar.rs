@@ -99,17 +99,30 @@ struct Src<'a> {
 }
 
 impl Src<'_> {
-    fn line(&self, byte: usize) -> usize {
-        self.text
-            .as_bytes()
-            .iter()
-            .take(byte)
-            .filter(|&&b| b == b'\n')
-            .count()
-            + 1
+    /// 1-based line and column (in characters) of a byte offset.
+    fn line_col(&self, byte: usize) -> (usize, usize) {
+        let before = self.text.get(..byte).unwrap_or(self.text);
+        let line = before.matches('\n').count() + 1;
+        let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+        (line, col)
     }
     fn err(&self, span: std::ops::Range<usize>, msg: impl Into<String>) -> Error {
-        Error::scene_at(self.path, format!("line {}", self.line(span.start)), msg)
+        let (line, _) = self.line_col(span.start);
+        Error::scene_at(self.path, format!("line {line}"), msg)
+    }
+    /// A toml parse/deserialize error, at the line and column toml reports.
+    fn toml_err(&self, e: &toml::de::Error) -> Error {
+        match e.span() {
+            Some(span) => {
+                let (line, col) = self.line_col(span.start);
+                Error::scene_at(
+                    self.path,
+                    format!("line {line} column {col}"),
+                    e.message().trim().to_string(),
+                )
+            }
+            None => Error::scene(self.path, e.message().trim().to_string()),
+        }
     }
 }
 
@@ -157,10 +170,7 @@ fn unit(src: &Src, span: std::ops::Range<usize>, v: [f32; 3], what: &str) -> cra
 pub fn load(path: &Path) -> crate::Result<SceneDesc> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     let src = Src { path, text: &text };
-    let file: File = toml::from_str(&text).map_err(|e| match e.span() {
-        Some(span) => src.err(span, e.message().to_string()),
-        None => Error::scene(path, e.message().to_string()),
-    })?;
+    let file: File = toml::from_str(&text).map_err(|e| src.toml_err(&e))?;
     let folder = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
