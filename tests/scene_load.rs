@@ -1193,3 +1193,25 @@ fn glb_truncations_and_corruptions_never_panic() {
         &internal[..internal.len().min(5)]
     );
 }
+
+/// The complete example in docs/scene-format.md is a valid sidecar.
+#[test]
+fn documented_sidecar_example_loads() {
+    let doc =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/scene-format.md"))
+            .unwrap();
+    let start = doc.find("```toml\n").expect("a toml block") + "```toml\n".len();
+    let block = &doc[start..start + doc[start..].find("```").unwrap()];
+    let rel = "../../shared/scenes/cornell_box/cornell_box.obj";
+    assert!(block.contains(rel));
+    let obj = shared("scenes/cornell_box/cornell_box.obj");
+    let dir = tmp("doc-example");
+    let p = dir.join("example.toml");
+    std::fs::write(&p, block.replace(rel, &obj.display().to_string())).unwrap();
+    let s = scene::load(&p).unwrap();
+    assert_eq!(s.lights.len(), 3);
+    assert_eq!(s.diffusors.len(), 1);
+    assert_eq!(s.cameras[0].name, "main");
+    assert_eq!(s.hints.resolution, Some((512, 512)));
+    assert!((luminance(s.sky_cd_m2.unwrap()) - 1000.0).abs() < 1e-2);
+}
