@@ -760,6 +760,17 @@ fn gltf_hostile_data_errors() {
         json!({"scenes": d["scenes"], "nodes": d["nodes"], "meshes": d["meshes"]}),
     );
     assert_err(scene::load(&p), "count.gltf", "bufferViews");
+    // spot cone angles out of order
+    let mut g = G::default();
+    let mut doc = one_triangle_doc(&mut g, json!({}));
+    doc["extensions"] = json!({"KHR_lights_punctual": {"lights": [
+        {"type": "spot", "intensity": 1.0, "spot": {"innerConeAngle": 0.6, "outerConeAngle": 0.5}}]}});
+    doc["nodes"][0]["extensions"] = json!({"KHR_lights_punctual": {"light": 0}});
+    assert_err(
+        scene::load(&g.write_data_uri(&dir, "cone.gltf", doc)),
+        "cone.gltf",
+        "innerConeAngle",
+    );
     // diffusor of a wrong form
     let mut g = G::default();
     let doc = one_triangle_doc(&mut g, json!({"extras": {"diffusor": "yes"}}));

@@ -959,14 +959,26 @@ impl<'a> Ctx<'a> {
             Kind::Spot {
                 inner_cone_angle,
                 outer_cone_angle,
-            } => Light::Spot {
-                name,
-                position: origin,
-                direction: dir,
-                intensity_cd: v,
-                inner_cone_rad: inner_cone_angle,
-                outer_cone_rad: outer_cone_angle,
-            },
+            } => {
+                // The extension requires 0 ≤ inner < outer ≤ π/2; the gltf crate does not check.
+                let ok = inner_cone_angle >= 0.0
+                    && inner_cone_angle < outer_cone_angle
+                    && outer_cone_angle <= std::f32::consts::FRAC_PI_2 + 1e-6;
+                if !ok {
+                    return Err(self.err(
+                        loc,
+                        format!("spot light '{name}': need 0 ≤ innerConeAngle < outerConeAngle ≤ π/2, got {inner_cone_angle} and {outer_cone_angle}"),
+                    ));
+                }
+                Light::Spot {
+                    name,
+                    position: origin,
+                    direction: dir,
+                    intensity_cd: v,
+                    inner_cone_rad: inner_cone_angle,
+                    outer_cone_rad: outer_cone_angle,
+                }
+            }
         };
         self.scene.lights.push(l);
         Ok(())
@@ -1280,5 +1292,76 @@ impl<'a> Ctx<'a> {
             indices,
             material,
         }))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn base64_and_percent_decoding() {
+        assert_eq!(base64_decode("aGVsbG8=").as_deref(), Some(&b"hello"[..]));
+        assert_eq!(base64_decode("aGVsbG8").as_deref(), Some(&b"hello"[..]));
+        assert_eq!(base64_decode("a*b"), None);
+        assert_eq!(percent_decode("my%20tex.png").as_deref(), Ok("my tex.png"));
+        assert!(percent_decode("bad%zz").is_err());
+        assert!(percent_decode("%ff%fe").is_err(), "not UTF-8");
+    }
+
+    #[test]
+    fn resolve_in_folder_refuses_escapes() {
+        let here = Path::new(env!("CARGO_MANIFEST_DIR"));
+        assert!(resolve_in_folder(here, "Cargo.toml").is_ok());
+        assert!(resolve_in_folder(here, "src/../Cargo.toml").is_ok());
+        assert!(resolve_in_folder(here, "../x")
+            .unwrap_err()
+            .contains("outside"));
+        assert!(resolve_in_folder(here, "src/../../x")
+            .unwrap_err()
+            .contains("outside"));
+        assert!(resolve_in_folder(here, "/etc/passwd")
+            .unwrap_err()
+            .contains("absolute"));
+        assert!(resolve_in_folder(here, "src")
+            .unwrap_err()
+            .contains("directory"));
+        assert!(resolve_in_folder(here, "nope.png")
+            .unwrap_err()
+            .contains("not found"));
+    }
+
+    #[test]
+    fn texture_limit_checked_before_decoding() {
+        fn crc32(data: &[u8]) -> u32 {
+            let mut c = 0xFFFF_FFFFu32;
+            for &b in data {
+                c ^= u32::from(b);
+                for _ in 0..8 {
+                    c = if c & 1 != 0 {
+                        0xEDB8_8320 ^ (c >> 1)
+                    } else {
+                        c >> 1
+                    };
+                }
+            }
+            !c
+        }
+        // A valid PNG header claiming 100000 × 100000 texels: refused from the header alone.
+        let mut ihdr = b"IHDR".to_vec();
+        ihdr.extend_from_slice(&100_000u32.to_be_bytes());
+        ihdr.extend_from_slice(&100_000u32.to_be_bytes());
+        ihdr.extend_from_slice(&[8, 6, 0, 0, 0]);
+        let mut png = b"\x89PNG\r\n\x1a\n\0\0\0\x0d".to_vec();
+        png.extend_from_slice(&ihdr);
+        png.extend_from_slice(&crc32(&ihdr).to_be_bytes());
+        for chunk in [&b"IDAT"[..], &b"IEND"[..]] {
+            png.extend_from_slice(&[0, 0, 0, 0]);
+            png.extend_from_slice(chunk);
+            png.extend_from_slice(&crc32(chunk).to_be_bytes());
+        }
+        let e = decode_texture(&png, "big".into()).unwrap_err();
+        assert!(e.contains("limit"), "{e}");
+        assert!(decode_texture(b"not an image", "x".into()).is_err());
     }
 }

@@ -399,3 +399,31 @@ pub(crate) fn find_bad_line(text: &str) -> Option<(usize, String)> {
     }
     None
 }
+
+#[cfg(test)]
+mod tests {
+    use super::find_bad_line;
+
+    #[test]
+    fn bad_line_finder() {
+        assert_eq!(find_bad_line("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"), None);
+        assert_eq!(
+            find_bad_line("v 0 0 0\nv 1 0 0\nv 0 1 0\nf -3 -2 -1\n"),
+            None
+        );
+        assert_eq!(
+            find_bad_line("# c\nv 0 0 0\nv 1 x 0\n").map(|b| b.0),
+            Some(3)
+        );
+        assert_eq!(find_bad_line("v 0 0 0\nf 1 1\n").map(|b| b.0), Some(2));
+        assert_eq!(
+            find_bad_line("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/2 2 3\n").map(|b| b.0),
+            Some(4)
+        );
+        assert_eq!(
+            find_bad_line("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1//1 2 3\n").map(|b| b.0),
+            Some(4)
+        );
+        assert_eq!(find_bad_line("v inf 0 0\n").map(|b| b.0), Some(1));
+    }
+}
