@@ -1226,3 +1226,46 @@ fn documented_sidecar_example_loads() {
     assert_eq!(s.hints.resolution, Some((512, 512)));
     assert!((luminance(s.sky_cd_m2.unwrap()) - 1000.0).abs() < 1e-2);
 }
+
+/// Mangled OBJ lines give `Ok` or an error naming the file, never a panic.
+#[test]
+fn obj_mangled_lines_never_panic() {
+    let dir = tmp("obj-fuzz");
+    std::fs::write(dir.join("m.mtl"), MTL.replace("map_Kd tex.png\n", "")).unwrap();
+    let base: Vec<&str> = OBJ.lines().collect();
+    let p = dir.join("f.obj");
+    let subs = [
+        "0",
+        "-1",
+        "-99",
+        "4294967295",
+        "99999999999999999999",
+        "1/1/1/1",
+        "//",
+        "/",
+        "nan",
+        "-",
+        "1e39",
+        "",
+    ];
+    for (li, line) in base.iter().enumerate() {
+        let words: Vec<&str> = line.split_whitespace().collect();
+        for wi in 0..words.len() {
+            for sub in subs {
+                let mut w = words.clone();
+                w[wi] = sub;
+                let mut lines = base.clone();
+                let mangled = w.join(" ");
+                lines[li] = &mangled;
+                std::fs::write(&p, lines.join("\n")).unwrap();
+                if let Err(e) = scene::load(&p) {
+                    let m = e.to_string();
+                    assert!(
+                        m.contains("f.obj") || m.contains("m.mtl"),
+                        "line {li} word {wi} = {sub:?}: {m}"
+                    );
+                }
+            }
+        }
+    }
+}

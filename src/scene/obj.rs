@@ -34,6 +34,13 @@ struct MtlRecord {
 
 /// Load an OBJ file and its MTL files.
 pub fn load(path: &Path, options: &ObjOptions) -> crate::Result<SceneDesc> {
+    // Last-resort guard: tobj parses untrusted text; a panic in it (none is known; see the
+    // `obj_mangled_lines_never_panic` test) becomes an error instead of taking the program down.
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| load_inner(path, options)))
+        .unwrap_or_else(|_| Err(Error::scene(path, "malformed OBJ: the OBJ reader failed")))
+}
+
+fn load_inner(path: &Path, options: &ObjOptions) -> crate::Result<SceneDesc> {
     let mpu = options.metres_per_unit;
     if !(mpu.is_finite() && mpu > 0.0) {
         return Err(Error::scene(
