@@ -65,6 +65,15 @@ fn staircase_glb_loads() {
     ] {
         assert_eq!(d(n).source, DiffusorSource::Gltf);
     }
+    for (n, p) in [
+        ("stair_tread", Vec3::new(1.30, 0.320871, -1.20)),
+        ("back_wall", Vec3::new(0.846, 4.226, -5.177236)),
+        ("camera_to_light", Vec3::new(0.0324209, 1.52673, 4.60)),
+        ("under_light", Vec3::new(-0.481175, 6.14059, -1.65275)),
+    ] {
+        assert!(close(d(n).position, p), "{n}: {:?}", d(n).position);
+    }
+    assert!(close(d("stair_tread").normal, Vec3::Y));
     assert!(close(d("floor").normal, Vec3::Y));
     assert!(close(d("floor").position, Vec3::new(0.20, 0.026438, -1.10)));
     assert!(
@@ -87,10 +96,21 @@ fn staircase_glb_loads() {
     assert!(s.has_light());
     let cam = &s.cameras[0];
     let fwd = cam.world_from_camera.transform_vector3(Vec3::NEG_Z);
+    // SOURCES.md gives the forward and up to 5 digits.
     assert!(
-        close(fwd, Vec3::new(-0.00765, 0.04506, -0.99896))
-            || (fwd - Vec3::new(-0.00765, 0.04506, -0.99896)).length() < 1e-3
+        (fwd - Vec3::new(-0.00765, 0.04506, -0.99896)).length() < 1e-4,
+        "{fwd:?}"
     );
+    let up = cam.world_from_camera.transform_vector3(Vec3::Y);
+    assert!(
+        (up - Vec3::new(0.00034, 0.99898, 0.04505)).length() < 1e-4,
+        "{up:?}"
+    );
+    assert!(close(
+        cam.world_from_camera.transform_point3(Vec3::ZERO),
+        Vec3::new(0.0324209, 1.52673, 4.88197)
+    ));
+    assert_eq!(cam.aspect_ratio, Some(0.5625));
     assert!((cam.yfov_rad - 1.0217852).abs() < 1e-5);
     assert!(
         s.warnings
