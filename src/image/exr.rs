@@ -12,9 +12,9 @@
 //! | `variance` | variance of the pixel's mean luminance estimate, (cd/m²)² (if present) |
 //!
 //! Header attributes: the standard `whiteLuminance` = 1.0 for absolute images (cd/m² per
-//! unit value), `software` = `tonemeter <version>`, and the custom ones named by the
-//! `ATTR_*` constants below (`tonemeter.units`, `.spp`, `.seed`, `.scene`, `.camera`,
-//! `.diffusors`). Text attributes are stored as UTF-8 bytes.
+//! unit value), `software` = `tonemeter <version>`, and ONE custom text attribute
+//! `tonemeter` holding JSON metadata ([`HeaderMetadata`]: units, spp, seed, scene, camera,
+//! diffusor readings). Text attributes are stored as UTF-8 bytes.
 //!
 //! # What [`read`] accepts
 //! Any flat (non-deep) RGB EXR: tonemeter's own files, Blender multi-layer files
@@ -52,22 +52,36 @@ pub const MAX_PIXELS: usize = 1 << 28;
 /// accepts: four channels of a [`MAX_PIXELS`] image. Guards files declaring many parts.
 pub const MAX_SAMPLES: usize = 4 * MAX_PIXELS;
 
-/// Custom attribute: `"cd/m^2"` or `"relative"`.
-pub const ATTR_UNITS: &str = "tonemeter.units";
-/// Custom attribute (i32): samples per pixel.
-pub const ATTR_SPP: &str = "tonemeter.spp";
-/// Custom attribute (text, decimal u64): the render seed.
-pub const ATTR_SEED: &str = "tonemeter.seed";
-/// Custom attribute (text): the scene file.
-pub const ATTR_SCENE: &str = "tonemeter.scene";
-/// Custom attribute (text): the camera name.
-pub const ATTR_CAMERA: &str = "tonemeter.camera";
-/// Custom attribute (text): JSON array of [`DiffusorReading`].
-pub const ATTR_DIFFUSORS: &str = "tonemeter.diffusors";
+/// The one custom attribute (text): a JSON object [`HeaderMetadata`] with `units`
+/// (`"cd/m^2"` or `"relative"`), `spp`, `seed` (decimal string), `scene`, `camera` and
+/// `diffusors` (the readings).
+pub const ATTR_METADATA: &str = "tonemeter";
 
-/// Value of [`ATTR_UNITS`] for absolute images.
+/// tonemeter's metadata as stored in the [`ATTR_METADATA`] attribute.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct HeaderMetadata {
+    /// `"cd/m^2"` or `"relative"`.
+    pub units: String,
+    /// Samples per pixel.
+    #[serde(default)]
+    pub spp: Option<u32>,
+    /// Seed as a decimal string (JSON numbers lose u64 precision in many readers).
+    #[serde(default)]
+    pub seed: Option<String>,
+    /// Scene file.
+    #[serde(default)]
+    pub scene: Option<String>,
+    /// Camera name.
+    #[serde(default)]
+    pub camera: Option<String>,
+    /// Diffusor readings.
+    #[serde(default)]
+    pub diffusors: Vec<DiffusorReading>,
+}
+
+/// Units value for absolute images.
 pub const UNITS_ABSOLUTE: &str = "cd/m^2";
-/// Value of [`ATTR_UNITS`] for relative images.
+/// Units value for relative images.
 pub const UNITS_RELATIVE: &str = "relative";
 
 /// Name of the emitter-fraction channel.
@@ -115,15 +129,6 @@ pub fn write(path: &Path, image: &RadianceImage) -> Result<()> {
     if let Some(v) = &image.variance {
         check("variance", v.len())?;
     }
-    let diffusors_json = if image.meta.diffusors.is_empty() {
-        None
-    } else {
-        Some(
-            serde_json::to_string(&image.meta.diffusors)
-                .map_err(|e| Error::image(path, format!("cannot encode diffusor readings: {e}")))?,
-        )
-    };
-
     let plane = |c: usize| FlatSamples::F32(image.rgb.iter().map(|p| p[c]).collect());
     let mut channels = vec![
         AnyChannel::new("R", plane(0)),
@@ -153,30 +158,22 @@ pub fn write(path: &Path, image: &RadianceImage) -> Result<()> {
         }
         Units::Relative => UNITS_RELATIVE,
     };
-    // Custom attributes go into the layer's own attributes: with one layer this is where
-    // the exr crate would put image-level ones on reading anyway (CRATES.md).
-    let other = &mut attrs.other;
-    other.insert(text(ATTR_UNITS), AttributeValue::Text(text(units)));
-    if let Some(spp) = meta.spp {
-        let spp = i32::try_from(spp)
-            .map_err(|_| Error::image(path, format!("spp {spp} does not fit an i32")))?;
-        other.insert(text(ATTR_SPP), AttributeValue::I32(spp));
-    }
-    if let Some(seed) = meta.seed {
-        other.insert(
-            text(ATTR_SEED),
-            AttributeValue::Text(text(&seed.to_string())),
-        );
-    }
-    if let Some(s) = &meta.scene {
-        other.insert(text(ATTR_SCENE), AttributeValue::Text(text(s)));
-    }
-    if let Some(c) = &meta.camera {
-        other.insert(text(ATTR_CAMERA), AttributeValue::Text(text(c)));
-    }
-    if let Some(j) = &diffusors_json {
-        other.insert(text(ATTR_DIFFUSORS), AttributeValue::Text(text(j)));
-    }
+    // All custom metadata goes into ONE attribute: the exr crate writes its attribute map in
+    // HashMap order, which changes from run to run, so several custom attributes would make
+    // the file's bytes differ between identical renders.
+    let header = HeaderMetadata {
+        units: units.to_string(),
+        spp: meta.spp,
+        seed: meta.seed.map(|s| s.to_string()),
+        scene: meta.scene.clone(),
+        camera: meta.camera.clone(),
+        diffusors: meta.diffusors.clone(),
+    };
+    let json = serde_json::to_string(&header)
+        .map_err(|e| Error::image(path, format!("cannot encode metadata: {e}")))?;
+    attrs
+        .other
+        .insert(text(ATTR_METADATA), AttributeValue::Text(text(&json)));
 
     // ZIP16 scan lines with LineOrder::Increasing: byte-stable even with parallel compression.
     let layer = Layer::new(
@@ -391,11 +388,25 @@ pub fn read(path: &Path) -> Result<RadianceImage> {
         _ => None,
     };
 
-    let units_attr = attr_text(ATTR_UNITS);
-    let units = match units_attr.as_deref() {
+    let header: Option<HeaderMetadata> = match attr_text(ATTR_METADATA) {
+        Some(j) => Some(serde_json::from_str(&j).map_err(|e| {
+            Error::image(
+                path,
+                format!("the {ATTR_METADATA} attribute is not valid tonemeter metadata: {e}"),
+            )
+        })?),
+        None => None,
+    };
+    let units = match header.as_ref().map(|h| h.units.as_str()) {
         Some(UNITS_ABSOLUTE) => Units::AbsoluteCdM2,
         Some(UNITS_RELATIVE) => Units::Relative,
-        _ => match layer.attributes.white_luminance {
+        Some(other) => {
+            return Err(Error::image(
+                path,
+                format!("unknown units {other:?} in the {ATTR_METADATA} attribute"),
+            ))
+        }
+        None => match layer.attributes.white_luminance {
             Some(k) if k.is_finite() && k > 0.0 => {
                 if k != 1.0 {
                     for p in rgb.iter_mut() {
@@ -412,27 +423,15 @@ pub fn read(path: &Path) -> Result<RadianceImage> {
             _ => Units::Relative,
         },
     };
-
-    let spp = match attr(ATTR_SPP) {
-        Some(AttributeValue::I32(v)) if *v >= 0 => Some(*v as u32),
-        _ => None,
-    };
-    let seed = match attr_text(ATTR_SEED) {
-        Some(s) => Some(
-            s.trim()
-                .parse::<u64>()
-                .map_err(|_| Error::image(path, format!("{ATTR_SEED} is not a u64: {s:?}")))?,
-        ),
+    let seed = match header.as_ref().and_then(|h| h.seed.as_deref()) {
+        Some(s) => Some(s.trim().parse::<u64>().map_err(|_| {
+            Error::image(path, format!("seed in {ATTR_METADATA} is not a u64: {s:?}"))
+        })?),
         None => None,
     };
-    let diffusors: Vec<DiffusorReading> = match attr_text(ATTR_DIFFUSORS) {
-        Some(j) => serde_json::from_str(&j).map_err(|e| {
-            Error::image(
-                path,
-                format!("{ATTR_DIFFUSORS} is not a valid JSON array of readings: {e}"),
-            )
-        })?,
-        None => Vec::new(),
+    let (spp, scene, camera, diffusors) = match header {
+        Some(h) => (h.spp, h.scene, h.camera, h.diffusors),
+        None => (None, None, None, Vec::new()),
     };
 
     Ok(RadianceImage {
@@ -445,8 +444,8 @@ pub fn read(path: &Path) -> Result<RadianceImage> {
             units,
             spp,
             seed,
-            scene: attr_text(ATTR_SCENE),
-            camera: attr_text(ATTR_CAMERA),
+            scene,
+            camera,
             diffusors,
         },
     })

@@ -122,6 +122,8 @@ pub struct RenderOutput {
     pub image: RadianceImage,
     /// One reading per diffusor, in order: scene file, extra (CLI), auto.
     pub diffusors: Vec<DiffusorReading>,
+    /// Each diffusor's position in the image, pixels (None = behind the camera).
+    pub diffusor_pixels: Vec<Option<(f32, f32)>>,
     /// Timings and counters.
     pub stats: RenderStats,
     /// Non-fatal problems (also meant for the report).
@@ -409,9 +411,14 @@ pub fn render(
         camera: Some(scene_camera.name.clone()),
         diffusors: diffusor_readings.clone(),
     };
+    let diffusor_pixels = diffusors
+        .iter()
+        .map(|d| cam.project(Vec3A::from(d.position)))
+        .collect();
     Ok(RenderOutput {
         image,
         diffusors: diffusor_readings,
+        diffusor_pixels,
         stats,
         warnings,
     })

@@ -65,6 +65,11 @@ pub struct RenderArgs {
     /// Stop a diffusor early at this relative standard error (e.g. 0.01).
     #[arg(long)]
     pub diffusor_rel_error: Option<f64>,
+    /// Tone map with these operators (comma-separated, or `all`): writes
+    /// `<stem>.<operator>.png`, a contact sheet and the histogram, and adds a `tonemap`
+    /// section to the report. Operator defaults are OPERATORS.md's.
+    #[arg(long, value_delimiter = ',')]
+    pub tonemap: Vec<String>,
 }
 
 fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
@@ -242,7 +247,6 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
         .unwrap_or_else(|| "render".into());
     let path = |ext: &str| args.out.join(format!("{stem}.{ext}"));
     tonemeter::image::exr::write(&path("exr"), &out.image)?;
-    write_preview(&path("png"), &out.image)?;
     let mut report = tonemeter::report::RenderReport::new(
         &args.scene.display().to_string(),
         desc.triangle_count(),
@@ -252,30 +256,137 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
         0.0,
         &desc.warnings,
     );
+    let written = write_display_images(&args, &out, &stem, &mut report)?;
     report.timing_s.total = t_total.elapsed().as_secs_f64();
     let json = serde_json::to_vec_pretty(&report)?;
     tonemeter::io::write_atomic(&path("json"), &json)?;
 
     print_summary(&args.scene, &report, &args.out, &stem);
+    for w in written {
+        println!("wrote {}", w.display());
+    }
     Ok(0)
 }
 
-/// The survey's mean value mapping as the preview: n = clip(0.5·C/L_ave), sRGB-encoded.
-fn write_preview(path: &Path, img: &tonemeter::image::RadianceImage) -> anyhow::Result<()> {
-    let y = img.luminance();
-    let mean = y.iter().map(|&v| v as f64).sum::<f64>() / y.len().max(1) as f64;
-    let k = if mean > 0.0 { 0.5 / mean } else { 0.0 };
-    let mut buf = image::RgbImage::new(img.width as u32, img.height as u32);
-    for (px, c) in buf.pixels_mut().zip(&img.rgb) {
-        *px = image::Rgb(c.map(|v| {
-            (tonemeter::color::linear_to_srgb((v as f64 * k) as f32) * 255.0).round() as u8
-        }));
+/// The preview (mean value mapping), the diffusor overlay, and with `--tonemap` one PNG
+/// per operator plus the contact sheet and histogram. Statistics are computed once.
+fn write_display_images(
+    args: &RenderArgs,
+    out: &tonemeter::render::RenderOutput,
+    stem: &str,
+    report: &mut tonemeter::report::RenderReport,
+) -> anyhow::Result<Vec<PathBuf>> {
+    use tonemeter::output::{histogram, map_operators, markers, sheet, sheet_label};
+    use tonemeter::tonemap::{Display, ImageStats, Params};
+    let path = |ext: &str| args.out.join(format!("{stem}.{ext}"));
+    let img = &out.image;
+    let stats = ImageStats::from_image(img)?;
+    let display = Display::default();
+    let encoding = display.encoding;
+    let mut written = Vec::new();
+    if stats.max_luminance <= 0.0 {
+        eprintln!("tonemeter: warning: the image is black; no PNG previews were written");
+        return Ok(written);
     }
-    tonemeter::io::write_atomic_with(path, |tmp| {
-        buf.save_with_format(tmp, image::ImageFormat::Png)
-            .map_err(|e| tonemeter::Error::image(tmp, e.to_string()))
-    })?;
-    Ok(())
+    let params = Params::default();
+    let mut names: Vec<&str> = if args.tonemap.iter().any(|t| t == "all") {
+        tonemeter::tonemap::ALL_OPERATOR_NAMES.to_vec()
+    } else {
+        args.tonemap.iter().map(String::as_str).collect()
+    };
+    for n in &names {
+        tonemeter::tonemap::by_name(n, &params)?; // unknown names fail before anything is written
+    }
+    if !names.contains(&"mean-value") {
+        names.insert(0, "mean-value");
+    }
+    let runs = map_operators(img, &stats, &display, &params, &names);
+    let mut mapped = Vec::new();
+    for (name, r) in runs {
+        match r {
+            Ok(m) => {
+                if name != "mean-value"
+                    || args.tonemap.iter().any(|t| t == "mean-value" || t == "all")
+                {
+                    let p = path(&format!("{name}.png"));
+                    tonemeter::image::png::write_srgb8(
+                        &p,
+                        m.width,
+                        m.height,
+                        &m.display_linear,
+                        encoding,
+                    )?;
+                    written.push(p);
+                    report
+                        .tonemap
+                        .insert(name.clone(), serde_json::to_value(&m.report)?);
+                }
+                mapped.push(m);
+            }
+            Err(e) => eprintln!("tonemeter: warning: tone mapping with {name} skipped: {e}"),
+        }
+    }
+    let Some(preview) = mapped.iter().find(|m| m.report.name == "mean-value") else {
+        anyhow::bail!("the mean value preview could not be made");
+    };
+    tonemeter::image::png::write_srgb8(
+        &path("png"),
+        preview.width,
+        preview.height,
+        &preview.display_linear,
+        encoding,
+    )?;
+    if !out.diffusors.is_empty() {
+        let marks: Vec<markers::Marker> = out
+            .diffusors
+            .iter()
+            .zip(&out.diffusor_pixels)
+            .map(|(d, &pixel)| markers::Marker {
+                pixel,
+                label: format!("{}: {:.3} lux", d.name, d.illuminance_lux),
+            })
+            .collect();
+        let p = path("diffusors.png");
+        markers::write(
+            &p,
+            preview.width,
+            preview.height,
+            &preview.display_linear,
+            &marks,
+            encoding,
+        )?;
+        written.push(p);
+    }
+    if !args.tonemap.is_empty() {
+        let tiles: Vec<sheet::Tile> = mapped
+            .iter()
+            .filter(|m| {
+                m.report.name != "mean-value"
+                    || names.len() == 1
+                    || args.tonemap.iter().any(|t| t == "mean-value" || t == "all")
+            })
+            .map(|m| sheet::Tile {
+                label: sheet_label(m),
+                width: m.width,
+                height: m.height,
+                display_linear: &m.display_linear,
+            })
+            .collect();
+        let p = path("sheet.png");
+        sheet::write(&p, &tiles, 4, 320, encoding)?;
+        written.push(p);
+        let p = path("histogram.png");
+        let mil = tonemeter::output::min_info_loss_interval(&mapped);
+        histogram::write(
+            &p,
+            &stats,
+            &histogram::Marks { min_info_loss: mil },
+            900,
+            500,
+        )?;
+        written.push(p);
+    }
+    Ok(written)
 }
 
 fn print_summary(scene: &Path, r: &tonemeter::report::RenderReport, out: &Path, stem: &str) {

@@ -256,18 +256,7 @@ pub fn run(a: TonemapArgs) -> anyhow::Result<u8> {
             println!("  wrote {}", out.display());
             written += 1;
         }
-        let key = mapped.report.derived.iter().find(|d| {
-            ["p", "sf", "A", "s", "mp", "exponent", "gamma_wd", "Lave"].contains(&d.name.as_str())
-        });
-        let label = match key {
-            Some(d) => format!(
-                "{name}  {}={:.4} {}",
-                d.name,
-                d.value,
-                if d.unit == "1" { "" } else { &d.unit }
-            ),
-            None => name.to_string(),
-        };
+        let label = tonemeter::output::sheet_label(&mapped);
         tiles.push((label, mapped));
     }
     if written == 0 {
@@ -278,20 +267,7 @@ pub fn run(a: TonemapArgs) -> anyhow::Result<u8> {
         let out = sibling(&a.output, "sheet");
         sheet::write(&out, &t, 4, 320, encoding)?;
         println!("wrote {}", out.display());
-        let mil = tiles
-            .iter()
-            .find(|(_, m)| m.report.name == "min-info-loss")
-            .map(|(_, m)| {
-                let g = |k: &str| {
-                    m.report
-                        .derived
-                        .iter()
-                        .find(|d| d.name == k)
-                        .map(|d| d.value)
-                        .unwrap_or(0.0)
-                };
-                (g("A"), g("B"))
-            });
+        let mil = tonemeter::output::min_info_loss_interval(tiles.iter().map(|(_, m)| m));
         let out = sibling(&a.output, "histogram");
         histogram::write(
             &out,
