@@ -16,6 +16,7 @@ pub mod error;
 pub mod image;
 pub mod io;
 pub mod meter;
+pub mod regress;
 pub mod render;
 pub mod scene;
 pub mod tonemap;

@@ -5,6 +5,7 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 mod compare_cmd;
+mod regress_cmd;
 mod render_cmd;
 mod tonemap_cmd;
 
@@ -24,6 +25,9 @@ enum Command {
     Tonemap(tonemap_cmd::TonemapArgs),
     /// Compare a test EXR with a reference statistically (exit 0 agree, 1 differ, 2 error).
     Compare(compare_cmd::CompareArgs),
+    /// Regression renders: check every case of scenes/regress.toml against its reference
+    /// (exit 0 pass, 1 fail, 2 error); --update re-renders the references.
+    Regress(regress_cmd::RegressArgs),
 }
 
 fn main() -> ExitCode {
@@ -32,6 +36,7 @@ fn main() -> ExitCode {
         Command::Render(a) => render_cmd::run(a),
         Command::Tonemap(a) => tonemap_cmd::run(a),
         Command::Compare(a) => compare_cmd::run(a),
+        Command::Regress(a) => regress_cmd::run(a),
     };
     match result {
         Ok(code) => ExitCode::from(code),

@@ -1,0 +1,261 @@
+//! `tonemeter regress`: render every case of a config at its small budget and test it
+//! against the committed references (`--update` re-renders the references).
+//!
+//! Exit codes: 0 every case passed, 1 any case failed, 2 any error (missing reference,
+//! unreadable config or scene). All cases are run even after a failure or an error.
+
+use std::path::PathBuf;
+
+use tonemeter::compare::CompareOptions;
+use tonemeter::regress::{self, CaseReport, Comparison, Config, RegressOptions, UpdateReport};
+
+/// Arguments of `tonemeter regress`.
+#[derive(clap::Args)]
+pub struct RegressArgs {
+    /// The list of cases; references are read from `refs/` beside it.
+    #[arg(long, default_value = "scenes/regress.toml")]
+    config: PathBuf,
+    /// Where failure artefacts (<name>.test.exr, .ref.exr, .diff.png, .json) are written.
+    #[arg(long, default_value = "target/regress-out")]
+    out: PathBuf,
+    /// Re-render the references at `reference_spp` and report what changed.
+    #[arg(long)]
+    update: bool,
+    /// Worker threads (0 = all cores).
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    /// Only the cases with these names (repeatable).
+    #[arg(long = "case", value_name = "NAME")]
+    cases: Vec<String>,
+}
+
+/// Run `tonemeter regress`; returns the exit code.
+pub fn run(args: RegressArgs) -> anyhow::Result<u8> {
+    let config = match Config::load(&args.config) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("tonemeter: error: {e}");
+            return Ok(2);
+        }
+    };
+    if let Some(unknown) = args
+        .cases
+        .iter()
+        .find(|n| !config.cases.iter().any(|c| &c.name == *n))
+    {
+        eprintln!(
+            "tonemeter: error: {}: no case named '{unknown}'",
+            args.config.display()
+        );
+        return Ok(2);
+    }
+    let opts = RegressOptions {
+        out_dir: args.out.clone(),
+        threads: args.threads,
+        compare: CompareOptions::default(),
+        tonemap_rel_tol: regress::DEFAULT_TONEMAP_REL_TOL,
+    };
+    let cases: Vec<_> = config
+        .cases
+        .iter()
+        .filter(|c| args.cases.is_empty() || args.cases.contains(&c.name))
+        .collect();
+    if cases.is_empty() {
+        eprintln!(
+            "tonemeter: error: {}: no [[case]] to run",
+            args.config.display()
+        );
+        return Ok(2);
+    }
+    if args.update {
+        let mut errors = 0;
+        for case in cases {
+            match regress::update_case(&config, case, &opts) {
+                Ok(r) => print_update(&r),
+                Err(e) => {
+                    errors += 1;
+                    eprintln!("tonemeter: error: case '{}': {e}", case.name);
+                }
+            }
+        }
+        return Ok(if errors > 0 { 2 } else { 0 });
+    }
+
+    let mut rows = Vec::new();
+    let (mut failed, mut errors) = (false, 0);
+    for case in cases {
+        match regress::check_case(&config, case, &opts) {
+            Ok(r) => {
+                for w in &r.warnings {
+                    eprintln!("tonemeter: warning: case '{}': {w}", r.name);
+                }
+                failed |= !r.passed();
+                rows.push(Ok(r));
+            }
+            Err(e) => {
+                errors += 1;
+                eprintln!("tonemeter: error: case '{}': {e}", case.name);
+                rows.push(Err(case.name.clone()));
+            }
+        }
+    }
+    print_table(&rows);
+    for r in rows.iter().flatten().filter(|r| !r.passed()) {
+        print_failure(r);
+    }
+    if failed {
+        println!(
+            "failure artefacts (<name>.test.exr, .ref.exr, .diff.png, .json) are in {}",
+            args.out.display()
+        );
+    }
+    Ok(if errors > 0 {
+        2
+    } else if failed {
+        1
+    } else {
+        0
+    })
+}
+
+fn verdict(ok: bool) -> &'static str {
+    if ok {
+        "pass"
+    } else {
+        "FAIL"
+    }
+}
+
+fn print_table(rows: &[Result<CaseReport, String>]) {
+    println!(
+        "{:<16} {:<6} {:>14} {:>14} {:>16} {:>12} {:>18} {:>9}",
+        "case",
+        "status",
+        "mean Y ratio",
+        "rel. MSE",
+        "failing pixels",
+        "image z",
+        "worst diffusor z",
+        "time"
+    );
+    for row in rows {
+        match row {
+            Ok(r) => {
+                let c = &r.comparison;
+                println!(
+                    "{:<16} {:<6} {:>8.4} ratio {:>8.2e} ratio {:>7.3} % pixels {:>8.2} (σ) {:>14} {:>7.2} s",
+                    r.name,
+                    verdict(r.passed()),
+                    c.image.mean_luminance_ratio,
+                    c.image.relative_mse,
+                    100.0 * c.image.fail_fraction,
+                    c.image.image_z,
+                    worst_z(c),
+                    r.seconds
+                );
+            }
+            Err(name) => println!("{name:<16} {:<6} (see the error above)", "ERROR"),
+        }
+    }
+}
+
+fn worst_z(c: &Comparison) -> String {
+    match c.diffusors.worst_abs_z {
+        Some(z) => format!("{z:.2} (σ)"),
+        None => "none".into(),
+    }
+}
+
+/// Details of one comparison: the parts that failed, or (for `--update`) everything.
+fn print_details(c: &Comparison, all: bool) {
+    let i = &c.image;
+    if all || !i.pixel_test_passed {
+        println!(
+            "  per-pixel z-test: {} of {} pixels = {:.3} % fail (allowed {:.2} %), Šidák |z| > {:.3}: {}",
+            i.failed_pixels,
+            i.width * i.height,
+            100.0 * i.fail_fraction,
+            100.0 * i.max_fail_fraction,
+            i.pixel_z_threshold,
+            verdict(i.pixel_test_passed)
+        );
+    }
+    if all || !i.image_test_passed {
+        println!(
+            "  image mean test: mean Y {:.6e} vs {:.6e} cd/m² (ratio {:.5}), difference {:.3e} ± {:.3e} cd/m², z = {:.2} (limit {:.2}): {}",
+            i.mean_luminance_test,
+            i.mean_luminance_ref,
+            i.mean_luminance_ratio,
+            i.mean_difference,
+            i.mean_difference_std_error,
+            i.image_z,
+            i.image_z_threshold,
+            verdict(i.image_test_passed)
+        );
+    }
+    let d = &c.diffusors;
+    for k in d.checks.iter().filter(|k| all || k.failed) {
+        println!(
+            "  diffusor '{}': E = {:.6e} ± {:.2e} lux vs {:.6e} ± {:.2e} lux, z = {:.2} (Šidák limit {:.2}): {}",
+            k.name,
+            k.test_lux,
+            k.test_std_error_lux,
+            k.ref_lux,
+            k.ref_std_error_lux,
+            k.z,
+            d.z_threshold,
+            verdict(!k.failed)
+        );
+    }
+    for n in &d.missing {
+        println!("  diffusor '{n}': in the reference only: FAIL");
+    }
+    for n in &d.extra {
+        println!("  diffusor '{n}': not in the reference: FAIL");
+    }
+    for k in c.tonemap.checks.iter().filter(|k| all || k.failed) {
+        println!(
+            "  tonemap {}.{}: {:?} vs {:?}, relative difference {:.3e} (tolerance {}): {}",
+            k.operator,
+            k.key,
+            k.test,
+            k.reference,
+            k.rel_diff,
+            c.tonemap.rel_tol,
+            verdict(!k.failed)
+        );
+    }
+}
+
+fn print_failure(r: &CaseReport) {
+    println!("{}: FAIL", r.name);
+    print_details(&r.comparison, false);
+}
+
+fn print_update(r: &UpdateReport) {
+    for w in &r.warnings {
+        eprintln!("tonemeter: warning: case '{}': {w}", r.name);
+    }
+    println!(
+        "{}: wrote {} and {} in {:.2} s",
+        r.name,
+        r.files[0].display(),
+        r.files[1].display(),
+        r.seconds
+    );
+    match &r.previous {
+        None => println!("  no previous reference"),
+        Some(Err(e)) => println!("  cannot compare with the previous reference: {e}"),
+        Some(Ok(c)) => {
+            println!(
+                "  compared with the previous reference: {}",
+                if c.passed {
+                    "statistically the same"
+                } else {
+                    "CHANGED"
+                }
+            );
+            print_details(c, true);
+        }
+    }
+}
