@@ -16,8 +16,10 @@ pub mod error;
 pub mod image;
 pub mod io;
 pub mod meter;
+pub mod output;
 pub mod regress;
 pub mod render;
+pub mod report;
 pub mod scene;
 pub mod tonemap;
 
