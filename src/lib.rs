@@ -17,6 +17,7 @@ pub mod image;
 pub mod io;
 pub mod meter;
 pub mod output;
+pub mod regress;
 pub mod render;
 pub mod report;
 pub mod scene;
