@@ -285,20 +285,33 @@ fn to_json<T: serde::Serialize>(v: &T) -> Result<Vec<u8>> {
     Ok(bytes)
 }
 
-/// Tone mapping scalefactors of the case's operators. Until the tone mapping library
-/// lands, any operator is an error (the JSON slot exists so references need no migration).
+/// Tone mapping values (scalefactors, curve parameters: every derived value of each of the
+/// case's operators, with the operator defaults of OPERATORS.md and the default display).
+/// Statistics are computed once for all operators.
 pub fn tonemap_values(
     case: &Case,
-    _image: &RadianceImage,
+    image: &RadianceImage,
     _diffusors: &[DiffusorReading],
 ) -> Result<BTreeMap<String, BTreeMap<String, f64>>> {
-    match case.operators.first() {
-        None => Ok(BTreeMap::new()),
-        Some(op) => Err(Error::Config(format!(
-            "case '{}': operator '{op}' cannot be checked yet: the tone mapping library has no operators",
-            case.name
-        ))),
+    let mut out = BTreeMap::new();
+    if case.operators.is_empty() {
+        return Ok(out);
     }
+    let stats = crate::tonemap::ImageStats::from_image(image)?;
+    let display = crate::tonemap::Display::default();
+    let params = crate::tonemap::Params::default();
+    for name in &case.operators {
+        let prepared = crate::tonemap::by_name(name, &params)?
+            .prepare(&stats, &display)
+            .map_err(|e| Error::Config(format!("case '{}': operator '{name}': {e}", case.name)))?;
+        let values = prepared
+            .derived
+            .iter()
+            .map(|d| (d.name.clone(), d.value))
+            .collect();
+        out.insert(name.clone(), values);
+    }
+    Ok(out)
 }
 
 /// Render a case in the given role.
