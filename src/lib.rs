@@ -10,6 +10,7 @@
 #![deny(unsafe_code)]
 
 pub mod accel;
+pub mod analysis;
 pub mod color;
 pub mod compare;
 pub mod error;

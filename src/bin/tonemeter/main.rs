@@ -4,9 +4,11 @@
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+mod chart_cmd;
 mod compare_cmd;
 mod regress_cmd;
 mod render_cmd;
+mod stability_cmd;
 mod tonemap_cmd;
 
 /// A path tracer with a built-in light meter, in absolute photometric units.
@@ -28,6 +30,12 @@ enum Command {
     /// Regression renders: check every case of scenes/regress.toml against its reference
     /// (exit 0 pass, 1 fail, 2 error); --update re-renders the references.
     Regress(regress_cmd::RegressArgs),
+    /// Stability under Monte Carlo noise: per operator, the coefficient of variation across
+    /// seeds of its scalefactor / curve parameters and of its mean display value.
+    Stability(stability_cmd::StabilityArgs),
+    /// Speed against accuracy: render time vs image, diffusor and display error over an
+    /// spp ladder, against a cached high-spp reference (PNG, SVG, CSV).
+    Chart(chart_cmd::ChartArgs),
 }
 
 fn main() -> ExitCode {
@@ -37,6 +45,8 @@ fn main() -> ExitCode {
         Command::Tonemap(a) => tonemap_cmd::run(a),
         Command::Compare(a) => compare_cmd::run(a),
         Command::Regress(a) => regress_cmd::run(a),
+        Command::Stability(a) => stability_cmd::run(a),
+        Command::Chart(a) => chart_cmd::run(a),
     };
     match result {
         Ok(code) => ExitCode::from(code),

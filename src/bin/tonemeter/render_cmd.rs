@@ -72,7 +72,7 @@ pub struct RenderArgs {
     pub tonemap: Vec<String>,
 }
 
-fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
+pub(crate) fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
     let (w, h) = s
         .split_once(['x', 'X'])
         .ok_or_else(|| format!("expected WxH, e.g. 640x480, got '{s}'"))?;

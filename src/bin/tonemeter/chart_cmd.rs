@@ -1,0 +1,112 @@
+//! `tonemeter chart`: render time against error (image relative MSE, each diffusor's
+//! relative error, each operator's display RMSE) over an spp ladder, against a cached
+//! high-spp reference; PNG, SVG and CSV.
+
+use anyhow::Context;
+use std::path::PathBuf;
+use tonemeter::analysis::{chart, plot};
+
+#[derive(clap::Args)]
+pub struct ChartArgs {
+    /// Scene file (glTF/OBJ).
+    pub scene: PathBuf,
+    /// The spp ladder, comma separated.
+    #[arg(long, value_delimiter = ',', default_value = "1,2,4,8,16,32,64")]
+    pub spp: Vec<u32>,
+    /// Samples per pixel of the reference (cached in --out, keyed by scene and settings).
+    #[arg(long, default_value_t = 1024)]
+    pub reference_spp: u32,
+    /// Image size WxH.
+    #[arg(long, value_parser = crate::render_cmd::parse_resolution, default_value = "160x120")]
+    pub resolution: (u32, u32),
+    /// Diffusor samples per pixel sample.
+    #[arg(long, default_value_t = 64)]
+    pub diffusor_factor: u32,
+    /// Seed of the ladder renders.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Render threads (0 = all cores).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Output folder for `<stem>.chart.{png,svg,csv,json}` and the cached reference.
+    #[arg(long, default_value = "out")]
+    pub out: PathBuf,
+}
+
+pub fn run(args: ChartArgs) -> anyhow::Result<u8> {
+    let desc = tonemeter::scene::load(&args.scene)?;
+    let settings = chart::ChartSettings {
+        spp: args.spp.clone(),
+        reference_spp: args.reference_spp,
+        width: args.resolution.0,
+        height: args.resolution.1,
+        diffusor_factor: args.diffusor_factor,
+        seed: args.seed,
+        threads: args.threads,
+        operators: tonemeter::tonemap::ALL_OPERATOR_NAMES
+            .iter()
+            .map(|s| s.to_string())
+            .collect(),
+    };
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create output folder {}", args.out.display()))?;
+    let result = chart::run(&desc, &args.scene, &settings, &args.out, &mut |spp| {
+        eprint!("\rrendering {spp} spp   ")
+    })?;
+    eprintln!();
+    let stem = args
+        .scene
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "scene".into());
+    let path = |ext: &str| args.out.join(format!("{stem}.chart.{ext}"));
+    let panels = result.panels();
+    plot::write_png(&path("png"), &panels, 1600, 700)?;
+    plot::write_svg(&path("svg"), &panels, 1600, 700)?;
+    tonemeter::io::write_atomic(&path("csv"), result.csv().as_bytes())?;
+    tonemeter::io::write_atomic(&path("json"), &serde_json::to_vec_pretty(&result)?)?;
+
+    println!(
+        "{}: {}x{} px, reference {} spp ({}; {}), diffusors {} samples per pixel sample",
+        args.scene.display(),
+        args.resolution.0,
+        args.resolution.1,
+        args.reference_spp,
+        result.reference_path.display(),
+        if result.reference_cached {
+            "cached".to_string()
+        } else {
+            format!("rendered in {:.2} s", result.reference_render_s)
+        },
+        args.diffusor_factor
+    );
+    println!(
+        "reference's own relative MSE (noise floor): {:.3e} (ratio)",
+        result.reference_rel_mse_floor
+    );
+    println!(
+        "{:>5} {:>10} {:>24}  {:>22}",
+        "spp", "time (s)", "image rel. MSE (ratio)", "median diffusor error"
+    );
+    for r in &result.rungs {
+        let mut d: Vec<f64> = r.diffusor_rel_error.iter().map(|e| e.1.value).collect();
+        d.sort_by(f64::total_cmp);
+        let med = d.get(d.len() / 2).copied().unwrap_or(f64::NAN);
+        println!(
+            "{:>5} {:>10.3} {:>13.4e} ± {:<8.2e}  {:>20.3} %",
+            r.spp,
+            r.render_s,
+            r.image_rel_mse.value,
+            r.image_rel_mse.std_error,
+            100.0 * med
+        );
+    }
+    match chart::time_to_reach(&result.image_curve(), 0.01) {
+        Some(t) => println!("time to reach 1 % image relative MSE: {t:.3} s (interpolated, log-log)"),
+        None => println!("1 % image relative MSE not reached within the ladder"),
+    }
+    for ext in ["png", "svg", "csv", "json"] {
+        println!("wrote {}", path(ext).display());
+    }
+    Ok(0)
+}

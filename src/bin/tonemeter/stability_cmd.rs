@@ -1,0 +1,95 @@
+//! `tonemeter stability`: how much each operator's scalefactor / curve parameters and mean
+//! display value vary across seeds at each spp (table on stdout, JSON and chart PNG).
+
+use anyhow::Context;
+use std::path::PathBuf;
+use tonemeter::analysis::{plot, stability};
+
+#[derive(clap::Args)]
+pub struct StabilityArgs {
+    /// Scene file (glTF/OBJ).
+    pub scene: PathBuf,
+    /// Samples per pixel, comma separated.
+    #[arg(long, value_delimiter = ',', default_value = "1,4,16,64")]
+    pub spp: Vec<u32>,
+    /// Seeds per spp.
+    #[arg(long, default_value_t = 8)]
+    pub seeds: u32,
+    /// Image size WxH.
+    #[arg(long, value_parser = crate::render_cmd::parse_resolution, default_value = "160x120")]
+    pub resolution: (u32, u32),
+    /// Samples per diffusor (the same at every spp).
+    #[arg(long, default_value_t = 8192)]
+    pub diffusor_spp: u32,
+    /// Render threads (0 = all cores).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Output folder for `<stem>.stability.json` and `<stem>.stability.png`.
+    #[arg(long, default_value = "out")]
+    pub out: PathBuf,
+}
+
+pub fn run(args: StabilityArgs) -> anyhow::Result<u8> {
+    let desc = tonemeter::scene::load(&args.scene)?;
+    let settings = stability::StabilitySettings {
+        spp: args.spp.clone(),
+        seeds: args.seeds,
+        width: args.resolution.0,
+        height: args.resolution.1,
+        diffusor_spp: args.diffusor_spp,
+        threads: args.threads,
+        operators: tonemeter::tonemap::ALL_OPERATOR_NAMES
+            .iter()
+            .map(|s| s.to_string())
+            .collect(),
+    };
+    let result = stability::run(&desc, &settings, &mut |spp, seed| {
+        eprint!("\rrendering {spp} spp, seed {seed}/{}   ", args.seeds)
+    })?;
+    eprintln!();
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create output folder {}", args.out.display()))?;
+    let stem = args
+        .scene
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "scene".into());
+    let json = args.out.join(format!("{stem}.stability.json"));
+    tonemeter::io::write_atomic(&json, &serde_json::to_vec_pretty(&result)?)?;
+    let png = args.out.join(format!("{stem}.stability.png"));
+    plot::write_png(&png, &stability::panels(&result), 1600, 650)?;
+
+    println!(
+        "{}: {}x{} px, {} seeds per spp, {} diffusor samples; CV = sd/mean across seeds (ratio), ± its standard error",
+        args.scene.display(),
+        args.resolution.0,
+        args.resolution.1,
+        args.seeds,
+        args.diffusor_spp
+    );
+    println!(
+        "{:<24} {:>5}  {:<9} {:>13} {:<12} {:>18}  {:>18}",
+        "operator", "spp", "parameter", "mean", "unit", "CV parameter", "CV mean display"
+    );
+    for r in &result.rows {
+        println!(
+            "{:<24} {:>5}  {:<9} {:>13.5e} {:<12} {:>9.4} ± {:<6.4}  {:>9.4} ± {:<6.4}",
+            r.operator,
+            r.spp,
+            r.parameter,
+            r.parameter_spread.mean,
+            r.parameter_unit,
+            r.parameter_spread.cv,
+            r.parameter_spread.cv_std_error,
+            r.mean_display_spread.cv,
+            r.mean_display_spread.cv_std_error
+        );
+    }
+    for (n, e) in &result.skipped {
+        println!("skipped {n}: {e}");
+    }
+    println!("total render time {:.2} s", result.render_time_s);
+    println!("wrote {}", json.display());
+    println!("wrote {}", png.display());
+    Ok(0)
+}
