@@ -86,7 +86,11 @@ fn fnv1a(bytes: &[u8], mut h: u64) -> u64 {
 
 /// The cache file of the reference: `DIR/<stem>.reference-<key>.exr`, the key a hash of the
 /// scene file's bytes and every setting that changes the reference's pixels.
-pub fn reference_path(scene: &Path, settings: &ChartSettings, dir: &Path) -> crate::Result<PathBuf> {
+pub fn reference_path(
+    scene: &Path,
+    settings: &ChartSettings,
+    dir: &Path,
+) -> crate::Result<PathBuf> {
     let bytes = std::fs::read(scene).map_err(|e| crate::Error::io(scene, e))?;
     let key = format!(
         "{}x{} spp {} dfac {} seed {} v1",
@@ -191,8 +195,7 @@ pub fn run(
         crate::image::exr::write(&ref_path, &out.image)?;
         (out.image, false, out.stats.render_s)
     };
-    if (reference.width, reference.height) != (settings.width as usize, settings.height as usize)
-    {
+    if (reference.width, reference.height) != (settings.width as usize, settings.height as usize) {
         return Err(crate::Error::Config(format!(
             "{}: cached reference is {}x{}, expected {}x{}; delete it",
             ref_path.display(),
@@ -239,8 +242,7 @@ pub fn run(
                         Estimate {
                             value: (d.illuminance_lux - r.illuminance_lux).abs()
                                 / r.illuminance_lux,
-                            std_error: d.std_error_lux.hypot(r.std_error_lux)
-                                / r.illuminance_lux,
+                            std_error: d.std_error_lux.hypot(r.std_error_lux) / r.illuminance_lux,
                         },
                     )
                 })
@@ -305,9 +307,7 @@ impl ChartResult {
 
     /// The CSV: one row per rung and quantity, with units in the header.
     pub fn csv(&self) -> String {
-        let mut s = String::from(
-            "spp,render_time_s,quantity,name,error,std_error,error_unit\n",
-        );
+        let mut s = String::from("spp,render_time_s,quantity,name,error,std_error,error_unit\n");
         for r in &self.rungs {
             s += &format!(
                 "{},{:.6},image_rel_mse,luminance,{:.6e},{:.3e},ratio\n",

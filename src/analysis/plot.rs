@@ -57,7 +57,9 @@ pub fn write_svg(path: &Path, panels: &[Panel], width: u32, height: u32) -> Resu
 fn positive_range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = vals
         .filter(|v| v.is_finite() && *v > 0.0)
-        .fold((f64::INFINITY, 0.0f64), |(lo, hi), v| (lo.min(v), hi.max(v)));
+        .fold((f64::INFINITY, 0.0f64), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        });
     if !lo.is_finite() {
         return (0.1, 10.0);
     }
@@ -75,11 +77,7 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, panels: &[Panel]) -> 
     for (area, p) in areas.iter().zip(panels) {
         let pts = || p.series.iter().flat_map(|s| s.points.iter());
         let (x0, x1) = positive_range(pts().map(|q| q.0));
-        let (y0, y1) = positive_range(
-            pts()
-                .map(|q| q.1)
-                .chain(p.guide.as_ref().map(|g| g.0)),
-        );
+        let (y0, y1) = positive_range(pts().map(|q| q.1).chain(p.guide.as_ref().map(|g| g.0)));
         let mut chart = ChartBuilder::on(area)
             .caption(&p.title, ("sans-serif", 18))
             .margin(10)

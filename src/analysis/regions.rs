@@ -23,7 +23,11 @@ pub struct FirstHit {
 
 /// The first hit through each pixel centre of a `width × height` image of the scene's
 /// first camera (row-major; `None` where the ray escapes).
-pub fn first_hits(desc: &SceneDesc, width: u32, height: u32) -> crate::Result<Vec<Option<FirstHit>>> {
+pub fn first_hits(
+    desc: &SceneDesc,
+    width: u32,
+    height: u32,
+) -> crate::Result<Vec<Option<FirstHit>>> {
     let cam = desc
         .camera(None)
         .cloned()
@@ -60,16 +64,18 @@ pub fn first_hits(desc: &SceneDesc, width: u32, height: u32) -> crate::Result<Ve
 
 /// A mask of the pixels whose first hit satisfies `pred`.
 pub fn mask(hits: &[Option<FirstHit>], pred: impl Fn(&FirstHit) -> bool) -> Vec<bool> {
-    hits.iter()
-        .map(|h| h.as_ref().is_some_and(&pred))
-        .collect()
+    hits.iter().map(|h| h.as_ref().is_some_and(&pred)).collect()
 }
 
 /// Shrink a mask by one pixel (a pixel stays only if its 4 neighbours are in the mask), so
 /// pixels whose footprint straddles an edge are left out.
 pub fn erode(mask: &[bool], width: usize, height: usize) -> Vec<bool> {
     let at = |x: isize, y: isize| {
-        x >= 0 && y >= 0 && (x as usize) < width && (y as usize) < height && mask[y as usize * width + x as usize]
+        x >= 0
+            && y >= 0
+            && (x as usize) < width
+            && (y as usize) < height
+            && mask[y as usize * width + x as usize]
     };
     (0..width * height)
         .map(|i| {

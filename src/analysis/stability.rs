@@ -186,7 +186,10 @@ pub fn panels(result: &StabilityResult) -> Vec<super::plot::Panel> {
         .unwrap_or_default();
     vec![
         Panel {
-            title: format!("{stem}: key parameter across {} seeds", result.settings.seeds),
+            title: format!(
+                "{stem}: key parameter across {} seeds",
+                result.settings.seeds
+            ),
             x_label: "samples per pixel (spp)".into(),
             y_label: "coefficient of variation of sf / p / A / s / Lave / Lwa (ratio)".into(),
             series: series(&|r| r.parameter_spread.cv),

@@ -102,7 +102,9 @@ pub fn run(args: ChartArgs) -> anyhow::Result<u8> {
         );
     }
     match chart::time_to_reach(&result.image_curve(), 0.01) {
-        Some(t) => println!("time to reach 1 % image relative MSE: {t:.3} s (interpolated, log-log)"),
+        Some(t) => {
+            println!("time to reach 1 % image relative MSE: {t:.3} s (interpolated, log-log)")
+        }
         None => println!("1 % image relative MSE not reached within the ladder"),
     }
     for ext in ["png", "svg", "csv", "json"] {
