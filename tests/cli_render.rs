@@ -20,7 +20,11 @@ fn scene(rel: &str) -> PathBuf {
 }
 
 fn render(args: &[&str]) -> std::process::Output {
-    Command::new(bin()).arg("render").args(args).output().expect("run tonemeter")
+    Command::new(bin())
+        .arg("render")
+        .args(args)
+        .output()
+        .expect("run tonemeter")
 }
 
 #[test]
@@ -28,16 +32,45 @@ fn default_scene_outputs_and_report_keys() {
     let out = out_dir("default");
     let r = render(&[
         scene("scenes/default.gltf").to_str().unwrap(),
-        "--spp", "4", "--resolution", "64x48", "--diffusor-spp", "256", "--tonemap", "mean-value,incident,ward94",
-        "--diffusor", "extra@0,0.5,-2/0,1,0", "--diffusors", "auto=2", "--out", out.to_str().unwrap(),
+        "--spp",
+        "4",
+        "--resolution",
+        "64x48",
+        "--diffusor-spp",
+        "256",
+        "--tonemap",
+        "mean-value,incident,ward94",
+        "--diffusor",
+        "extra@0,0.5,-2/0,1,0",
+        "--diffusors",
+        "auto=2",
+        "--out",
+        out.to_str().unwrap(),
     ]);
     let stdout = String::from_utf8_lossy(&r.stdout);
-    assert!(r.status.success(), "stderr: {}", String::from_utf8_lossy(&r.stderr));
-    for f in ["default.exr", "default.json", "default.png", "default.diffusors.png", "default.incident.png", "default.ward94.png", "default.sheet.png", "default.histogram.png"] {
+    assert!(
+        r.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    for f in [
+        "default.exr",
+        "default.json",
+        "default.png",
+        "default.diffusors.png",
+        "default.incident.png",
+        "default.ward94.png",
+        "default.sheet.png",
+        "default.histogram.png",
+    ] {
         assert!(out.join(f).is_file(), "missing {f}");
     }
-    assert!(stdout.contains("M rays/s") && stdout.contains("lux"), "units in the summary: {stdout}");
-    let j: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("default.json")).unwrap()).unwrap();
+    assert!(
+        stdout.contains("M rays/s") && stdout.contains("lux"),
+        "units in the summary: {stdout}"
+    );
+    let j: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("default.json")).unwrap()).unwrap();
     assert_eq!(j["spp"], 4);
     assert_eq!(j["resolution"], serde_json::json!([64, 48]));
     for k in ["load", "build", "render", "total"] {
@@ -45,16 +78,27 @@ fn default_scene_outputs_and_report_keys() {
     }
     assert!(j["rays"]["total"].as_u64().unwrap() > 0 && j["rays"]["per_s"].as_f64().unwrap() > 0.0);
     for k in ["min_nonzero", "max", "mean", "log_mean", "median"] {
-        assert!(j["image"]["luminance_cd_m2"][k].as_f64().unwrap() > 0.0, "image.luminance_cd_m2.{k}");
+        assert!(
+            j["image"]["luminance_cd_m2"][k].as_f64().unwrap() > 0.0,
+            "image.luminance_cd_m2.{k}"
+        );
     }
     let ds = j["diffusors"].as_array().unwrap();
     // 5 from the glTF, 1 from the command line, up to 4 automatic (2×2 grid minus misses).
     assert!(ds.len() >= 7, "{} diffusors", ds.len());
-    assert!(ds.iter().any(|d| d["source"] == "cli" && d["name"] == "extra"));
+    assert!(ds
+        .iter()
+        .any(|d| d["source"] == "cli" && d["name"] == "extra"));
     assert!(ds.iter().any(|d| d["source"] == "auto"));
-    assert!(ds.iter().all(|d| d["std_error_lux"].as_f64().unwrap() > 0.0));
+    assert!(ds
+        .iter()
+        .all(|d| d["std_error_lux"].as_f64().unwrap() > 0.0));
     assert!(j["median_illuminance_lux"].as_f64().unwrap() > 0.0);
-    assert!(j["tonemap"]["incident"]["derived"].is_array(), "tonemap section: {}", j["tonemap"]);
+    assert!(
+        j["tonemap"]["incident"]["derived"].is_array(),
+        "tonemap section: {}",
+        j["tonemap"]
+    );
     // The EXR carries the readings and the units.
     let img = tonemeter::image::exr::read(&out.join("default.exr")).unwrap();
     assert_eq!(img.meta.units, tonemeter::image::Units::AbsoluteCdM2);
@@ -66,7 +110,19 @@ fn default_scene_outputs_and_report_keys() {
 fn written_exr_is_identical_for_one_and_two_threads() {
     let (a, b) = (out_dir("t1"), out_dir("t2"));
     for (dir, t) in [(&a, "1"), (&b, "2")] {
-        let r = render(&[scene("scenes/default.gltf").to_str().unwrap(), "--spp", "2", "--resolution", "40x30", "--diffusor-spp", "256", "--threads", t, "--out", dir.to_str().unwrap()]);
+        let r = render(&[
+            scene("scenes/default.gltf").to_str().unwrap(),
+            "--spp",
+            "2",
+            "--resolution",
+            "40x30",
+            "--diffusor-spp",
+            "256",
+            "--threads",
+            t,
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
         assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     }
     let ea = std::fs::read(a.join("default.exr")).unwrap();
@@ -80,33 +136,81 @@ fn bad_input_gets_a_clear_error_and_no_output() {
     // Missing file.
     let r = render(&["does-not-exist.gltf", "--out", out.to_str().unwrap()]);
     let err = String::from_utf8_lossy(&r.stderr);
-    assert!(!r.status.success() && err.contains("does-not-exist.gltf"), "{err}");
+    assert!(
+        !r.status.success() && err.contains("does-not-exist.gltf"),
+        "{err}"
+    );
     assert!(!err.contains("panicked"));
     // A scene with no lights and no sky.
     let dark = out.join("dark.gltf");
     std::fs::write(&dark, DARK_GLTF).unwrap();
     let r = render(&[dark.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     let err = String::from_utf8_lossy(&r.stderr);
-    assert!(!r.status.success() && err.contains("dark.gltf") && err.contains("no lights"), "{err}");
+    assert!(
+        !r.status.success() && err.contains("dark.gltf") && err.contains("no lights"),
+        "{err}"
+    );
     assert!(!out.join("dark.exr").exists() && !out.join("dark.json").exists());
     // Bad flag values.
-    let r = render(&[scene("scenes/default.gltf").to_str().unwrap(), "--resolution", "0x10"]);
+    let r = render(&[
+        scene("scenes/default.gltf").to_str().unwrap(),
+        "--resolution",
+        "0x10",
+    ]);
     assert!(!r.status.success() && String::from_utf8_lossy(&r.stderr).contains("resolution"));
-    let r = render(&[scene("scenes/default.gltf").to_str().unwrap(), "--diffusor", "d@1,2/0,0,0"]);
+    let r = render(&[
+        scene("scenes/default.gltf").to_str().unwrap(),
+        "--diffusor",
+        "d@1,2/0,0,0",
+    ]);
     assert!(!r.status.success());
-    let r = render(&[scene("scenes/default.gltf").to_str().unwrap(), "--camera", "nope", "--out", out.to_str().unwrap(), "--spp", "1", "--resolution", "8x8"]);
+    let r = render(&[
+        scene("scenes/default.gltf").to_str().unwrap(),
+        "--camera",
+        "nope",
+        "--out",
+        out.to_str().unwrap(),
+        "--spp",
+        "1",
+        "--resolution",
+        "8x8",
+    ]);
     let err = String::from_utf8_lossy(&r.stderr);
-    assert!(!r.status.success() && err.contains("no camera named 'nope'"), "{err}");
-    let r = render(&[scene("scenes/default.gltf").to_str().unwrap(), "--tonemap", "nope", "--out", out.to_str().unwrap(), "--spp", "1", "--resolution", "8x8"]);
+    assert!(
+        !r.status.success() && err.contains("no camera named 'nope'"),
+        "{err}"
+    );
+    let r = render(&[
+        scene("scenes/default.gltf").to_str().unwrap(),
+        "--tonemap",
+        "nope",
+        "--out",
+        out.to_str().unwrap(),
+        "--spp",
+        "1",
+        "--resolution",
+        "8x8",
+    ]);
     assert!(!r.status.success() && String::from_utf8_lossy(&r.stderr).contains("nope"));
 }
 
 #[test]
 fn cornell_box_sidecar_renders() {
     let out = out_dir("cornell");
-    let r = render(&[scene("scenes/cornell_box.toml").to_str().unwrap(), "--spp", "4", "--resolution", "32x32", "--diffusor-spp", "256", "--out", out.to_str().unwrap()]);
+    let r = render(&[
+        scene("scenes/cornell_box.toml").to_str().unwrap(),
+        "--spp",
+        "4",
+        "--resolution",
+        "32x32",
+        "--diffusor-spp",
+        "256",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    let j: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("cornell_box.json")).unwrap()).unwrap();
+    let j: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("cornell_box.json")).unwrap()).unwrap();
     assert_eq!(j["diffusors"].as_array().unwrap().len(), 3);
     assert!(j["image"]["luminance_cd_m2"]["mean"].as_f64().unwrap() > 0.0);
 }
