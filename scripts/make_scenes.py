@@ -1070,7 +1070,10 @@ def scene_plate3(wall, variant, blackbox=False):
     for i, (n, a) in enumerate(PLATE3_OBJECTS):
         sc.box("bar_" + n, n, x0 + i * (pw + gap), -0.45, pw, pd, 0.0, 0.002)
     if blackbox:
-        sc.matte("black", (0.01, 0.01, 0.01))
+        # A glTF dielectric (metallic 0) always keeps a 4 % specular coat, so "albedo 0.01"
+        # would still reflect several per cent of the room: the black box is a black metal
+        # (metallic 1, F0 = base colour 0.005), about 0.5 % reflectance in all.
+        sc.matte("black", (0.005, 0.005, 0.005), metallic=1.0)
         sc.box("black_box", "black", 0.45, -0.05, 0.06, 0.06, 0.0, 0.06, math.radians(30))
         sc.watch["black_box"] = (3, 30)
     sc.on_top("floor_centre", (0.0, 0.0, -0.7), note="floor straight under the light, behind the colour bar")
@@ -1091,7 +1094,7 @@ def scene_plate3(wall, variant, blackbox=False):
                       "patches, 2 mm high, of exactly the object colours, in a row at z = -0.45 under the light "
                       "(left to right red, green, blue, yellow)." % wall)
     if blackbox:
-        sc.description += (" Plus one black box (albedo 0.01), 6 cm cube, on the floor at (0.45, -0.05), "
+        sc.description += (" Plus one black box (a black metal, reflectance 0.005: a glTF dielectric keeps a 4 %% specular coat, so it could not be black), 6 cm cube, on the floor at (0.45, -0.05), "
                            "covering a few pixels at 160 x 120.")
     return sc
 

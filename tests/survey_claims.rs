@@ -205,8 +205,8 @@ fn plate3_object_colours() {
     }
 }
 
-/// The black box: Schlick's p comes from the smallest non-zero pixel, which a 6 cm box of
-/// albedo 0.01 lowers; the mean-based scalefactors hardly notice the few pixels.
+/// The black box: Schlick's p comes from the smallest non-zero pixel, which a small black
+/// box lowers; the mean-based scalefactors hardly notice the few pixels.
 #[test]
 fn plate3_black_box() {
     let a = render(&load("plate3-bright"), 16);
@@ -230,16 +230,17 @@ fn plate3_black_box() {
         derived(&b, "schlick94", "Lmax"),
     );
     eprintln!("schlick94 p: {pa:.3} -> {pb:.3} (x{:.2}); Lmin {la:.3} -> {lb:.3} cd/m2; Lmax {xa:.1} -> {xb:.1} cd/m2", pb / pa);
-    // The mechanism holds: the box (0.01 × ~300 lux / π ≈ 1 cd/m²) lowers the smallest
-    // non-zero luminance (require ×2; measured 2.25 → 0.76 cd/m², ×2.9).
-    assert!(la / lb > 2.0, "Lmin fell only x{}", la / lb);
-    // The survey's "p explodes" does NOT hold for our render: p = M·Lmax/(N·Lmin) with
-    // M = 1, N = 256 is clamped to 1 in the bright room (Lmax/Lmin < 256) and rises only to
-    // Lmax/(256·Lmin_box) ≈ 1.1 with the box: the whole scene spans little more than 256:1.
-    // Assert what is measured: p leaves the clamp (> 1.05; deterministic given Lmin/Lmax)
-    // and stays below 2 (so a change that makes it explode shows up here).
+    // The box is a black metal (reflectance 0.5 %: a glTF dielectric keeps a 4 % specular
+    // coat and could not be black), so it lowers the smallest non-zero luminance a lot
+    // (require ×10; measured 2.25 → 0.061 cd/m², ×37) while Lmax stays.
+    assert!(la / lb > 10.0, "Lmin fell only x{}", la / lb);
+    // p = M·(Lmax − Lmin)/(Lmin·(N − M)), M = 1, N = 256, clamped to ≥ 1: the bright room
+    // spans less than 256:1, so p = 1; with the box it jumps to Lmax/(255·Lmin_box) ≈ 14.
+    // "Explodes": at least ×4 (OPERATORS.md §12 shows 1.0 → 4.1 for its synthetic box). The
+    // minimum pixel is noisy (p's seed-to-seed CV is ~0.5 at 16 spp, `tonemeter stability`),
+    // so the threshold sits well below the measured ×14.
     assert!(
-        pa <= 1.0 + 1e-9 && pb > 1.05 && pb < 2.0,
+        pa <= 1.0 + 1e-9 && pb / pa > 4.0,
         "schlick94 p {pa} -> {pb}"
     );
     for name in ["mean-value", "ward94", "incident"] {
