@@ -84,6 +84,15 @@ fn fnv1a(bytes: &[u8], mut h: u64) -> u64 {
     h
 }
 
+/// Diffusor samples of the reference: at least 16× those of the largest ladder rung, so the
+/// reference's own standard error (¼ of the rung's) does not set a floor under the measured
+/// diffusor errors. Diffusors are cheap next to the image, so this costs little.
+pub fn reference_diffusor_spp(settings: &ChartSettings) -> u32 {
+    let max_spp = settings.spp.iter().copied().max().unwrap_or(1);
+    let d = |spp: u32| spp.saturating_mul(settings.diffusor_factor).max(1);
+    d(settings.reference_spp).max(d(max_spp).saturating_mul(16))
+}
+
 /// The cache file of the reference: `DIR/<stem>.reference-<key>.exr`, the key a hash of the
 /// scene file's bytes and every setting that changes the reference's pixels.
 pub fn reference_path(
@@ -93,11 +102,12 @@ pub fn reference_path(
 ) -> crate::Result<PathBuf> {
     let bytes = std::fs::read(scene).map_err(|e| crate::Error::io(scene, e))?;
     let key = format!(
-        "{}x{} spp {} dfac {} seed {} v1",
+        "{}x{} spp {} dfac {} dref {} seed {} v2",
         settings.width,
         settings.height,
         settings.reference_spp,
         settings.diffusor_factor,
+        reference_diffusor_spp(settings),
         reference_seed(settings.seed)
     );
     let h = fnv1a(key.as_bytes(), fnv1a(&bytes, 0xcbf29ce484222325));
@@ -188,7 +198,7 @@ pub fn run(
             settings.height,
             settings.reference_spp,
             reference_seed(settings.seed),
-            dspp(settings.reference_spp),
+            reference_diffusor_spp(settings),
             settings.threads,
         )?;
         std::fs::create_dir_all(dir).map_err(|e| crate::Error::io(dir, e))?;
