@@ -22,5 +22,6 @@ pub mod render;
 pub mod report;
 pub mod scene;
 pub mod tonemap;
+pub mod view;
 
 pub use error::{Error, Result};

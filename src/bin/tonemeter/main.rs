@@ -8,6 +8,7 @@ mod compare_cmd;
 mod regress_cmd;
 mod render_cmd;
 mod tonemap_cmd;
+mod view_cmd;
 
 /// A path tracer with a built-in light meter, in absolute photometric units.
 #[derive(Parser)]
@@ -28,6 +29,8 @@ enum Command {
     /// Regression renders: check every case of scenes/regress.toml against its reference
     /// (exit 0 pass, 1 fail, 2 error); --update re-renders the references.
     Regress(regress_cmd::RegressArgs),
+    /// Interactive calibration in the browser: a local server (127.0.0.1) for one EXR.
+    View(view_cmd::ViewArgs),
 }
 
 fn main() -> ExitCode {
@@ -37,6 +40,7 @@ fn main() -> ExitCode {
         Command::Tonemap(a) => tonemap_cmd::run(a),
         Command::Compare(a) => compare_cmd::run(a),
         Command::Regress(a) => regress_cmd::run(a),
+        Command::View(a) => view_cmd::run(a),
     };
     match result {
         Ok(code) => ExitCode::from(code),

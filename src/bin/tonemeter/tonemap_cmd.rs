@@ -72,6 +72,12 @@ pub struct TonemapArgs {
     /// Write a bracket sheet for interactive calibration (aperture −3…+3 × contrasts).
     #[arg(long)]
     bracket: bool,
+    /// Operator, its parameters and the display from a JSON file saved by `tonemeter view`
+    /// (instead of --op, --colour-mode, --aperture, --contrast, … and the display flags).
+    #[arg(long, conflicts_with_all = ["op", "colour_mode", "aperture", "contrast", "exponent",
+        "thesis_affine", "unit", "atmosphere", "p", "m", "n", "display_max_cd_m2",
+        "display_contrast", "encoding", "gamma"])]
+    params: Option<PathBuf>,
     /// Output PNG.
     #[arg(short = 'o', long)]
     output: PathBuf,
@@ -141,8 +147,39 @@ fn print_report(r: &tonemap::OperatorReport) {
     );
 }
 
+/// Take operator, parameters and display from a `tonemeter view` JSON file.
+fn apply_params_file(a: &mut TonemapArgs, path: &Path) -> anyhow::Result<()> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let p = tonemeter::view::ViewParams::from_json(&text, &path.display().to_string())?;
+    if let (Some(src), Some(name)) = (&p.source, a.input.file_name()) {
+        if src.as_str() != name.to_string_lossy() {
+            eprintln!(
+                "tonemeter: note: {} was saved for {src}, applying it to {}",
+                path.display(),
+                a.input.display()
+            );
+        }
+    }
+    a.op = p.op;
+    a.colour_mode = p.colour_mode;
+    a.aperture = p.aperture;
+    a.contrast = p.contrast;
+    a.exponent = p.exponent;
+    a.atmosphere = p.atmosphere;
+    a.m = p.m;
+    a.display_max_cd_m2 = p.display_max_cd_m2;
+    a.display_contrast = p.display_contrast;
+    a.encoding = p.encoding;
+    a.gamma = p.gamma;
+    Ok(())
+}
+
 /// Run `tonemeter tonemap`; returns the exit code.
-pub fn run(a: TonemapArgs) -> anyhow::Result<u8> {
+pub fn run(mut a: TonemapArgs) -> anyhow::Result<u8> {
+    if let Some(path) = a.params.clone() {
+        apply_params_file(&mut a, &path)?;
+    }
     let mut img = tonemeter::image::exr::read(&a.input)?;
     if let Some(k) = a.units_scale {
         if !(k > 0.0 && k.is_finite()) {

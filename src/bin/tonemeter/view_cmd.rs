@@ -1,0 +1,351 @@
+//! `tonemeter view`: interactive calibration in the browser. A local HTTP server
+//! (127.0.0.1 only) serves one page from the binary and maps the image on request with the
+//! library, so the page shows exactly what `tonemeter tonemap --params` writes.
+//!
+//! Routes (anything else is 404; nothing is ever read from disk after start-up):
+//! `GET /` the page · `GET /api/info` image facts, histogram, diffusors (JSON) ·
+//! `GET /api/luminance` Y per pixel (f32 little-endian, cd/m²) · `POST /api/map` params
+//! JSON → `u32 LE n`, n bytes of report JSON, then RGB8 codes · `POST /api/save`
+//! `{"name": STEM, "params": {...}}` → writes STEM.png + STEM.json next to the EXR.
+
+use anyhow::Context;
+use serde::Deserialize;
+use serde_json::json;
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use tiny_http::{Header, Method, Request, Response, Server};
+use tonemeter::view::{Session, ViewParams};
+
+const PAGE: &str = include_str!("../../view/index.html");
+/// Largest request body accepted, bytes.
+const MAX_BODY: u64 = 64 * 1024;
+/// Histogram bins shipped to the page.
+const HIST_BINS: usize = 200;
+
+/// Arguments of `tonemeter view`.
+#[derive(clap::Args)]
+pub struct ViewArgs {
+    /// Input EXR (linear Rec.709 RGB in cd/m², e.g. from `tonemeter render`).
+    input: PathBuf,
+    /// Port on 127.0.0.1 (0: any free port).
+    #[arg(long, default_value_t = 8737)]
+    port: u16,
+}
+
+struct App {
+    session: Session,
+    dir: PathBuf,
+    exr_name: String,
+    stem: String,
+    port: u16,
+}
+
+type Reply = Response<std::io::Cursor<Vec<u8>>>;
+
+fn header(k: &str, v: &str) -> Header {
+    Header::from_bytes(k.as_bytes(), v.as_bytes()).expect("static ASCII header")
+}
+
+fn reply(code: u16, ctype: &str, body: Vec<u8>) -> Reply {
+    Response::from_data(body)
+        .with_status_code(code)
+        .with_header(header("Content-Type", ctype))
+        .with_header(header("Cache-Control", "no-store"))
+        .with_header(header("X-Content-Type-Options", "nosniff"))
+}
+
+fn error(code: u16, msg: impl std::fmt::Display) -> Reply {
+    reply(
+        code,
+        "application/json",
+        json!({ "error": msg.to_string() }).to_string().into_bytes(),
+    )
+}
+
+fn json_reply(v: serde_json::Value) -> Reply {
+    reply(200, "application/json", v.to_string().into_bytes())
+}
+
+/// A Save file stem: a plain name (letters, digits, `._-`), not hidden, inside the EXR folder.
+fn check_stem(name: &str, dir: &Path) -> Result<(), String> {
+    let ok = !name.is_empty()
+        && name.len() <= 100
+        && !name.starts_with('.')
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-'));
+    if ok {
+        Ok(())
+    } else {
+        Err(format!(
+            "save name {name:?} must be a plain file name (letters, digits, . _ -, not starting with .) \
+             for a file in {}; paths are not allowed",
+            dir.display()
+        ))
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SaveRequest {
+    name: Option<String>,
+    params: serde_json::Value,
+}
+
+impl App {
+    fn host_ok(&self, req: &Request) -> bool {
+        let host = req
+            .headers()
+            .iter()
+            .find(|h| h.field.equiv("Host"))
+            .map(|h| h.value.as_str().to_string());
+        match host {
+            None => true, // HTTP/1.0 clients send none; the socket is loopback-only anyway
+            Some(h) => {
+                h == format!("127.0.0.1:{}", self.port) || h == format!("localhost:{}", self.port)
+            }
+        }
+    }
+
+    fn params(&self, body: &str) -> Result<ViewParams, Reply> {
+        ViewParams::from_json(body, "request").map_err(|e| error(400, e))
+    }
+
+    fn info(&self) -> Reply {
+        let s = &self.session.stats;
+        let (lo, w, counts) = self.session.log_histogram(HIST_BINS);
+        let diffusors: Vec<_> = self
+            .session
+            .image
+            .meta
+            .diffusors
+            .iter()
+            .map(|d| {
+                json!({
+                    "name": d.name,
+                    "illuminance_lux": d.illuminance_lux,
+                    "std_error_lux": d.std_error_lux,
+                    "white_luminance_cd_m2": d.illuminance_lux / std::f64::consts::PI,
+                })
+            })
+            .collect();
+        json_reply(json!({
+            "file": self.exr_name,
+            "stem": self.stem,
+            "width": self.session.image.width,
+            "height": self.session.image.height,
+            "units": s.units,
+            "mean_luminance_cd_m2": s.mean_luminance,
+            "log_average_cd_m2": s.log_average,
+            "max_luminance_cd_m2": s.max_luminance,
+            "min_nonzero_luminance_cd_m2": s.min_nonzero_luminance,
+            "median_diffusor_lux": s.median_diffusor_lux,
+            "histogram": { "log2_lo_cd_m2": lo, "log2_bin_width": w, "counts": counts },
+            "diffusors": diffusors,
+            "operators": tonemeter::tonemap::ALL_OPERATOR_NAMES,
+            "defaults": ViewParams::default(),
+        }))
+    }
+
+    fn luminance(&self) -> Reply {
+        let bytes: Vec<u8> = self
+            .session
+            .image
+            .luminance()
+            .iter()
+            .flat_map(|y| y.to_le_bytes())
+            .collect();
+        reply(200, "application/octet-stream", bytes)
+    }
+
+    fn map(&self, body: &str) -> Reply {
+        let p = match self.params(body) {
+            Ok(p) => p,
+            Err(r) => return r,
+        };
+        let t0 = Instant::now();
+        let (m, rgb) = match self.session.map_rgb8(&p) {
+            Ok(x) => x,
+            Err(e) => return error(422, e),
+        };
+        let ms = t0.elapsed().as_secs_f64() * 1e3;
+        let d = |n: &str| {
+            m.report
+                .derived
+                .iter()
+                .find(|x| x.name == n)
+                .map(|x| x.value)
+        };
+        let interval = match (d("s"), d("e"), d("A"), d("B")) {
+            (Some(s), Some(e), _, _) => json!({"names": ["s", "e"], "lo_cd_m2": s, "hi_cd_m2": e}),
+            (_, _, Some(a), Some(b)) => json!({"names": ["A", "B"], "lo_cd_m2": a, "hi_cd_m2": b}),
+            _ => serde_json::Value::Null,
+        };
+        let head = json!({
+            "width": m.width,
+            "height": m.height,
+            "report": m.report,
+            "interval": interval,
+            "map_ms": ms,
+        })
+        .to_string()
+        .into_bytes();
+        let mut out = Vec::with_capacity(4 + head.len() + rgb.len());
+        out.extend_from_slice(&(head.len() as u32).to_le_bytes());
+        out.extend_from_slice(&head);
+        out.extend_from_slice(&rgb);
+        reply(200, "application/octet-stream", out)
+    }
+
+    fn save(&self, body: &str) -> Reply {
+        let req: SaveRequest = match serde_json::from_str(body) {
+            Ok(r) => r,
+            Err(e) => return error(400, format!("request: bad save request: {e}")),
+        };
+        let name = req.name.unwrap_or_else(|| format!("{}_view", self.stem));
+        if let Err(e) = check_stem(&name, &self.dir) {
+            return error(400, e);
+        }
+        let mut p = match self.params(&req.params.to_string()) {
+            Ok(p) => p,
+            Err(r) => return r,
+        };
+        p.source = Some(self.exr_name.clone());
+        let (m, rgb) = match self.session.map_rgb8(&p) {
+            Ok(x) => x,
+            Err(e) => return error(422, e),
+        };
+        let png = self.dir.join(format!("{name}.png"));
+        let js = self.dir.join(format!("{name}.json"));
+        let text = serde_json::to_string_pretty(&p).expect("params serialise") + "\n";
+        let written = tonemeter::image::png::write_rgb8_bytes(&png, m.width, m.height, rgb)
+            .and_then(|_| tonemeter::io::write_atomic(&js, text.as_bytes()));
+        if let Err(e) = written {
+            return error(500, e);
+        }
+        println!("saved {} and {}", png.display(), js.display());
+        json_reply(json!({
+            "png": png,
+            "json": js,
+            "command": format!(
+                "tonemeter tonemap {} --params {} -o {}",
+                self.dir.join(&self.exr_name).display(),
+                js.display(),
+                png.display()
+            ),
+        }))
+    }
+
+    fn handle(&self, mut req: Request) {
+        let url = req.url().to_string();
+        let path = url.split('?').next().unwrap_or("").to_string();
+        let method = req.method().clone();
+        let resp = if !self.host_ok(&req) {
+            error(403, "Host header must be 127.0.0.1 or localhost")
+        } else {
+            match (method, path.as_str()) {
+                (Method::Get, "/") | (Method::Get, "/index.html") => {
+                    reply(200, "text/html; charset=utf-8", PAGE.as_bytes().to_vec())
+                }
+                (Method::Get, "/api/info") => self.info(),
+                (Method::Get, "/api/luminance") => self.luminance(),
+                (Method::Post, "/api/map") | (Method::Post, "/api/save") => {
+                    let mut body = String::new();
+                    let read = req.as_reader().take(MAX_BODY + 1).read_to_string(&mut body);
+                    match read {
+                        Err(e) => error(400, format!("request body: {e}")),
+                        Ok(n) if n as u64 > MAX_BODY => {
+                            error(413, format!("request body over {MAX_BODY} bytes"))
+                        }
+                        Ok(_) if path == "/api/map" => self.map(&body),
+                        Ok(_) => self.save(&body),
+                    }
+                }
+                (
+                    _,
+                    "/" | "/index.html" | "/api/info" | "/api/luminance" | "/api/map" | "/api/save",
+                ) => error(405, format!("method not allowed on {path}")),
+                _ => error(
+                    404,
+                    format!("no such page {path:?}; this server serves only its own page"),
+                ),
+            }
+        };
+        let _ = req.respond(resp);
+    }
+}
+
+/// Run `tonemeter view`: serve until interrupted.
+pub fn run(a: ViewArgs) -> anyhow::Result<u8> {
+    let image = tonemeter::image::exr::read(&a.input)?;
+    let session = Session::new(image).with_context(|| format!("{}", a.input.display()))?;
+    let abs = std::fs::canonicalize(&a.input)
+        .with_context(|| format!("resolving {}", a.input.display()))?;
+    let dir = abs
+        .parent()
+        .context("the EXR has no parent folder")?
+        .to_path_buf();
+    let exr_name = abs
+        .file_name()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let stem = abs
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "view".into());
+    let server = Server::http(("127.0.0.1", a.port))
+        .map_err(|e| anyhow::anyhow!("cannot listen on 127.0.0.1:{}: {e}", a.port))?;
+    let port = server
+        .server_addr()
+        .to_ip()
+        .map(|s| s.port())
+        .context("server has no IP address")?;
+    let s = &session.stats;
+    println!(
+        "{}: {}×{} px, mean {:.6} cd/m², max {:.6} cd/m², {} diffusors",
+        a.input.display(),
+        session.image.width,
+        session.image.height,
+        s.mean_luminance,
+        s.max_luminance,
+        session.image.meta.diffusors.len()
+    );
+    println!("serving http://127.0.0.1:{port}/ (Ctrl-C to stop)");
+    let app = App {
+        session,
+        dir,
+        exr_name,
+        stem,
+        port,
+    };
+    for req in server.incoming_requests() {
+        app.handle(req);
+    }
+    Ok(0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::check_stem;
+    use std::path::Path;
+
+    #[test]
+    fn stems() {
+        let d = Path::new("/x");
+        assert!(check_stem("out_view", d).is_ok());
+        assert!(check_stem("a.b-c", d).is_ok());
+        for bad in [
+            "",
+            "../x",
+            "a/b",
+            ".hidden",
+            "..",
+            "/etc/passwd",
+            "a\\b",
+            "a b",
+        ] {
+            assert!(check_stem(bad, d).is_err(), "{bad}");
+        }
+    }
+}
