@@ -4,8 +4,10 @@
 //! without recomputing them. No HTTP here: the server lives in the CLI.
 
 use crate::image::RadianceImage;
+use crate::tonemap::display::encode_8bit;
 use crate::tonemap::{self, ColourMode, Display, Encoding, ImageStats, Mapped, Params};
 use crate::{Error, Result};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Aperture range accepted, log2 steps (the survey's bracket is ±3).
@@ -212,6 +214,49 @@ impl ViewParams {
     }
 }
 
+/// [`encode_8bit`] as a step function: `thresholds[k-1]` is the smallest f32 in [0, 1]
+/// whose code is ≥ k (found by bisection over the f32 bit patterns), so a code is a binary
+/// search instead of a `powf`. Equal to `encode_8bit` wherever that is monotone in n
+/// (checked around every threshold and on random values by the tests, and over every f32
+/// in [0, 1] by an ignored exhaustive test).
+pub struct Encoder8 {
+    thresholds: [f32; 255],
+}
+
+impl Encoder8 {
+    /// The table for `encoding`.
+    pub fn new(encoding: Encoding) -> Self {
+        let one = 1.0f32.to_bits();
+        let mut thresholds = [0.0f32; 255];
+        for (i, t) in thresholds.iter_mut().enumerate() {
+            let k = i as u8 + 1;
+            // Smallest bits b in [0, one] with code(b) ≥ k (one+1 if none).
+            let (mut lo, mut hi) = (0u32, one + 1);
+            while lo < hi {
+                let mid = lo + (hi - lo) / 2;
+                if encode_8bit(encoding, f32::from_bits(mid)) >= k {
+                    hi = mid;
+                } else {
+                    lo = mid + 1;
+                }
+            }
+            *t = if lo > one {
+                f32::INFINITY
+            } else {
+                f32::from_bits(lo)
+            };
+        }
+        Encoder8 { thresholds }
+    }
+
+    /// The 8-bit code of linear n (clipped to [0, 1]; NaN → 0).
+    #[inline]
+    pub fn code(&self, n: f32) -> u8 {
+        let v = if n > 0.0 { n.min(1.0) } else { 0.0 };
+        self.thresholds.partition_point(|&t| t <= v) as u8
+    }
+}
+
 /// An image with its statistics, computed once; [`Session::map`] per parameter set.
 pub struct Session {
     /// The image (cd/m² when absolute).
@@ -236,11 +281,30 @@ impl Session {
             .apply(&self.image)
     }
 
-    /// Map with `p` and encode to 8-bit RGB codes, exactly as the PNG writer does.
-    pub fn map_rgb8(&self, p: &ViewParams) -> Result<(Mapped, Vec<u8>)> {
+    /// Map with `p` and encode to 8-bit RGB codes with the PNG writer's per-value function
+    /// ([`crate::tonemap::display::encode_8bit`]), rows in parallel: the same bytes as
+    /// [`crate::image::png::encode_rgb8`], faster. Also returns the seconds spent mapping
+    /// and encoding.
+    pub fn map_rgb8(&self, p: &ViewParams) -> Result<(Mapped, Vec<u8>, [f64; 2])> {
+        let t0 = std::time::Instant::now();
         let m = self.map(p)?;
-        let bytes = crate::image::png::encode_rgb8(&m.display_linear, p.display()?.encoding);
-        Ok((m, bytes))
+        let t1 = std::time::Instant::now();
+        let lut = Encoder8::new(p.display()?.encoding);
+        let mut bytes = vec![0u8; m.display_linear.len() * 3];
+        let row = m.width.max(1);
+        bytes
+            .par_chunks_mut(row * 3)
+            .zip(m.display_linear.par_chunks(row))
+            .for_each(|(o, src)| {
+                for (o, c) in o.chunks_exact_mut(3).zip(src) {
+                    for i in 0..3 {
+                        o[i] = lut.code(c[i]);
+                    }
+                }
+            });
+        let t2 = std::time::Instant::now();
+        let secs = [(t1 - t0).as_secs_f64(), (t2 - t1).as_secs_f64()];
+        Ok((m, bytes, secs))
     }
 
     /// The pixel luminance histogram regrouped into `bins` equal log2 bins between the
@@ -292,6 +356,69 @@ mod tests {
         ] {
             let e = ViewParams::from_json(bad, "req").unwrap_err().to_string();
             assert!(e.contains("req"), "{bad}: {e}");
+        }
+    }
+
+    #[test]
+    fn parallel_encoding_is_the_png_writers() {
+        let mut img = RadianceImage::new(37, 11);
+        for (i, c) in img.rgb.iter_mut().enumerate() {
+            let v = (i as f32 * 0.37).sin().abs() * 1e3 + 1e-3 * i as f32;
+            *c = [v, 0.5 * v, 0.01 * v];
+        }
+        img.meta.units = crate::image::Units::AbsoluteCdM2;
+        let s = Session::new(img).unwrap();
+        for enc in ["srgb", "gamma"] {
+            let p = ViewParams {
+                encoding: enc.into(),
+                ..Default::default()
+            };
+            let (m, bytes, _) = s.map_rgb8(&p).unwrap();
+            let want =
+                crate::image::png::encode_rgb8(&m.display_linear, p.display().unwrap().encoding);
+            assert_eq!(bytes, want, "{enc}");
+        }
+    }
+
+    fn check_encoder(enc: Encoding, values: impl Iterator<Item = f32>) {
+        let e = Encoder8::new(enc);
+        for v in values {
+            assert_eq!(e.code(v), encode_8bit(enc, v), "{enc:?} at {v:e}");
+        }
+    }
+
+    #[test]
+    fn encoder_table_matches_encode_8bit() {
+        for enc in [Encoding::Srgb, Encoding::Gamma(2.2), Encoding::Gamma(1.0)] {
+            let e = Encoder8::new(enc);
+            // Around every threshold, the specials, and a pseudo-random sweep.
+            let near = e.thresholds.iter().filter(|t| t.is_finite()).flat_map(|t| {
+                let b = t.to_bits();
+                [b.saturating_sub(2), b.saturating_sub(1), b, b + 1, b + 2].map(f32::from_bits)
+            });
+            let special = [0.0, -0.0, -1.0, 1.0, 1.5, f32::NAN, f32::INFINITY, 1e-30];
+            let mut x = 0x9e3779b9u32;
+            let random = (0..200_000).map(move |_| {
+                x ^= x << 13;
+                x ^= x >> 17;
+                x ^= x << 5;
+                f32::from_bits(x % 0x3f80_0001)
+            });
+            check_encoder(enc, near.chain(special).chain(random));
+        }
+    }
+
+    /// Every f32 in [0, 1] (about 10⁹ values; run with `--ignored`, ~1 min).
+    #[test]
+    #[ignore]
+    fn encoder_table_exhaustive() {
+        for enc in [Encoding::Srgb, Encoding::Gamma(2.2)] {
+            let e = Encoder8::new(enc);
+            let bad = (0..=1.0f32.to_bits())
+                .into_par_iter()
+                .filter(|&b| e.code(f32::from_bits(b)) != encode_8bit(enc, f32::from_bits(b)))
+                .count();
+            assert_eq!(bad, 0, "{enc:?}");
         }
     }
 

@@ -18,7 +18,7 @@ if (!["e2e", "latency", "shot"].includes(mode) || !bin || !exr || !out) {
 const fail = (msg) => { console.error(`view e2e: FAIL: ${msg}`); process.exit(1); };
 
 function startServer() {
-  const child = spawn(bin, ["view", exr, "--port", "0"], { stdio: ["ignore", "pipe", "inherit"] });
+  const child = spawn(bin, ["view", exr, "--port", "0", ...(process.env.VIEW_TIMING ? ["--timing"] : [])], { stdio: ["ignore", "pipe", "inherit"] });
   return new Promise((resolve, reject) => {
     let buf = "";
     const timer = setTimeout(() => reject(new Error(`no URL from tonemeter view within 30 s: ${buf}`)), 30000);
@@ -80,7 +80,8 @@ async function latency(n) {
         await new Promise((res) => setTimeout(res, 1));
         const p = view.paints[view.paints.length - 1];
         if (p && p.input >= t && p.params.aperture === v && !view.inflight)
-          return { input_to_paint_ms: p.painted - t, server_ms: p.server_ms, request_ms: p.painted - p.sent };
+          return { input_to_paint_ms: p.painted - t, server_ms: p.server_ms, request_ms: p.painted - p.sent,
+                   received_ms: p.received - p.sent };
       }
     }, v);
     samples.push(r);
@@ -91,6 +92,7 @@ async function latency(n) {
     samples: samples.length,
     median_input_to_paint_ms: med("input_to_paint_ms"), max_input_to_paint_ms: max("input_to_paint_ms"),
     median_server_map_ms: med("server_ms"), median_request_to_paint_ms: med("request_ms"),
+    median_request_to_decoded_ms: med("received_ms"),
   };
 }
 
@@ -112,7 +114,8 @@ try {
     l.width = px.width; l.height = px.height;
     fs.writeFileSync(path.join(out, "latency.json"), JSON.stringify(l, null, 1));
     console.log(`view e2e: ${px.width}×${px.height} px: input → repaint median ${l.median_input_to_paint_ms.toFixed(1)} ms ` +
-      `(max ${l.max_input_to_paint_ms.toFixed(1)} ms, ${l.samples} moves); server mapping median ${l.median_server_map_ms.toFixed(1)} ms`);
+      `(max ${l.max_input_to_paint_ms.toFixed(1)} ms, ${l.samples} moves); server mapping median ${l.median_server_map_ms.toFixed(1)} ms; ` +
+      `request → pixels drawn median ${l.median_request_to_decoded_ms.toFixed(1)} ms`);
   } else {
     if ((await page.inputValue("#op")) !== "interactive") fail("default operator is not interactive");
     dump("frame0", await pixels(), await page.evaluate(() => view.params));

@@ -9,6 +9,7 @@ mod regress_cmd;
 mod render_cmd;
 mod tonemap_cmd;
 mod view_cmd;
+mod view_http;
 
 /// A path tracer with a built-in light meter, in absolute photometric units.
 #[derive(Parser)]

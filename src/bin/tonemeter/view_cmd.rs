@@ -8,18 +8,17 @@
 //! JSON → `u32 LE n`, n bytes of report JSON, then RGB8 codes · `POST /api/save`
 //! `{"name": STEM, "params": {...}}` → writes STEM.png + STEM.json next to the EXR.
 
+use crate::view_http::{self, Request, Response};
 use anyhow::Context;
 use serde::Deserialize;
 use serde_json::json;
-use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-use tiny_http::{Header, Method, Request, Response, Server};
 use tonemeter::view::{Session, ViewParams};
 
 const PAGE: &str = include_str!("../../view/index.html");
 /// Largest request body accepted, bytes.
-const MAX_BODY: u64 = 64 * 1024;
+const MAX_BODY: usize = 64 * 1024;
 /// Histogram bins shipped to the page.
 const HIST_BINS: usize = 200;
 
@@ -31,6 +30,9 @@ pub struct ViewArgs {
     /// Port on 127.0.0.1 (0: any free port).
     #[arg(long, default_value_t = 8737)]
     port: u16,
+    /// Print the server-side time of each mapping request (ms) to stderr.
+    #[arg(long)]
+    timing: bool,
 }
 
 struct App {
@@ -39,20 +41,17 @@ struct App {
     exr_name: String,
     stem: String,
     port: u16,
+    log_timing: bool,
 }
 
-type Reply = Response<std::io::Cursor<Vec<u8>>>;
+type Reply = Response;
 
-fn header(k: &str, v: &str) -> Header {
-    Header::from_bytes(k.as_bytes(), v.as_bytes()).expect("static ASCII header")
-}
-
-fn reply(code: u16, ctype: &str, body: Vec<u8>) -> Reply {
-    Response::from_data(body)
-        .with_status_code(code)
-        .with_header(header("Content-Type", ctype))
-        .with_header(header("Cache-Control", "no-store"))
-        .with_header(header("X-Content-Type-Options", "nosniff"))
+fn reply(code: u16, content_type: &'static str, body: Vec<u8>) -> Reply {
+    Response {
+        status: code,
+        content_type,
+        body,
+    }
 }
 
 fn error(code: u16, msg: impl std::fmt::Display) -> Reply {
@@ -95,15 +94,10 @@ struct SaveRequest {
 
 impl App {
     fn host_ok(&self, req: &Request) -> bool {
-        let host = req
-            .headers()
-            .iter()
-            .find(|h| h.field.equiv("Host"))
-            .map(|h| h.value.as_str().to_string());
-        match host {
+        match &req.host {
             None => true, // HTTP/1.0 clients send none; the socket is loopback-only anyway
             Some(h) => {
-                h == format!("127.0.0.1:{}", self.port) || h == format!("localhost:{}", self.port)
+                *h == format!("127.0.0.1:{}", self.port) || *h == format!("localhost:{}", self.port)
             }
         }
     }
@@ -165,11 +159,10 @@ impl App {
             Err(r) => return r,
         };
         let t0 = Instant::now();
-        let (m, rgb) = match self.session.map_rgb8(&p) {
+        let (m, rgb, [map_s, encode_s]) = match self.session.map_rgb8(&p) {
             Ok(x) => x,
             Err(e) => return error(422, e),
         };
-        let ms = t0.elapsed().as_secs_f64() * 1e3;
         let d = |n: &str| {
             m.report
                 .derived
@@ -187,7 +180,9 @@ impl App {
             "height": m.height,
             "report": m.report,
             "interval": interval,
-            "map_ms": ms,
+            "tonemap_ms": map_s * 1e3,
+            "encode_ms": encode_s * 1e3,
+            "map_ms": t0.elapsed().as_secs_f64() * 1e3,
         })
         .to_string()
         .into_bytes();
@@ -195,6 +190,15 @@ impl App {
         out.extend_from_slice(&(head.len() as u32).to_le_bytes());
         out.extend_from_slice(&head);
         out.extend_from_slice(&rgb);
+        if self.log_timing {
+            eprintln!(
+                "map {}: tonemap {:.1} ms, encode {:.1} ms, response {:.1} ms",
+                p.op,
+                map_s * 1e3,
+                encode_s * 1e3,
+                t0.elapsed().as_secs_f64() * 1e3
+            );
+        }
         reply(200, "application/octet-stream", out)
     }
 
@@ -212,7 +216,7 @@ impl App {
             Err(r) => return r,
         };
         p.source = Some(self.exr_name.clone());
-        let (m, rgb) = match self.session.map_rgb8(&p) {
+        let (m, rgb, _) = match self.session.map_rgb8(&p) {
             Ok(x) => x,
             Err(e) => return error(422, e),
         };
@@ -237,42 +241,29 @@ impl App {
         }))
     }
 
-    fn handle(&self, mut req: Request) {
-        let url = req.url().to_string();
-        let path = url.split('?').next().unwrap_or("").to_string();
-        let method = req.method().clone();
-        let resp = if !self.host_ok(&req) {
-            error(403, "Host header must be 127.0.0.1 or localhost")
-        } else {
-            match (method, path.as_str()) {
-                (Method::Get, "/") | (Method::Get, "/index.html") => {
-                    reply(200, "text/html; charset=utf-8", PAGE.as_bytes().to_vec())
-                }
-                (Method::Get, "/api/info") => self.info(),
-                (Method::Get, "/api/luminance") => self.luminance(),
-                (Method::Post, "/api/map") | (Method::Post, "/api/save") => {
-                    let mut body = String::new();
-                    let read = req.as_reader().take(MAX_BODY + 1).read_to_string(&mut body);
-                    match read {
-                        Err(e) => error(400, format!("request body: {e}")),
-                        Ok(n) if n as u64 > MAX_BODY => {
-                            error(413, format!("request body over {MAX_BODY} bytes"))
-                        }
-                        Ok(_) if path == "/api/map" => self.map(&body),
-                        Ok(_) => self.save(&body),
-                    }
-                }
-                (
-                    _,
-                    "/" | "/index.html" | "/api/info" | "/api/luminance" | "/api/map" | "/api/save",
-                ) => error(405, format!("method not allowed on {path}")),
-                _ => error(
-                    404,
-                    format!("no such page {path:?}; this server serves only its own page"),
-                ),
+    fn handle(&self, req: &Request) -> Reply {
+        let path = req.path.as_str();
+        if !self.host_ok(req) {
+            return error(403, "Host header must be 127.0.0.1 or localhost");
+        }
+        let body = || String::from_utf8_lossy(&req.body).into_owned();
+        match (req.method.as_str(), path) {
+            ("GET", "/") | ("GET", "/index.html") => {
+                reply(200, "text/html; charset=utf-8", PAGE.as_bytes().to_vec())
             }
-        };
-        let _ = req.respond(resp);
+            ("GET", "/api/info") => self.info(),
+            ("GET", "/api/luminance") => self.luminance(),
+            ("POST", "/api/map") => self.map(&body()),
+            ("POST", "/api/save") => self.save(&body()),
+            (
+                _,
+                "/" | "/index.html" | "/api/info" | "/api/luminance" | "/api/map" | "/api/save",
+            ) => error(405, format!("method {} not allowed on {path}", req.method)),
+            _ => error(
+                404,
+                format!("no such page {path:?}; this server serves only its own page"),
+            ),
+        }
     }
 }
 
@@ -294,13 +285,9 @@ pub fn run(a: ViewArgs) -> anyhow::Result<u8> {
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "view".into());
-    let server = Server::http(("127.0.0.1", a.port))
-        .map_err(|e| anyhow::anyhow!("cannot listen on 127.0.0.1:{}: {e}", a.port))?;
-    let port = server
-        .server_addr()
-        .to_ip()
-        .map(|s| s.port())
-        .context("server has no IP address")?;
+    let listener = std::net::TcpListener::bind(("127.0.0.1", a.port))
+        .with_context(|| format!("cannot listen on 127.0.0.1:{}", a.port))?;
+    let port = listener.local_addr()?.port();
     let s = &session.stats;
     println!(
         "{}: {}×{} px, mean {:.6} cd/m², max {:.6} cd/m², {} diffusors",
@@ -318,10 +305,9 @@ pub fn run(a: ViewArgs) -> anyhow::Result<u8> {
         exr_name,
         stem,
         port,
+        log_timing: a.timing,
     };
-    for req in server.incoming_requests() {
-        app.handle(req);
-    }
+    view_http::serve(listener, MAX_BODY, move |req| app.handle(req));
     Ok(0)
 }
 
