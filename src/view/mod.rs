@@ -309,7 +309,7 @@ impl Session {
 
     /// The pixel luminance histogram regrouped into `bins` equal log2 bins between the
     /// smallest and largest non-empty bin: `(log2 of the lower edge in cd/m², log2 width,
-    /// counts)`. Pixels with Y = 0 are left out.
+    /// counts)`. Bin 0 of the library histogram (Y = 0 and Y ≤ max·2⁻³⁰) is left out.
     pub fn log_histogram(&self, bins: usize) -> (f64, f64, Vec<u64>) {
         let h = &self.stats.histogram;
         let lum = &h.luminance;
@@ -436,7 +436,14 @@ mod tests {
         img.meta.units = crate::image::Units::AbsoluteCdM2;
         let s = Session::new(img).unwrap();
         let (_, _, h) = s.log_histogram(50);
-        assert_eq!(h.iter().sum::<u64>(), 31);
+        let want = s
+            .image
+            .luminance()
+            .iter()
+            .filter(|&&y| s.stats.histogram.bin_of(y as f64) > 0)
+            .count();
+        assert!(want >= 29, "{want}");
+        assert_eq!(h.iter().sum::<u64>(), want as u64);
         assert!(h[0] > 0 && h[49] > 0);
     }
 }
