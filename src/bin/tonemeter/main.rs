@@ -10,6 +10,8 @@ mod regress_cmd;
 mod render_cmd;
 mod stability_cmd;
 mod tonemap_cmd;
+mod view_cmd;
+mod view_http;
 
 /// A path tracer with a built-in light meter, in absolute photometric units.
 #[derive(Parser)]
@@ -36,6 +38,8 @@ enum Command {
     /// Speed against accuracy: render time vs image, diffusor and display error over an
     /// spp ladder, against a cached high-spp reference (PNG, SVG, CSV).
     Chart(chart_cmd::ChartArgs),
+    /// Interactive calibration in the browser: a local server (127.0.0.1) for one EXR.
+    View(view_cmd::ViewArgs),
 }
 
 fn main() -> ExitCode {
@@ -47,6 +51,7 @@ fn main() -> ExitCode {
         Command::Regress(a) => regress_cmd::run(a),
         Command::Stability(a) => stability_cmd::run(a),
         Command::Chart(a) => chart_cmd::run(a),
+        Command::View(a) => view_cmd::run(a),
     };
     match result {
         Ok(code) => ExitCode::from(code),
