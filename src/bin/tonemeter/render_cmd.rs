@@ -373,7 +373,7 @@ fn write_display_images(
             })
             .collect();
         let p = path("sheet.png");
-        sheet::write(&p, &tiles, 4, 320, encoding)?;
+        sheet::write(&p, &tiles, 4, img.width.min(320), encoding)?;
         written.push(p);
         let p = path("histogram.png");
         let mil = tonemeter::output::min_info_loss_interval(&mapped);
