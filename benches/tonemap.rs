@@ -1,6 +1,9 @@
 //! Tone mapping throughput on a 3840×2160 synthetic HDR image: statistics once, each
 //! operator's mapping, and a plain streaming pass (read RGB, write RGB) as the
-//! memory-bandwidth floor. Prints ms per operator and the ratio to the floor.
+//! memory-bandwidth floor. Prints ms per operator, ms per megapixel and the ratio to the
+//! floor. Operators map into one reused output buffer (`Prepared::apply_into`), as the
+//! floor writes into one reused buffer. Run: `cargo bench --bench tonemap -- --quick`
+//! (the table prints first; a filter that matches nothing, e.g. `-- table`, prints only it).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use rayon::prelude::*;
@@ -20,6 +23,13 @@ fn synthetic(w: usize, h: usize) -> RadianceImage {
             *p = [l, l * (0.6 + 0.4 * u), l * (1.0 - 0.5 * u)];
         }
     });
+    // A variance channel, as tonemeter's renders carry (5 % relative standard error).
+    img.variance = Some(
+        img.rgb
+            .iter()
+            .map(|c| (0.05 * (0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2])).powi(2))
+            .collect(),
+    );
     img.emitter_fraction = Some(
         (0..w * h)
             .map(|i| if i % 997 == 0 { 1.0 } else { 0.0 })
@@ -63,20 +73,22 @@ fn bench(c: &mut Criterion) {
         rayon::current_num_threads()
     );
     println!(
-        "  stats (once)            {stats_ms:8.1} ms  {:6.2} ms/MP",
-        stats_ms / mpix
+        "  stats (once)            {stats_ms:8.1} ms  {:6.2} ms/MP  ×{:.1} floor",
+        stats_ms / mpix,
+        stats_ms / floor_ms
     );
     println!(
         "  streaming floor         {floor_ms:8.1} ms  {:6.2} ms/MP",
         floor_ms / mpix
     );
     let mut total = 0.0;
+    let mut out = Vec::new();
     for name in ALL_OPERATOR_NAMES {
         let p = by_name(name, &Params::default())
             .unwrap()
             .prepare(&stats, &display)
             .unwrap();
-        let ms = time_ms(|| drop(black_box(p.apply(&img).unwrap())), 3);
+        let ms = time_ms(|| drop(black_box(p.apply_into(&img, &mut out).unwrap())), 3);
         total += ms;
         println!(
             "  {name:24}{ms:8.1} ms  {:6.2} ms/MP  ×{:.1} floor",
@@ -84,7 +96,12 @@ fn bench(c: &mut Criterion) {
             ms / floor_ms
         );
     }
-    println!("  all operators           {total:8.1} ms (+ stats {stats_ms:.1} ms)");
+    println!(
+        "  all operators           {total:8.1} ms  {:6.2} ms/MP  ×{:.1} floor (+ stats {stats_ms:.1} ms = {:.1} ms)",
+        total / mpix,
+        total / floor_ms,
+        total + stats_ms
+    );
 
     let mut g = c.benchmark_group("tonemap_4k");
     g.sample_size(10);
@@ -99,7 +116,9 @@ fn bench(c: &mut Criterion) {
             .unwrap()
             .prepare(&stats, &display)
             .unwrap();
-        g.bench_function(*name, |b| b.iter(|| black_box(p.apply(&img).unwrap())));
+        g.bench_function(*name, |b| {
+            b.iter(|| black_box(p.apply_into(&img, &mut out).unwrap()))
+        });
     }
     g.finish();
 }

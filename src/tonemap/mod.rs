@@ -14,6 +14,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 pub mod display;
+pub mod fastmath;
 pub mod ops;
 pub mod stats;
 
@@ -162,7 +163,8 @@ impl Curve {
     }
 }
 
-/// One derived value with its unit.
+/// One derived value with its unit and, where a first-order estimate exists, its
+/// Monte Carlo standard error.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Derived {
     /// Name (`p`, `s`, `e`, `A`, `B`, `sf`, `m`, `mp`, `ms`, `k`, …).
@@ -171,17 +173,44 @@ pub struct Derived {
     pub value: f64,
     /// Unit (`cd/m²`, `1/(cd/m²)`, `lux`, `1` for dimensionless, …).
     pub unit: String,
+    /// Standard error in the same unit, by the delta method from the image's per-pixel
+    /// variance channel or the diffusors' standard errors. `None` when the input has no
+    /// variance information, when the value is a user-given constant, or when it rests on
+    /// a maximum/minimum/histogram window (linear-max, schlick94's p, min-info-loss's
+    /// interval, Ferwerda's ½-max adaptation), which has no delta-method estimate; the
+    /// `stability` command measures their seed-to-seed spread instead.
+    pub std_error: Option<f64>,
 }
 
 impl Derived {
-    /// A derived value.
+    /// A derived value without a standard error.
     pub fn new(name: &str, value: f64, unit: &str) -> Self {
         Derived {
             name: name.into(),
             value,
             unit: unit.into(),
+            std_error: None,
         }
     }
+    /// A derived value with a standard error.
+    pub fn with_se(name: &str, value: f64, unit: &str, std_error: Option<f64>) -> Self {
+        Derived {
+            std_error: std_error.filter(|s| s.is_finite()),
+            ..Derived::new(name, value, unit)
+        }
+    }
+}
+
+/// First-order (delta-method) standard error of `f(x)` given SE(x):
+/// `|f'(x)|·SE(x)`, f' by a central difference with step 10⁻⁶·x (x > 0).
+pub fn delta_se(x: f64, se_x: Option<f64>, f: impl Fn(f64) -> f64) -> Option<f64> {
+    let se = se_x?;
+    if !(x > 0.0 && se.is_finite()) {
+        return None;
+    }
+    let h = 1e-6 * x;
+    let df = (f(x + h) - f(x - h)) / (2.0 * h);
+    Some((df * se).abs()).filter(|v| v.is_finite())
 }
 
 /// The per-operator report for the renderer's JSON report.
@@ -247,6 +276,14 @@ impl Prepared {
             .map(|d| d.value)
     }
 
+    /// A derived value's standard error by name (`None`: unknown or not estimable).
+    pub fn derived_std_error(&self, name: &str) -> Option<f64> {
+        self.derived
+            .iter()
+            .find(|d| d.name == name)
+            .and_then(|d| d.std_error)
+    }
+
     /// Map one pixel to clipped linear n; the bool says whether something clipped.
     #[inline]
     pub fn map_pixel(&self, c: [f32; 3]) -> ([f32; 3], bool) {
@@ -263,6 +300,35 @@ impl Prepared {
 
     /// Apply to a raw RGB buffer, row-major.
     pub fn apply_rgb(&self, width: usize, height: usize, rgb: &[[f32; 3]]) -> Result<Mapped> {
+        let mut out = Vec::new();
+        let report = self.apply_rgb_into(width, height, rgb, &mut out)?;
+        Ok(Mapped {
+            width,
+            height,
+            display_linear: out,
+            report,
+        })
+    }
+
+    /// Apply to an image, writing the linear display values into `out` (resized to the
+    /// pixel count; its allocation is reused, so mapping many operators or frames costs no
+    /// allocation or page faults after the first). Returns the report.
+    pub fn apply_into(
+        &self,
+        img: &RadianceImage,
+        out: &mut Vec<[f32; 3]>,
+    ) -> Result<OperatorReport> {
+        self.apply_rgb_into(img.width, img.height, &img.rgb, out)
+    }
+
+    /// [`Self::apply_into`] on a raw RGB buffer, row-major.
+    pub fn apply_rgb_into(
+        &self,
+        width: usize,
+        height: usize,
+        rgb: &[[f32; 3]],
+        out: &mut Vec<[f32; 3]>,
+    ) -> Result<OperatorReport> {
         if rgb.len() != width * height || width == 0 {
             return Err(Error::Config(format!(
                 "buffer has {} pixels, expected {width}×{height}",
@@ -277,12 +343,13 @@ impl Prepared {
             }
             _ => rgb,
         };
-        let mut out = vec![[0.0f32; 3]; rgb.len()];
+        // Every element is overwritten below; resize only touches new elements.
+        out.resize(rgb.len(), [0.0; 3]);
         let mode = self.colour_mode;
         // Dispatch on the curve once, so each pixel loop is monomorphic.
         let clipped = match self.curve {
             Curve::Ferwerda { mp, ms, k, ldmax } => {
-                run_rows(&mut out, src, width, |c| map_ferwerda(mp, ms, k, ldmax, c))
+                run_rows(out, src, width, |c| map_ferwerda(mp, ms, k, ldmax, c))
             }
             Curve::Power {
                 lo,
@@ -292,7 +359,7 @@ impl Prepared {
                 offset,
             } if exponent == 1.0 => {
                 let f = move |x: f64| scale * x.max(lo).min(hi) + offset;
-                run_rows(&mut out, src, width, |c| map_generic(mode, &f, lo, c))
+                run_rows(out, src, width, |c| map_generic(mode, &f, lo, c))
             }
             Curve::Power {
                 lo,
@@ -301,22 +368,21 @@ impl Prepared {
                 exponent,
                 offset,
             } => {
-                // f32 powf: ~1e-7 relative, far inside the 1e-5 of the test vectors.
-                let e = exponent as f32;
-                let f = move |x: f64| scale * ((x.max(lo).min(hi)) as f32).powf(e) as f64 + offset;
-                run_rows(&mut out, src, width, |c| map_generic(mode, &f, lo, c))
+                // exp2(r·log2 x): ~1e-10 relative (fastmath), far inside the 1e-5 of the vectors.
+                let f = move |x: f64| scale * fastmath::pow(x.max(lo).min(hi), exponent) + offset;
+                run_rows(out, src, width, |c| map_generic(mode, &f, lo, c))
             }
-            curve @ (Curve::Schlick { .. } | Curve::Exponential { .. }) => {
+            Curve::Exponential { lave } => {
+                let k = -std::f64::consts::LOG2_E / lave;
+                let f = move |x: f64| 1.0 - fastmath::exp2(k * x);
+                run_rows(out, src, width, |c| map_generic(mode, &f, 0.0, c))
+            }
+            curve @ Curve::Schlick { .. } => {
                 let f = move |x: f64| curve.eval(x);
-                run_rows(&mut out, src, width, |c| map_generic(mode, &f, 0.0, c))
+                run_rows(out, src, width, |c| map_generic(mode, &f, 0.0, c))
             }
         };
-        Ok(Mapped {
-            width,
-            height,
-            display_linear: out,
-            report: self.report(clipped as f64 / rgb.len() as f64),
-        })
+        Ok(self.report(clipped as f64 / rgb.len() as f64))
     }
 
     /// The report with a given clipped fraction.

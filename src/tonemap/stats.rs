@@ -6,6 +6,7 @@
 //! sums depend on the thread count); maxima, minima and integer histogram counts do not
 //! depend on the order.
 
+use super::fastmath;
 use crate::image::{RadianceImage, Units, LOG_AVERAGE_MIN_CD_M2};
 use crate::{Error, Result};
 use rayon::prelude::*;
@@ -172,11 +173,22 @@ pub struct ImageStats {
     pub diffusors_lux: Vec<f64>,
     /// Median diffusor illuminance, lux.
     pub median_diffusor_lux: Option<f64>,
+    /// Standard errors of [`Self::diffusors_lux`] (`None`: not known, e.g. given as bare numbers).
+    pub diffusor_std_errors_lux: Option<Vec<f64>>,
+    /// Standard error of the median diffusor illuminance, lux (see [`median_std_error`]).
+    pub median_diffusor_std_error_lux: Option<f64>,
+    /// Standard error of [`Self::mean_luminance`], `sqrt(Σ var_i)/N`, cd/m² (`None`: the
+    /// image has no variance channel).
+    pub mean_luminance_std_error: Option<f64>,
+    /// Standard error of [`Self::mean_luminance_below_hot`], cd/m² (pixel set taken as fixed).
+    pub mean_luminance_below_hot_std_error: Option<f64>,
+    /// Standard error of [`Self::log_average`] by the delta method:
+    /// `Var(ln Y_i) ≈ var_i/Y_i²`, SE = `Lwa·sqrt(Σ var_i/Y_i²)/N_ln`, cd/m².
+    pub log_average_std_error: Option<f64>,
 }
 
 #[derive(Clone, Copy)]
 struct Partial {
-    max_c: f64,
     max_y: f64,
     min_y: f64,
     min_c: f64,
@@ -190,6 +202,53 @@ struct Partial {
     max_c_ne: f64,
     max_y_ne: f64,
     n_ne: usize,
+    /// Σ var_i over all pixels (variance channel), (cd/m²)².
+    var_y: f64,
+    /// Σ var_i over the pixels with 0 < Y < hot.
+    var_hot: f64,
+    /// Σ var_i/Y_i² over the pixels of the log average (Var(ln Y_i) to first order).
+    var_ln: f64,
+}
+
+impl Partial {
+    fn new() -> Self {
+        Partial {
+            max_y: 0.0,
+            min_y: f64::INFINITY,
+            min_c: f64::INFINITY,
+            sum_y: 0.0,
+            sum_hot: 0.0,
+            n_hot: 0,
+            sum_ln: 0.0,
+            n_ln: 0,
+            max_v: 0.0,
+            emit: 0,
+            max_c_ne: 0.0,
+            max_y_ne: 0.0,
+            n_ne: 0,
+            var_y: 0.0,
+            var_hot: 0.0,
+            var_ln: 0.0,
+        }
+    }
+    fn merge(&mut self, p: &Partial) {
+        self.max_y = self.max_y.max(p.max_y);
+        self.min_y = self.min_y.min(p.min_y);
+        self.min_c = self.min_c.min(p.min_c);
+        self.sum_y += p.sum_y;
+        self.sum_hot += p.sum_hot;
+        self.n_hot += p.n_hot;
+        self.sum_ln += p.sum_ln;
+        self.n_ln += p.n_ln;
+        self.max_v = self.max_v.max(p.max_v);
+        self.emit += p.emit;
+        self.max_c_ne = self.max_c_ne.max(p.max_c_ne);
+        self.max_y_ne = self.max_y_ne.max(p.max_y_ne);
+        self.n_ne += p.n_ne;
+        self.var_y += p.var_y;
+        self.var_hot += p.var_hot;
+        self.var_ln += p.var_ln;
+    }
 }
 
 /// A tiny multiplicative hasher for the pair counts (SipHash is needlessly slow here).
@@ -254,83 +313,11 @@ impl ImageStats {
             )));
         }
         let mask = img.emitter_fraction.as_deref().filter(|m| m.len() == n);
+        let var = img.variance.as_deref().filter(|v| v.len() == n);
         let hot = opts.hot_cd_m2;
-        let partials: Vec<Partial> = img
-            .rgb
-            .par_chunks(CHUNK)
-            .enumerate()
-            .map(|(ci, chunk)| {
-                let mut p = Partial {
-                    max_c: 0.0,
-                    max_y: 0.0,
-                    min_y: f64::INFINITY,
-                    min_c: f64::INFINITY,
-                    sum_y: 0.0,
-                    sum_hot: 0.0,
-                    n_hot: 0,
-                    sum_ln: 0.0,
-                    n_ln: 0,
-                    max_v: 0.0,
-                    emit: 0,
-                    max_c_ne: 0.0,
-                    max_y_ne: 0.0,
-                    n_ne: 0,
-                };
-                for (j, c) in chunk.iter().enumerate() {
-                    let c = [clamp0(c[0]), clamp0(c[1]), clamp0(c[2])];
-                    let y = luminance64(c);
-                    let mc = c[0].max(c[1]).max(c[2]) as f64;
-                    p.max_c = p.max_c.max(mc);
-                    p.max_y = p.max_y.max(y);
-                    if y > 0.0 {
-                        p.min_y = p.min_y.min(y);
-                        if y < hot {
-                            p.sum_hot += y;
-                            p.n_hot += 1;
-                        }
-                    }
-                    for &v in &c {
-                        if v > 0.0 {
-                            p.min_c = p.min_c.min(v as f64);
-                        }
-                    }
-                    p.sum_y += y;
-                    if y > LOG_AVERAGE_MIN_CD_M2 {
-                        p.sum_ln += y.ln();
-                        p.n_ln += 1;
-                    }
-                    p.max_v = p.max_v.max(scotopic_luminance(c));
-                    if let Some(m) = mask {
-                        if m[ci * CHUNK + j] > 0.5 {
-                            p.emit += 1;
-                        } else {
-                            p.n_ne += 1;
-                            p.max_c_ne = p.max_c_ne.max(mc);
-                            p.max_y_ne = p.max_y_ne.max(y);
-                        }
-                    }
-                }
-                p
-            })
-            .collect();
-        let mut t = partials[0];
-        for p in &partials[1..] {
-            t.max_c = t.max_c.max(p.max_c);
-            t.max_y = t.max_y.max(p.max_y);
-            t.min_y = t.min_y.min(p.min_y);
-            t.min_c = t.min_c.min(p.min_c);
-            t.sum_y += p.sum_y;
-            t.sum_hot += p.sum_hot;
-            t.n_hot += p.n_hot;
-            t.sum_ln += p.sum_ln;
-            t.n_ln += p.n_ln;
-            t.max_v = t.max_v.max(p.max_v);
-            t.emit += p.emit;
-            t.max_c_ne = t.max_c_ne.max(p.max_c_ne);
-            t.max_y_ne = t.max_y_ne.max(p.max_y_ne);
-            t.n_ne += p.n_ne;
-        }
-        let histogram = build_histogram(&img.rgb, t.max_c);
+        let max_c = max_component(&img.rgb);
+        let (t, histogram) = fused_pass(&img.rgb, mask, var, hot, max_c);
+        let n_f = n as f64;
         let diffusors_lux = match &opts.diffusors_lux {
             Some(d) => d.clone(),
             None => img
@@ -340,28 +327,42 @@ impl ImageStats {
                 .map(|d| d.illuminance_lux)
                 .collect(),
         };
+        let diffusor_std_errors_lux: Option<Vec<f64>> = match &opts.diffusors_lux {
+            Some(_) => None,
+            None => Some(img.meta.diffusors.iter().map(|d| d.std_error_lux).collect()),
+        };
         let median_diffusor_lux = median(&diffusors_lux);
+        let median_diffusor_std_error_lux =
+            median_std_error(&diffusors_lux, diffusor_std_errors_lux.as_deref());
+        let log_average = if t.n_ln > 0 {
+            (t.sum_ln / t.n_ln as f64).exp()
+        } else {
+            0.0
+        };
         let has_ne = mask.is_some() && t.n_ne > 0;
         Ok(ImageStats {
             width: img.width,
             height: img.height,
             units: img.meta.units,
-            max_component: t.max_c,
+            max_component: max_c,
             max_luminance: t.max_y,
             min_nonzero_luminance: if t.min_y.is_finite() { t.min_y } else { 0.0 },
             min_nonzero_component: if t.min_c.is_finite() { t.min_c } else { 0.0 },
-            mean_luminance: t.sum_y / n as f64,
+            mean_luminance: t.sum_y / n_f,
             hot_cd_m2: hot,
             mean_luminance_below_hot: if t.n_hot > 0 {
                 t.sum_hot / t.n_hot as f64
             } else {
                 0.0
             },
-            log_average: if t.n_ln > 0 {
-                (t.sum_ln / t.n_ln as f64).exp()
-            } else {
-                0.0
-            },
+            log_average,
+            mean_luminance_std_error: var.map(|_| t.var_y.max(0.0).sqrt() / n_f),
+            mean_luminance_below_hot_std_error: var
+                .filter(|_| t.n_hot > 0)
+                .map(|_| t.var_hot.max(0.0).sqrt() / t.n_hot as f64),
+            log_average_std_error: var
+                .filter(|_| t.n_ln > 0)
+                .map(|_| log_average * t.var_ln.max(0.0).sqrt() / t.n_ln as f64),
             max_scotopic: t.max_v,
             emitter_pixels: t.emit,
             max_component_non_emitting: has_ne.then_some(t.max_c_ne),
@@ -369,13 +370,29 @@ impl ImageStats {
             histogram,
             diffusors_lux,
             median_diffusor_lux,
+            diffusor_std_errors_lux,
+            median_diffusor_std_error_lux,
         })
     }
 
     /// Replace the diffusor illuminances (lux) and their median.
+    /// Their standard errors are unknown afterwards (use [`Self::with_diffusor_readings`]).
     pub fn with_diffusors(mut self, lux: &[f64]) -> Self {
         self.diffusors_lux = lux.to_vec();
         self.median_diffusor_lux = median(lux);
+        self.diffusor_std_errors_lux = None;
+        self.median_diffusor_std_error_lux = None;
+        self
+    }
+
+    /// Replace the diffusor illuminances and their standard errors (both lux, same
+    /// length; otherwise the errors are dropped).
+    pub fn with_diffusor_readings(mut self, lux: &[f64], std_errors_lux: &[f64]) -> Self {
+        self = self.with_diffusors(lux);
+        if std_errors_lux.len() == lux.len() {
+            self.diffusor_std_errors_lux = Some(std_errors_lux.to_vec());
+            self.median_diffusor_std_error_lux = median_std_error(lux, Some(std_errors_lux));
+        }
         self
     }
 
@@ -407,59 +424,246 @@ impl ImageStats {
     }
 }
 
-fn build_histogram(rgb: &[[f32; 3]], top: f64) -> LogHistogram {
+/// Standard error of [`median`] given each value's standard error (first order: the
+/// median moves with the middle reading; for an even count, the mean of the two middle
+/// readings, SE `sqrt(se1² + se2²)/2`). `None` without errors or values.
+pub fn median_std_error(values: &[f64], std_errors: Option<&[f64]>) -> Option<f64> {
+    let se = std_errors?;
+    if values.is_empty() || se.len() != values.len() || se.iter().any(|s| !(*s >= 0.0)) {
+        return None;
+    }
+    let mut idx: Vec<usize> = (0..values.len()).collect();
+    idx.sort_by(|&a, &b| values[a].total_cmp(&values[b]));
+    let n = idx.len();
+    Some(if n % 2 == 1 {
+        se[idx[n / 2]]
+    } else {
+        let (a, b) = (se[idx[n / 2 - 1]], se[idx[n / 2]]);
+        (a * a + b * b).sqrt() / 2.0
+    })
+}
+
+/// Largest channel value (negatives count as 0); bandwidth-bound, order-free.
+fn max_component(rgb: &[[f32; 3]]) -> f64 {
+    rgb.par_chunks(CHUNK)
+        .map(|ch| {
+            ch.iter()
+                .fold(0.0f32, |m, c| m.max(c[0]).max(c[1]).max(c[2]))
+        })
+        .reduce(|| 0.0f32, f32::max) as f64
+}
+
+/// Guard band (in bin units) around a bin boundary inside which [`bin_fast`] defers to
+/// the reference [`bin_of`]. The fast log2 is within 3·10⁻¹¹ of the exact one, i.e.
+/// 6·10⁻⁹ bins at d = 0.005, plus a few ulps of u ≤ 6001 (~10⁻¹²): 10⁻⁷ is ample.
+const BIN_GUARD: f64 = 1e-7;
+
+/// [`bin_of`] with the fast log2; identical to it for every input: where the fast `u`
+/// is within [`BIN_GUARD`] of an integer, the reference decides.
+#[inline(always)]
+pub fn bin_fast(x: f64, lo: f64, log2_lo: f64, d: f64, bins: usize) -> usize {
+    if !(x > lo) {
+        return 0;
+    }
+    bin_from_log2(x, fastmath::log2(x), lo, log2_lo, d, bins)
+}
+
+/// [`bin_fast`] given `lx = fastmath::log2(x)`.
+#[inline(always)]
+fn bin_from_log2(x: f64, lx: f64, lo: f64, log2_lo: f64, d: f64, bins: usize) -> usize {
+    if !(x > lo) {
+        return 0;
+    }
+    let u = (lx - log2_lo) / d + 0.5;
+    let k = u.floor();
+    let frac = u - k;
+    if !(frac > BIN_GUARD && frac < 1.0 - BIN_GUARD) {
+        return bin_of(x, lo, log2_lo, d, bins);
+    }
+    (k.max(0.0) as usize).min(bins - 1)
+}
+
+/// Per-thread state of the fused pass: float partials by chunk index (summed in index
+/// order afterwards), and the integer histograms (order-free).
+struct Acc {
+    partials: Vec<(usize, Partial)>,
+    hc: Vec<u64>,
+    hy: Vec<u64>,
+    pairs: FxMap,
+}
+
+/// One pass over the pixels for every statistic and the histogram, given the top value.
+fn fused_pass(
+    rgb: &[[f32; 3]],
+    mask: Option<&[f32]>,
+    var: Option<&[f32]>,
+    hot: f64,
+    top: f64,
+) -> (Partial, LogHistogram) {
     let top = if top > 0.0 { top } else { 1.0 };
     let lo = top * (-HIST_OCTAVES).exp2();
     let log2_lo = lo.log2();
     let d = HIST_BIN_WIDTH;
     let k = HIST_BINS;
-    let (component, luminance_h, pairs) = rgb
-        .par_chunks(65536)
-        .fold(
-            || (vec![0u64; k], vec![0u64; k], FxMap::default()),
-            |(mut hc, mut hy, mut pm), chunk| {
-                for c in chunk {
-                    let c = [clamp0(c[0]), clamp0(c[1]), clamp0(c[2])];
-                    let b = [
-                        bin_of(c[0] as f64, lo, log2_lo, d, k),
-                        bin_of(c[1] as f64, lo, log2_lo, d, k),
-                        bin_of(c[2] as f64, lo, log2_lo, d, k),
-                    ];
-                    hc[b[0]] += 1;
-                    hc[b[1]] += 1;
-                    hc[b[2]] += 1;
-                    hy[bin_of(luminance64(c), lo, log2_lo, d, k)] += 1;
-                    let klo = b[0].min(b[1]).min(b[2]) as u32;
-                    let khi = b[0].max(b[1]).max(b[2]) as u32;
-                    *pm.entry(klo * k as u32 + khi).or_insert(0) += 1;
+    let new_acc = || Acc {
+        partials: Vec::new(),
+        hc: vec![0u64; k],
+        hy: vec![0u64; k],
+        pairs: FxMap::default(),
+    };
+    let acc = rgb
+        .par_chunks(CHUNK)
+        .enumerate()
+        .fold(new_acc, |mut a, (ci, chunk)| {
+            let mut p = Partial::new();
+            let base = ci * CHUNK;
+            for (j, c) in chunk.iter().enumerate() {
+                let c = [clamp0(c[0]), clamp0(c[1]), clamp0(c[2])];
+                let y = luminance64(c);
+                let mc = c[0].max(c[1]).max(c[2]) as f64;
+                p.max_y = p.max_y.max(y);
+                let vi = var.map_or(0.0, |v| v[base + j].max(0.0) as f64);
+                p.var_y += vi;
+                if y > 0.0 {
+                    p.min_y = p.min_y.min(y);
+                    if y < hot {
+                        p.sum_hot += y;
+                        p.n_hot += 1;
+                        p.var_hot += vi;
+                    }
                 }
-                (hc, hy, pm)
-            },
-        )
-        .reduce(
-            || (vec![0u64; k], vec![0u64; k], FxMap::default()),
-            |(mut a1, mut a2, mut am), (b1, b2, bm)| {
-                for i in 0..k {
-                    a1[i] += b1[i];
-                    a2[i] += b2[i];
+                for &v in &c {
+                    if v > 0.0 {
+                        p.min_c = p.min_c.min(v as f64);
+                    }
                 }
-                for (key, v) in bm {
-                    *am.entry(key).or_insert(0) += v;
+                p.sum_y += y;
+                let ly = if y > 0.0 { fastmath::log2(y) } else { 0.0 };
+                if y > LOG_AVERAGE_MIN_CD_M2 {
+                    p.sum_ln += ly * std::f64::consts::LN_2;
+                    p.n_ln += 1;
+                    p.var_ln += vi / (y * y);
                 }
-                (a1, a2, am)
-            },
-        );
+                p.max_v = p.max_v.max(scotopic_luminance(c));
+                if let Some(m) = mask {
+                    if m[base + j] > 0.5 {
+                        p.emit += 1;
+                    } else {
+                        p.n_ne += 1;
+                        p.max_c_ne = p.max_c_ne.max(mc);
+                        p.max_y_ne = p.max_y_ne.max(y);
+                    }
+                }
+                let b = [
+                    bin_fast(c[0] as f64, lo, log2_lo, d, k),
+                    bin_fast(c[1] as f64, lo, log2_lo, d, k),
+                    bin_fast(c[2] as f64, lo, log2_lo, d, k),
+                ];
+                a.hc[b[0]] += 1;
+                a.hc[b[1]] += 1;
+                a.hc[b[2]] += 1;
+                a.hy[bin_from_log2(y, ly, lo, log2_lo, d, k)] += 1;
+                let klo = b[0].min(b[1]).min(b[2]) as u32;
+                let khi = b[0].max(b[1]).max(b[2]) as u32;
+                *a.pairs.entry(klo * k as u32 + khi).or_insert(0) += 1;
+            }
+            a.partials.push((ci, p));
+            a
+        })
+        .reduce(new_acc, |mut a, b| {
+            a.partials.extend(b.partials);
+            for i in 0..k {
+                a.hc[i] += b.hc[i];
+                a.hy[i] += b.hy[i];
+            }
+            for (key, v) in b.pairs {
+                *a.pairs.entry(key).or_insert(0) += v;
+            }
+            a
+        });
+    let Acc {
+        mut partials,
+        hc,
+        hy,
+        pairs,
+    } = acc;
+    partials.sort_unstable_by_key(|(i, _)| *i);
+    let mut t = Partial::new();
+    for (_, p) in &partials {
+        t.merge(p);
+    }
     let mut pixel_pairs: Vec<(u32, u32, u64)> = pairs
         .into_iter()
         .map(|(key, v)| (key / k as u32, key % k as u32, v))
         .collect();
     pixel_pairs.sort_unstable();
-    LogHistogram {
-        lo,
-        log2_lo,
-        bin_width: d,
-        component,
-        pixel_pairs,
-        luminance: luminance_h,
+    (
+        t,
+        LogHistogram {
+            lo,
+            log2_lo,
+            bin_width: d,
+            component: hc,
+            pixel_pairs,
+            luminance: hy,
+        },
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The fast binning equals the reference on random values and on values a few ulps
+    /// either side of every bin boundary, for several tops.
+    #[test]
+    fn bin_fast_equals_bin_of() {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rnd = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for &top in &[1.0f64, 3.7, 1234.5, 1.7e-3, 65504.0, 2.0f64.powi(20)] {
+            let lo = top * (-HIST_OCTAVES).exp2();
+            let l2 = lo.log2();
+            let (d, k) = (HIST_BIN_WIDTH, HIST_BINS);
+            for _ in 0..200_000 {
+                let x = (top * (-32.0 * rnd()).exp2()) as f32 as f64;
+                assert_eq!(
+                    bin_fast(x, lo, l2, d, k),
+                    bin_of(x, lo, l2, d, k),
+                    "x = {x:e}"
+                );
+            }
+            for b in 0..k {
+                let edge = (lo * ((b as f64 - 0.5) * d).exp2()) as f32;
+                let mut v = edge;
+                for _ in 0..4 {
+                    v = f32::from_bits(v.to_bits().saturating_sub(1));
+                }
+                for _ in 0..9 {
+                    let x = v as f64;
+                    assert_eq!(
+                        bin_fast(x, lo, l2, d, k),
+                        bin_of(x, lo, l2, d, k),
+                        "x = {x:e}"
+                    );
+                    v = f32::from_bits(v.to_bits() + 1);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn median_standard_error() {
+        assert_eq!(
+            median_std_error(&[3.0, 1.0, 2.0], Some(&[0.3, 0.1, 0.2])),
+            Some(0.2)
+        );
+        let se = median_std_error(&[4.0, 1.0, 3.0, 2.0], Some(&[0.4, 0.1, 0.3, 0.2])).unwrap();
+        assert!((se - (0.2f64.powi(2) + 0.3f64.powi(2)).sqrt() / 2.0).abs() < 1e-15);
+        assert_eq!(median_std_error(&[1.0], None), None);
     }
 }

@@ -85,6 +85,19 @@ fn sibling(out: &Path, suffix: &str) -> PathBuf {
     out.with_file_name(format!("{stem}_{suffix}.png"))
 }
 
+/// Standard errors (`std_error_lux`) of the diffusor objects in a JSON file, if every entry has one.
+fn read_diffusor_std_errors(path: &Path) -> Option<Vec<f64>> {
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()?;
+    let arr = match &v {
+        serde_json::Value::Array(a) => a,
+        serde_json::Value::Object(o) => o.get("diffusors")?.as_array()?,
+        _ => return None,
+    };
+    arr.iter()
+        .map(|e| e.get("std_error_lux").and_then(|x| x.as_f64()))
+        .collect()
+}
+
 fn read_diffusors(path: &Path) -> anyhow::Result<Vec<f64>> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
@@ -132,7 +145,10 @@ fn as_tiles(mapped: &[(String, tonemap::Mapped)]) -> Vec<sheet::Tile<'_>> {
 fn print_report(r: &tonemap::OperatorReport) {
     println!("{} (colour mode {})", r.name, r.colour_mode.as_str());
     for d in &r.derived {
-        println!("  {:24} {:>14.6} {}", d.name, d.value, d.unit);
+        match d.std_error {
+            Some(se) => println!("  {:24} {:>14.6} ± {:.6} {}", d.name, d.value, se, d.unit),
+            None => println!("  {:24} {:>14.6} {}", d.name, d.value, d.unit),
+        }
     }
     println!(
         "  {:24} {:>14.6} % of pixels",
@@ -151,6 +167,9 @@ pub fn run(a: TonemapArgs) -> anyhow::Result<u8> {
         img.rgb
             .iter_mut()
             .for_each(|c| c.iter_mut().for_each(|v| *v *= k as f32));
+        if let Some(var) = img.variance.as_mut() {
+            var.iter_mut().for_each(|v| *v *= (k * k) as f32);
+        }
         img.meta.units = Units::AbsoluteCdM2;
     } else if a.assume_absolute {
         img.meta.units = Units::AbsoluteCdM2;
@@ -167,30 +186,39 @@ pub fn run(a: TonemapArgs) -> anyhow::Result<u8> {
     };
     display.validate()?;
     let diffusors = a.diffusors.as_deref().map(read_diffusors).transpose()?;
-    let stats = ImageStats::from_image_with(
+    let diffusor_se = a.diffusors.as_deref().and_then(read_diffusor_std_errors);
+    let mut stats = ImageStats::from_image_with(
         &img,
         &StatsOptions {
             diffusors_lux: diffusors,
             ..Default::default()
         },
     )?;
+    if let Some(se) = diffusor_se {
+        let lux = stats.diffusors_lux.clone();
+        stats = stats.with_diffusor_readings(&lux, &se);
+    }
     stats.require_nonblack()?;
+    let pm = |se: Option<f64>| se.map(|s| format!(" ± {s:.6}")).unwrap_or_default();
     println!(
-        "{}: {}×{} px, {:?}; mean {:.6} cd/m², log average {:.6} cd/m², max {:.6} cd/m², min>0 {:.6} cd/m²",
+        "{}: {}×{} px, {:?}; mean {:.6}{} cd/m², log average {:.6}{} cd/m², max {:.6} cd/m², min>0 {:.6} cd/m²",
         a.input.display(),
         img.width,
         img.height,
         stats.units,
         stats.mean_luminance,
+        pm(stats.mean_luminance_std_error),
         stats.log_average,
+        pm(stats.log_average_std_error),
         stats.max_luminance,
         stats.min_nonzero_luminance
     );
     if let Some(e) = stats.median_diffusor_lux {
         println!(
-            "  {} diffusors, median E {:.6} lux (white diffusor luminance {:.6} cd/m²)",
+            "  {} diffusors, median E {:.6}{} lux (white diffusor luminance {:.6} cd/m²)",
             stats.diffusors_lux.len(),
             e,
+            pm(stats.median_diffusor_std_error_lux),
             e / std::f64::consts::PI
         );
     }

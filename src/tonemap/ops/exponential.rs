@@ -30,10 +30,10 @@ impl ToneMapper for Exponential {
     }
     fn prepare(&self, stats: &ImageStats, _display: &Display) -> Result<Prepared> {
         stats.require_nonblack()?;
-        let lave = if self.log_average {
-            stats.log_average
+        let (lave, se) = if self.log_average {
+            (stats.log_average, stats.log_average_std_error)
         } else {
-            stats.mean_luminance
+            (stats.mean_luminance, stats.mean_luminance_std_error)
         };
         let curve = Curve::Exponential { lave };
         check_colour_mode(self.name(), self.colour_mode, &curve)?;
@@ -41,7 +41,7 @@ impl ToneMapper for Exponential {
             name: self.name().into(),
             colour_mode: self.colour_mode,
             params: json!({ "lave_mode": if self.log_average { "log" } else { "arithmetic" } }),
-            derived: vec![Derived::new("Lave", lave, "cd/m²")],
+            derived: vec![Derived::with_se("Lave", lave, "cd/m²", se)],
             curve,
             blur_sigma_px: None,
         })

@@ -3,8 +3,8 @@
 //! acuity blur and time course.
 
 use crate::tonemap::{
-    check_colour_mode, positive, ColourMode, Curve, Derived, Display, ImageStats, Prepared,
-    ToneMapper,
+    check_colour_mode, delta_se, positive, ColourMode, Curve, Derived, Display, ImageStats,
+    Prepared, ToneMapper,
 };
 use crate::{Error, Result};
 use rayon::prelude::*;
@@ -225,6 +225,11 @@ impl ToneMapper for Ferwerda96 {
         stats.require_nonblack()?;
         stats.require_absolute(self.name())?;
         display.validate()?;
+        // Standard error of L_wa: only for the log average (½ max has no delta-method SE).
+        let se = match self.adaptation {
+            Adaptation::LogAverage => stats.log_average_std_error,
+            _ => None,
+        };
         let (lwa, lwas) = match self.adaptation {
             Adaptation::HalfMax => (0.5 * stats.max_luminance, 0.5 * stats.max_scotopic),
             Adaptation::LogAverage => (stats.log_average, stats.log_average * d65_v_over_y()),
@@ -244,23 +249,34 @@ impl ToneMapper for Ferwerda96 {
         }
         let ldmax = display.max_luminance_cd_m2;
         let lda = ldmax / 2.0;
-        let mp = tp(lda) / tp(lwa);
-        let ms = if self.ms_ts {
-            ts(lda) / ts(lwas)
-        } else {
-            tp(lda) / ts(lwas)
+        let mp_of = |l: f64| tp(lda) / tp(l);
+        // L_wa,s moves with L_wa (a fixed ratio) whenever se is Some.
+        let ratio_s = lwas / lwa;
+        let ms_of = |l: f64| {
+            if self.ms_ts {
+                ts(lda) / ts(l * ratio_s)
+            } else {
+                tp(lda) / ts(l * ratio_s)
+            }
         };
+        let mp = mp_of(lwa);
+        let ms = ms_of(lwa);
         let k = mesopic_k(lwa);
         let curve = Curve::Ferwerda { mp, ms, k, ldmax };
         let mode = self.colour_mode_override.unwrap_or(ColourMode::Ferwerda);
         check_colour_mode(self.name(), mode, &curve)?;
         let mut derived = vec![
-            Derived::new("Lwa", lwa, "cd/m²"),
-            Derived::new("Lwa_scotopic", lwas, "scotopic cd/m²"),
+            Derived::with_se("Lwa", lwa, "cd/m²", se),
+            Derived::with_se(
+                "Lwa_scotopic",
+                lwas,
+                "scotopic cd/m²",
+                se.map(|s| s * ratio_s),
+            ),
             Derived::new("Lda", lda, "cd/m²"),
-            Derived::new("mp", mp, "1"),
-            Derived::new("ms", ms, "1"),
-            Derived::new("k", k, "1"),
+            Derived::with_se("mp", mp, "1", delta_se(lwa, se, mp_of)),
+            Derived::with_se("ms", ms, "1", delta_se(lwa, se, ms_of)),
+            Derived::with_se("k", k, "1", delta_se(lwa, se, mesopic_k)),
         ];
         let mut blur = None;
         if let Some(ppd) = self.acuity_pixels_per_degree {

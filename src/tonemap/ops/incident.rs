@@ -46,6 +46,9 @@ impl ToneMapper for Incident {
             )));
         }
         let m = PI / e;
+        // m = π/Ẽ: SE(m) = m·SE(Ẽ)/Ẽ.
+        let se_e = stats.median_diffusor_std_error_lux;
+        let rel = se_e.map(|s| s / e);
         let curve = Curve::linear(catm * m);
         check_colour_mode(self.name(), self.colour_mode, &curve)?;
         Ok(Prepared {
@@ -53,10 +56,10 @@ impl ToneMapper for Incident {
             colour_mode: self.colour_mode,
             params: json!({ "atmosphere": catm, "diffusors": stats.diffusors_lux.len() }),
             derived: vec![
-                Derived::new("E_median", e, "lux"),
-                Derived::new("white_luminance", e / PI, "cd/m²"),
-                Derived::new("m", m, "1/(cd/m²)"),
-                Derived::new("sf", catm * m, "1/(cd/m²)"),
+                Derived::with_se("E_median", e, "lux", se_e),
+                Derived::with_se("white_luminance", e / PI, "cd/m²", rel.map(|r| r * e / PI)),
+                Derived::with_se("m", m, "1/(cd/m²)", rel.map(|r| r * m)),
+                Derived::with_se("sf", catm * m, "1/(cd/m²)", rel.map(|r| r * catm * m)),
             ],
             curve,
             blur_sigma_px: None,

@@ -50,6 +50,8 @@ impl ToneMapper for Interactive {
             )));
         }
         let lave = stats.mean_luminance;
+        // s and e are proportional to Lave: the same relative standard error.
+        let rel = stats.mean_luminance_std_error.map(|se| se / lave);
         let s = (1.0 + a).exp2() * lave / (1.0 + c);
         let e = c * s;
         let curve = match self.exponent {
@@ -97,9 +99,9 @@ impl ToneMapper for Interactive {
             colour_mode: self.colour_mode,
             params: json!({ "aperture": a, "contrast": c, "exponent": self.exponent, "thesis_affine": self.thesis_affine }),
             derived: vec![
-                Derived::new("Lave", lave, "cd/m²"),
-                Derived::new("s", s, "cd/m²"),
-                Derived::new("e", e, "cd/m²"),
+                Derived::with_se("Lave", lave, "cd/m²", rel.map(|r| r * lave)),
+                Derived::with_se("s", s, "cd/m²", rel.map(|r| r * s)),
+                Derived::with_se("e", e, "cd/m²", rel.map(|r| r * e)),
             ],
             curve,
             blur_sigma_px: None,

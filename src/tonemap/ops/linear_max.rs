@@ -1,4 +1,8 @@
 //! Linear max-to-1 and "largest non-self-emitting pixel to 1" (OPERATORS.md §1).
+//!
+//! Standard errors: none. Lmax is a maximum of noisy pixels, which has no delta-method
+//! estimate, so every derived value's `std_error` is `None`; the `stability` command
+//! measures its seed-to-seed spread.
 
 use crate::tonemap::{
     check_colour_mode, ColourMode, Curve, Derived, Display, ImageStats, Prepared, ToneMapper,

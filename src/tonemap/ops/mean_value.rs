@@ -21,10 +21,13 @@ impl ToneMapper for MeanValue {
     }
     fn prepare(&self, stats: &ImageStats, _display: &Display) -> Result<Prepared> {
         stats.require_nonblack()?;
-        let lave = if self.hot {
-            stats.mean_luminance_below_hot
+        let (lave, se) = if self.hot {
+            (
+                stats.mean_luminance_below_hot,
+                stats.mean_luminance_below_hot_std_error,
+            )
         } else {
-            stats.mean_luminance
+            (stats.mean_luminance, stats.mean_luminance_std_error)
         };
         if !(lave > 0.0) {
             return Err(Error::Config(format!(
@@ -39,8 +42,13 @@ impl ToneMapper for MeanValue {
             colour_mode: self.colour_mode,
             params: json!({ "hot_cd_m2": if self.hot { Some(stats.hot_cd_m2) } else { None } }),
             derived: vec![
-                Derived::new("Lave", lave, "cd/m²"),
-                Derived::new("sf", 0.5 / lave, "1/(cd/m²)"),
+                Derived::with_se("Lave", lave, "cd/m²", se),
+                Derived::with_se(
+                    "sf",
+                    0.5 / lave,
+                    "1/(cd/m²)",
+                    se.map(|e| 0.5 * e / (lave * lave)),
+                ),
             ],
             curve,
             blur_sigma_px: None,

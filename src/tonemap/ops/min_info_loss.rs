@@ -1,5 +1,9 @@
 //! Minimum information loss [NEUM96] (OPERATORS.md §4): the window [A, B = c·A] on the
 //! base-2 log histogram that loses the fewest entries, found in linear time.
+//!
+//! Standard errors: none. The interval is the argmin over histogram windows, a
+//! discontinuous function of the pixels with no delta-method estimate, so `std_error`
+//! is `None`; the `stability` command measures the seed-to-seed spread.
 
 use crate::tonemap::{
     check_colour_mode, ColourMode, Curve, Derived, Display, ImageStats, Prepared, ToneMapper,

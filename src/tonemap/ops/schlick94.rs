@@ -1,4 +1,8 @@
 //! Schlick 1994 rational quantisation (OPERATORS.md §7): `n = p t/((p−1)t + 1)`, t = L/Lmax.
+//!
+//! Standard errors: none. The automatic p rests on Lmax and Lmin (extremes of noisy
+//! pixels), which have no delta-method estimate, so `std_error` is `None`; the
+//! `stability` command measures the seed-to-seed spread.
 
 use crate::tonemap::{
     check_colour_mode, ColourMode, Curve, Derived, Display, ImageStats, Prepared, ToneMapper,

@@ -5,8 +5,8 @@
 //! α, β depend on the adaptation luminances, not on the pixel (survey typo §13.3).
 
 use crate::tonemap::{
-    check_colour_mode, positive, ColourMode, Curve, Derived, Display, ImageStats, Prepared,
-    ToneMapper,
+    check_colour_mode, delta_se, positive, ColourMode, Curve, Derived, Display, ImageStats,
+    Prepared, ToneMapper,
 };
 use crate::{Error, Result};
 use serde_json::json;
@@ -73,11 +73,18 @@ impl ToneMapper for TumblinRushmeier93 {
             None if self.tumblin_cal => ldmax,
             None => ldmax / cmax.sqrt(),
         };
-        let lwa = match self.adaptation_cd_m2 {
-            Some(l) => positive(self.name(), "world adaptation", l)?,
+        let k84 = 10f64.powf(0.84);
+        let (lwa, se) = match self.adaptation_cd_m2 {
+            Some(l) => (positive(self.name(), "world adaptation", l)?, None),
             // tumblin.cal: AL = 0.5/le·10^.84 — pfilt's mean (0 < Y < hot).
-            None if self.tumblin_cal => 10f64.powf(0.84) * stats.mean_luminance_below_hot,
-            None => 10f64.powf(0.84) * stats.log_average,
+            None if self.tumblin_cal => (
+                k84 * stats.mean_luminance_below_hot,
+                stats.mean_luminance_below_hot_std_error.map(|s| k84 * s),
+            ),
+            None => (
+                k84 * stats.log_average,
+                stats.log_average_std_error.map(|s| k84 * s),
+            ),
         };
         if !(lwa > 0.0) {
             return Err(Error::Config(
@@ -103,13 +110,13 @@ impl ToneMapper for TumblinRushmeier93 {
             params: json!({ "ldmax_cd_m2": ldmax, "cmax": cmax, "tumblin_cal": self.tumblin_cal,
                             "display_adaptation_cd_m2": self.display_adaptation_cd_m2, "adaptation_cd_m2": self.adaptation_cd_m2 }),
             derived: vec![
-                Derived::new("Lwa", lwa, "cd/m²"),
+                Derived::with_se("Lwa", lwa, "cd/m²", se),
                 Derived::new("Lda", lda, "cd/m²"),
-                Derived::new("alpha_w", aw, "1"),
-                Derived::new("beta_w", bw, "1"),
+                Derived::with_se("alpha_w", aw, "1", delta_se(lwa, se, alpha)),
+                Derived::with_se("beta_w", bw, "1", delta_se(lwa, se, beta)),
                 Derived::new("alpha_d", ad, "1"),
                 Derived::new("beta_d", bd, "1"),
-                Derived::new("exponent", r, "1"),
+                Derived::with_se("exponent", r, "1", delta_se(lwa, se, |l| alpha(l) / ad)),
             ],
             curve,
             blur_sigma_px: None,

@@ -1,8 +1,8 @@
 //! Revised Tumblin–Rushmeier (Tumblin, Hodgins, Guenter 1999; OPERATORS.md §9b).
 
 use crate::tonemap::{
-    check_colour_mode, positive, ColourMode, Curve, Derived, Display, ImageStats, Prepared,
-    ToneMapper,
+    check_colour_mode, delta_se, positive, ColourMode, Curve, Derived, Display, ImageStats,
+    Prepared, ToneMapper,
 };
 use crate::{Error, Result};
 use serde_json::json;
@@ -63,9 +63,9 @@ impl ToneMapper for TumblinRushmeier99 {
             "display adaptation",
             self.display_adaptation_cd_m2,
         )?;
-        let lwa = match self.adaptation_cd_m2 {
-            Some(l) => positive(self.name(), "world adaptation", l)?,
-            None => stats.log_average,
+        let (lwa, se) = match self.adaptation_cd_m2 {
+            Some(l) => (positive(self.name(), "world adaptation", l)?, None),
+            None => (stats.log_average, stats.log_average_std_error),
         };
         if !(lwa > 0.0) {
             return Err(Error::Config(
@@ -79,8 +79,10 @@ impl ToneMapper for TumblinRushmeier99 {
         } else {
             lda.log10()
         };
-        let gwd = gw / (1.855 + 0.4 * log);
-        let m = self.cmax.sqrt().powf(gwd - 1.0);
+        let gwd_of = |l: f64| gamma(l) / (1.855 + 0.4 * log);
+        let m_of = |l: f64| self.cmax.sqrt().powf(gwd_of(l) - 1.0);
+        let gwd = gwd_of(lwa);
+        let m = m_of(lwa);
         let r = gw / gd;
         // n = Lda·m·(Lw/Lwa)^r / Ldmax.
         let scale = lda * m * lwa.powf(-r) / ldmax;
@@ -98,12 +100,12 @@ impl ToneMapper for TumblinRushmeier99 {
             params: json!({ "ldmax_cd_m2": ldmax, "cmax": self.cmax, "display_adaptation_cd_m2": lda,
                             "adaptation_cd_m2": self.adaptation_cd_m2, "log_base": if self.natural_log { "e" } else { "10" } }),
             derived: vec![
-                Derived::new("Lwa", lwa, "cd/m²"),
+                Derived::with_se("Lwa", lwa, "cd/m²", se),
                 Derived::new("Lda", lda, "cd/m²"),
-                Derived::new("gamma_w", gw, "1"),
+                Derived::with_se("gamma_w", gw, "1", delta_se(lwa, se, gamma)),
                 Derived::new("gamma_d", gd, "1"),
-                Derived::new("gamma_wd", gwd, "1"),
-                Derived::new("m", m, "1"),
+                Derived::with_se("gamma_wd", gwd, "1", delta_se(lwa, se, gwd_of)),
+                Derived::with_se("m", m, "1", delta_se(lwa, se, m_of)),
             ],
             curve,
             blur_sigma_px: None,

@@ -4,8 +4,8 @@
 //! `(Ldmax/2)^0.4`, as in Ward's Radiance `sf.cal`.
 
 use crate::tonemap::{
-    check_colour_mode, positive, ColourMode, Curve, Derived, Display, ImageStats, Prepared,
-    ToneMapper,
+    check_colour_mode, delta_se, positive, ColourMode, Curve, Derived, Display, ImageStats,
+    Prepared, ToneMapper,
 };
 use crate::{Error, Result};
 use serde_json::json;
@@ -41,9 +41,9 @@ impl ToneMapper for Ward94 {
         stats.require_nonblack()?;
         stats.require_absolute(self.name())?;
         display.validate()?;
-        let lwa = match self.adaptation_cd_m2 {
-            Some(l) => positive("ward94", "adaptation luminance", l)?,
-            None => stats.log_average,
+        let (lwa, se) = match self.adaptation_cd_m2 {
+            Some(l) => (positive("ward94", "adaptation luminance", l)?, None),
+            None => (stats.log_average, stats.log_average_std_error),
         };
         if !(lwa > 0.0) {
             return Err(Error::Config("ward94: log average luminance is 0".into()));
@@ -57,8 +57,13 @@ impl ToneMapper for Ward94 {
             colour_mode: self.colour_mode,
             params: json!({ "ldmax_cd_m2": ldmax, "adaptation_cd_m2": self.adaptation_cd_m2 }),
             derived: vec![
-                Derived::new("Lwa", lwa, "cd/m²"),
-                Derived::new("sf", sf, "1/(cd/m²)"),
+                Derived::with_se("Lwa", lwa, "cd/m²", se),
+                Derived::with_se(
+                    "sf",
+                    sf,
+                    "1/(cd/m²)",
+                    delta_se(lwa, se, |l| scalefactor(ldmax, l)),
+                ),
             ],
             curve,
             blur_sigma_px: None,

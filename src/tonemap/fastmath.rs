@@ -1,0 +1,114 @@
+//! Branch-light `log2`/`exp2`/`pow` in f64 for the per-pixel loops.
+//!
+//! Error bounds (proved from the truncated series, checked in the unit tests below):
+//! [`log2`] is within 3·10⁻¹¹ (absolute) of the exact value for every positive normal
+//! f64 (every positive f32 widened to f64 is one); [`exp2`] within 3·10⁻¹³ relative for
+//! |y| ≤ 1000; so [`pow`] is within ~10⁻¹⁰ relative for the exponents and luminances of
+//! tone mapping — five orders inside the 1e-5 of OPERATORS.md's test vectors. No table.
+
+const SQRT2: f64 = std::f64::consts::SQRT_2;
+
+/// log2 of a positive, finite, normal `x` (callers handle x ≤ 0).
+///
+/// x = 2^e·m with m ∈ [√½, √2); ln m = 2·atanh(s), s = (m−1)/(m+1), |s| ≤ 0.1716,
+/// summed to s¹¹: the first omitted term is 2·s¹³/13 < 1.7·10⁻¹¹ (·1/ln 2 < 2.5·10⁻¹¹).
+#[inline(always)]
+pub fn log2(x: f64) -> f64 {
+    let bits = x.to_bits();
+    let e0 = ((bits >> 52) & 0x7ff) as i64 - 1023;
+    let m0 = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
+    let big = m0 > SQRT2;
+    let m = if big { 0.5 * m0 } else { m0 };
+    let e = if big { e0 + 1 } else { e0 };
+    let s = (m - 1.0) / (m + 1.0);
+    let s2 = s * s;
+    // 2·(s + s³/3 + … + s¹¹/11), Horner in s² (coefficients 2/11, 2/9, …, 2/1).
+    let mut q = 2.0 / 11.0;
+    q = q * s2 + 2.0 / 9.0;
+    q = q * s2 + 2.0 / 7.0;
+    q = q * s2 + 2.0 / 5.0;
+    q = q * s2 + 2.0 / 3.0;
+    q = q * s2 + 2.0;
+    let p = s * q;
+    e as f64 + p * std::f64::consts::LOG2_E
+}
+
+/// 2^y for |y| ≤ 1000 (clamped to the normal range outside ±1022).
+///
+/// y = n + f, n = round(y), |f| ≤ ½; e^(f·ln 2) by Taylor to degree 11: the first
+/// omitted term is 0.3466¹²/12! < 2.8·10⁻¹⁵.
+#[inline(always)]
+pub fn exp2(y: f64) -> f64 {
+    let y = y.clamp(-1022.0, 1023.0);
+    let n = y.round();
+    let t = (y - n) * std::f64::consts::LN_2;
+    // Σ t^i/i!, i = 0..=11, Horner from the top (1/11!, 1/10!, …, 1).
+    const C: [f64; 12] = [
+        1.0 / 39916800.0,
+        1.0 / 3628800.0,
+        1.0 / 362880.0,
+        1.0 / 40320.0,
+        1.0 / 5040.0,
+        1.0 / 720.0,
+        1.0 / 120.0,
+        1.0 / 24.0,
+        1.0 / 6.0,
+        1.0 / 2.0,
+        1.0,
+        1.0,
+    ];
+    let mut p = C[0];
+    for &c in &C[1..] {
+        p = p * t + c;
+    }
+    f64::from_bits(((n as i64 + 1023) as u64) << 52) * p
+}
+
+/// `x^r` for x ≥ 0 (0 for x ≤ 0 and r > 0), as `exp2(r·log2 x)`.
+#[inline(always)]
+pub fn pow(x: f64, r: f64) -> f64 {
+    if x > 0.0 {
+        exp2(r * log2(x))
+    } else {
+        0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn log2_within_bound() {
+        let mut x = 1e-45f64;
+        let mut worst = 0.0f64;
+        while x < 1e38 {
+            for k in 0..64 {
+                let v = x * (1.0 + k as f64 / 64.0);
+                worst = worst.max((log2(v) - v.log2()).abs());
+            }
+            x *= 1.37;
+        }
+        assert!(worst < 3e-11, "worst log2 error {worst}");
+    }
+
+    #[test]
+    fn exp2_and_pow_within_bound() {
+        let mut worst = 0.0f64;
+        let mut y = -1000.0;
+        while y < 1000.0 {
+            worst = worst.max((exp2(y) / y.exp2() - 1.0).abs());
+            y += 0.0137;
+        }
+        assert!(worst < 3e-13, "worst exp2 error {worst}");
+        for &r in &[0.3, 0.8, 1.1, 1.6, 2.4] {
+            let mut x = 1e-8;
+            while x < 1e7 {
+                let e = (pow(x, r) / x.powf(r) - 1.0).abs();
+                assert!(e < 2e-10, "pow({x}, {r}) error {e}");
+                x *= 1.11;
+            }
+        }
+        assert_eq!(pow(0.0, 0.5), 0.0);
+    }
+}
