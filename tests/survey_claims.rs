@@ -265,13 +265,11 @@ fn plate3_black_box() {
 #[test]
 fn lamp_visible_linear_max() {
     let out = render(&load("lamp-visible"), 16);
-    // Measured: linear-max maps Lmax = 20 000 cd/m² (the bulb) to 1: 99.8 % of pixels below
-    // 0.02. The survey's fix does NOT work on our render: the non-emitting variant's Lmax
-    // is 10 100 cd/m², a pixel on the bulb's silhouette that only part of its samples see
-    // the bulb in, so it is not in the emitter mask (24 emitter pixels) yet is half as bright
-    // as the bulb: the image stays 99.6 % dark. Assert what is measured: the variant excludes
-    // the full-coverage bulb pixels (its Lmax below 0.75 × the bulb's) and is still dark;
-    // a mask that also drops partial-coverage pixels would make this test fail.
+    // linear-max maps Lmax = 20 000 cd/m² (the bulb) to 1: nearly every other pixel is below
+    // 0.02. The non-emitting variant takes Lmax over pixels none of whose samples hit an
+    // emitter first (partly covered silhouette pixels are emitters too: they are thousands of
+    // cd/m²), so its Lmax is a lit surface, orders of magnitude below the bulb, and the
+    // image is not dark.
     let lmax = |name: &str| {
         op(&out, name)
             .report
@@ -283,8 +281,9 @@ fn lamp_visible_linear_max() {
     };
     let (l_all, l_ne) = (lmax("linear-max"), lmax("linear-max-nonemitting"));
     eprintln!("Lmax: all pixels {l_all:.0} cd/m2, non-emitting {l_ne:.0} cd/m2");
-    assert!(l_ne < 0.75 * l_all, "non-emitting Lmax {l_ne} vs {l_all}");
-    for (name, dark_expected) in [("linear-max", true), ("linear-max-nonemitting", true)] {
+    // At least 10× below the bulb: silhouette pixels (~0.3 × 20 000 cd/m²) must be excluded.
+    assert!(l_ne < 0.1 * l_all, "non-emitting Lmax {l_ne} vs {l_all}");
+    for (name, dark_expected) in [("linear-max", true), ("linear-max-nonemitting", false)] {
         let m = op(&out, name);
         let n = m.display_linear.len() as f64;
         let dark = m
@@ -302,6 +301,7 @@ fn lamp_visible_linear_max() {
         if dark_expected {
             assert!(dark > 0.9, "{name}: only {dark} of pixels dark");
         } else {
+            // "Not dark": under 10 % of pixels near black and a mean display value above 0.1.
             assert!(
                 dark < 0.1 && mean_display(&m) > 0.1,
                 "{name}: image dark ({dark})"

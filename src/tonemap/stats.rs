@@ -16,6 +16,12 @@ use std::collections::HashMap;
 pub const CHUNK: usize = 4096;
 /// Octaves covered by the base-2 log histogram below the largest component (OPERATORS.md §4).
 pub const HIST_OCTAVES: f64 = 30.0;
+/// A pixel counts as self-emitting when any of its samples' first hits was an emitter. Not
+/// "most samples": a pixel on the edge of a 20 000 cd/m² bulb that sees it in 30 % of its
+/// samples is still ~6000 cd/m², far above every lit surface, and would set `Lmax` for the
+/// non-emitting variant (measured on `scenes/lamp-visible.gltf`: the image stayed 99.6 % dark).
+pub const EMITTER_FRACTION_THRESHOLD: f32 = 0.0;
+
 /// Width of one histogram bin in log2 units (thesis example d = 0.005).
 pub const HIST_BIN_WIDTH: f64 = 0.005;
 /// Number of histogram bins, `round(30/d) + 1`.
@@ -161,7 +167,7 @@ pub struct ImageStats {
     pub log_average: f64,
     /// Largest scotopic luminance V.
     pub max_scotopic: f64,
-    /// Number of pixels with `emitter_fraction > 0.5` (0 without a mask).
+    /// Number of pixels with `emitter_fraction > EMITTER_FRACTION_THRESHOLD` (0 without a mask).
     pub emitter_pixels: usize,
     /// Largest channel value over non-emitting pixels (`None`: no mask, or all emitters).
     pub max_component_non_emitting: Option<f64>,
@@ -546,7 +552,7 @@ fn fused_pass(
                 }
                 p.max_v = p.max_v.max(scotopic_luminance(c));
                 if let Some(m) = mask {
-                    if m[base + j] > 0.5 {
+                    if m[base + j] > EMITTER_FRACTION_THRESHOLD {
                         p.emit += 1;
                     } else {
                         p.n_ne += 1;

@@ -13,7 +13,7 @@ use serde_json::json;
 /// `n = C / Lmax`.
 #[derive(Debug, Clone, Copy)]
 pub struct LinearMax {
-    /// Take Lmax over non-emitting pixels only (`emitter_fraction ≤ 0.5`).
+    /// Take Lmax over non-emitting pixels only (`emitter_fraction` = 0: no sample's first hit was an emitter).
     pub non_emitting: bool,
     /// Lmax = max luminance instead of max channel value (colour-hdri compat).
     pub max_of_luminance: bool,
