@@ -30,7 +30,11 @@ pub fn render(
     let (tw0, th0) = tiles.first().map(|t| (t.width, t.height)).unwrap_or((1, 1));
     let tw = tile_width.max(1); // nearest-neighbour scaling up or down
     let th = (th0 * tw / tw0.max(1)).max(1);
-    let label_h = 22;
+    // Labels ("name  key=value unit") go on two lines, the font scaled to the tile, so narrow
+    // tiles do not overlap their neighbours' labels.
+    let font_px = (tw as f64 / 16.0).clamp(9.0, 14.0);
+    let line_h = (font_px * 1.25).ceil() as usize;
+    let label_h = 2 * line_h + 4;
     let rows = tiles.len().div_ceil(columns);
     let (w, h) = (columns * tw, rows * (th + label_h));
     let mut buf = vec![255u8; w * h * 3];
@@ -52,12 +56,18 @@ pub fn render(
         let root = BitMapBackend::with_buffer(&mut buf, (w as u32, h as u32)).into_drawing_area();
         for (i, t) in tiles.iter().enumerate() {
             let (ox, oy) = ((i % columns) * tw, (i / columns) * (th + label_h));
-            root.draw(&Text::new(
-                t.label.clone(),
-                (ox as i32 + 4, oy as i32 + 4),
-                ("sans-serif", 14).into_font().color(&BLACK),
-            ))
-            .map_err(super::plot_err)?;
+            let (first, second) = match t.label.split_once("  ") {
+                Some((a, b)) => (a.trim(), b.trim()),
+                None => (t.label.as_str(), ""),
+            };
+            for (k, line) in [first, second].into_iter().enumerate() {
+                root.draw(&Text::new(
+                    line.to_string(),
+                    (ox as i32 + 3, (oy + 2 + k * line_h) as i32),
+                    ("sans-serif", font_px).into_font().color(&BLACK),
+                ))
+                .map_err(super::plot_err)?;
+            }
         }
         root.present().map_err(super::plot_err)?;
     }
