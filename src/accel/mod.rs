@@ -5,6 +5,7 @@ pub mod embree;
 
 use crate::scene::SceneDesc;
 use glam::Vec3A;
+use std::sync::Mutex;
 
 /// A surface hit.
 #[derive(Debug, Clone, Copy)]
@@ -45,6 +46,12 @@ impl Accel {
         })
     }
 
+    /// The bare Embree scene (for benchmarks that call `rtcIntersect1`/`rtcOccluded1`
+    /// directly).
+    pub fn embree_scene(&self) -> &embree::Scene {
+        &self.scene
+    }
+
     /// Embree's runtime version number (40400 = 4.4.0).
     pub fn embree_version(&self) -> i64 {
         self.scene.device().version()
@@ -73,5 +80,106 @@ impl Accel {
     pub fn occluded(&self, org: Vec3A, dir: Vec3A, tnear: f32, tfar: f32) -> bool {
         let mut ray = embree::RTCRay::new(org.to_array(), dir.to_array(), tnear, tfar);
         self.scene.occluded(&mut ray)
+    }
+}
+
+/// Why a ray is traced (recorded by [`RayRecorder`]; ignored by [`Accel`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RayKind {
+    /// Primary ray from the camera (closest hit).
+    Camera,
+    /// Path continuation from a surface or a diffusor (closest hit).
+    Bounce,
+    /// Next-event shadow ray (occlusion).
+    Shadow,
+}
+
+/// The ray queries the integrator makes. Implemented by [`Accel`] (the normal path; the
+/// integrator is generic over this trait, so calls are statically dispatched and inlined)
+/// and by [`RayRecorder`] (which records every ray for replay benchmarks).
+pub trait RayQuery: Sync {
+    /// The accelerator underneath (for queries that are not part of the render pass).
+    fn accel(&self) -> &Accel;
+    /// Closest hit along `org + t·dir` for t in (tnear, tfar).
+    fn trace(&self, org: Vec3A, dir: Vec3A, tnear: f32, tfar: f32, kind: RayKind) -> Option<Hit>;
+    /// Whether anything blocks `org + t·dir` for t in (tnear, tfar).
+    fn blocked(&self, org: Vec3A, dir: Vec3A, tnear: f32, tfar: f32) -> bool;
+}
+
+impl RayQuery for Accel {
+    #[inline(always)]
+    fn accel(&self) -> &Accel {
+        self
+    }
+    #[inline(always)]
+    fn trace(&self, org: Vec3A, dir: Vec3A, tnear: f32, tfar: f32, _kind: RayKind) -> Option<Hit> {
+        self.intersect(org, dir, tnear, tfar)
+    }
+    #[inline(always)]
+    fn blocked(&self, org: Vec3A, dir: Vec3A, tnear: f32, tfar: f32) -> bool {
+        self.occluded(org, dir, tnear, tfar)
+    }
+}
+
+/// One traced ray, as the integrator issued it.
+#[derive(Debug, Clone, Copy)]
+pub struct RecordedRay {
+    /// Origin.
+    pub org: [f32; 3],
+    /// Direction (not necessarily unit length).
+    pub dir: [f32; 3],
+    /// Start of the interval.
+    pub tnear: f32,
+    /// End of the interval.
+    pub tfar: f32,
+    /// Camera, bounce or shadow ray.
+    pub kind: RayKind,
+}
+
+/// An [`Accel`] that records every query in issue order (one lock per ray: for recording
+/// only, never for timing). With one render thread the order is the render's own order.
+pub struct RayRecorder {
+    accel: Accel,
+    rays: Mutex<Vec<RecordedRay>>,
+}
+
+impl RayRecorder {
+    /// Wrap an accelerator.
+    pub fn new(accel: Accel) -> Self {
+        RayRecorder {
+            accel,
+            rays: Mutex::new(Vec::new()),
+        }
+    }
+
+    /// The recorded rays and the accelerator.
+    pub fn into_parts(self) -> (Accel, Vec<RecordedRay>) {
+        let rays = self.rays.into_inner().unwrap_or_else(|e| e.into_inner());
+        (self.accel, rays)
+    }
+
+    fn push(&self, org: Vec3A, dir: Vec3A, tnear: f32, tfar: f32, kind: RayKind) {
+        let r = RecordedRay {
+            org: org.to_array(),
+            dir: dir.to_array(),
+            tnear,
+            tfar,
+            kind,
+        };
+        self.rays.lock().unwrap_or_else(|e| e.into_inner()).push(r);
+    }
+}
+
+impl RayQuery for RayRecorder {
+    fn accel(&self) -> &Accel {
+        &self.accel
+    }
+    fn trace(&self, org: Vec3A, dir: Vec3A, tnear: f32, tfar: f32, kind: RayKind) -> Option<Hit> {
+        self.push(org, dir, tnear, tfar, kind);
+        self.accel.intersect(org, dir, tnear, tfar)
+    }
+    fn blocked(&self, org: Vec3A, dir: Vec3A, tnear: f32, tfar: f32) -> bool {
+        self.push(org, dir, tnear, tfar, RayKind::Shadow);
+        self.accel.occluded(org, dir, tnear, tfar)
     }
 }

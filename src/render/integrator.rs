@@ -11,7 +11,7 @@ use super::light::LightSet;
 use super::sampler::Sampler;
 use super::sampling::{power_heuristic, Frame};
 use super::shading::{ShadingScene, SurfacePoint};
-use crate::accel::Accel;
+use crate::accel::{Accel, RayKind, RayQuery};
 
 /// Relative ray-origin offset: spawn points are pushed off the surface by this fraction of
 /// their coordinate magnitude (~170 float ulps), so self-intersection cannot occur whatever
@@ -55,10 +55,11 @@ struct Vertex {
     bsdf: Bsdf,
 }
 
-/// The path tracer over one scene.
-pub struct PathIntegrator<'a> {
+/// The path tracer over one scene, generic over its ray queries (statically dispatched:
+/// [`Accel`] in normal renders, a recording wrapper in benchmarks).
+pub struct PathIntegrator<'a, Q: RayQuery = Accel> {
     /// Intersection queries.
-    pub accel: &'a Accel,
+    pub accel: &'a Q,
     /// Surface data.
     pub shading: ShadingScene<'a>,
     /// Lights.
@@ -69,7 +70,7 @@ pub struct PathIntegrator<'a> {
     pub rr_depth: u32,
 }
 
-impl<'a> PathIntegrator<'a> {
+impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
     fn vertex(&self, sp: &SurfacePoint, wo: Vec3A) -> Vertex {
         let ng = if sp.ng.dot(wo) >= 0.0 { sp.ng } else { -sp.ng };
         let ns = if sp.ns.dot(ng) >= 0.0 { sp.ns } else { -sp.ns };
@@ -111,7 +112,10 @@ impl<'a> PathIntegrator<'a> {
     /// One camera sample along `org + t·dir` (dir unit length).
     pub fn camera_sample(&self, org: Vec3A, dir: Vec3A, sampler: &mut Sampler) -> PathSample {
         let mut rays = 1;
-        let Some(hit) = self.accel.intersect(org, dir, 0.0, f32::INFINITY) else {
+        let Some(hit) = self
+            .accel
+            .trace(org, dir, 0.0, f32::INFINITY, RayKind::Camera)
+        else {
             return PathSample {
                 radiance: self.lights.sky().unwrap_or(Vec3A::ZERO),
                 first_hit_emissive: false,
@@ -196,7 +200,7 @@ impl<'a> PathIntegrator<'a> {
                                 f32::INFINITY
                             };
                             *rays += 1;
-                            if tfar > 0.0 && !self.accel.occluded(origin, ls.wi, 0.0, tfar) {
+                            if tfar > 0.0 && !self.accel.blocked(origin, ls.wi, 0.0, tfar) {
                                 *l += contrib;
                             }
                         }
@@ -216,7 +220,10 @@ impl<'a> PathIntegrator<'a> {
             }
             beta *= bs.f * (bs.wi.z / bs.pdf);
             *rays += 1;
-            let Some(hit) = self.accel.intersect(origin, wi, 0.0, f32::INFINITY) else {
+            let Some(hit) = self
+                .accel
+                .trace(origin, wi, 0.0, f32::INFINITY, RayKind::Bounce)
+            else {
                 if let Some(sky) = self.lights.sky() {
                     let pdf_light = self.lights.sky_probability() * wi.dot(v.frame.n).max(0.0) / PI;
                     *l += beta * sky * power_heuristic(bs.pdf, pdf_light);
@@ -257,7 +264,10 @@ impl<'a> PathIntegrator<'a> {
 
     /// Debug estimators: albedo shaded by |cos θ| or the shading normal.
     pub fn debug_sample(&self, kind: IntegratorKind, org: Vec3A, dir: Vec3A) -> PathSample {
-        let Some(hit) = self.accel.intersect(org, dir, 0.0, f32::INFINITY) else {
+        let Some(hit) = self
+            .accel
+            .trace(org, dir, 0.0, f32::INFINITY, RayKind::Camera)
+        else {
             return PathSample {
                 radiance: Vec3A::ZERO,
                 first_hit_emissive: false,

@@ -15,7 +15,7 @@ use glam::Vec3A;
 use rayon::prelude::*;
 use std::time::Instant;
 
-use crate::accel::Accel;
+use crate::accel::{Accel, RayQuery, RayRecorder, RecordedRay};
 use crate::image::{DiffusorReading, ImageMeta, RadianceImage, Units};
 use crate::meter::{self, IrradianceEstimator, MeterBudget};
 use crate::scene::{Diffusor, DiffusorSource, SceneDesc};
@@ -150,7 +150,7 @@ enum WorkOut {
     },
 }
 
-impl IrradianceEstimator for PathIntegrator<'_> {
+impl<Q: RayQuery> IrradianceEstimator for PathIntegrator<'_, Q> {
     fn irradiance_sample(&self, p: Vec3A, n: Vec3A, sampler: &mut Sampler) -> (Vec3A, u32) {
         PathIntegrator::irradiance_sample(self, p, n, sampler)
     }
@@ -185,6 +185,29 @@ pub fn render(
     settings: &RenderSettings,
     progress: &dyn Progress,
 ) -> crate::Result<RenderOutput> {
+    render_with(desc, extra_diffusors, settings, progress, |a| a).map(|(out, _)| out)
+}
+
+/// Render as [`render`] does and also return every ray the render pass traced (camera,
+/// bounce and shadow rays, in issue order when `settings.threads` is 1) with the
+/// accelerator they were traced against: the input of the `raw_embree` benchmark.
+/// Recording takes a lock per ray; it is for benchmarks, not for timing.
+pub fn record_rays(
+    desc: &SceneDesc,
+    settings: &RenderSettings,
+) -> crate::Result<(RenderOutput, Accel, Vec<RecordedRay>)> {
+    let (out, rec) = render_with(desc, &[], settings, &NoProgress, RayRecorder::new)?;
+    let (accel, rays) = rec.into_parts();
+    Ok((out, accel, rays))
+}
+
+fn render_with<Q: RayQuery>(
+    desc: &SceneDesc,
+    extra_diffusors: &[Diffusor],
+    settings: &RenderSettings,
+    progress: &dyn Progress,
+    wrap: impl FnOnce(Accel) -> Q,
+) -> crate::Result<(RenderOutput, Q)> {
     check_settings(settings)?;
     if settings.integrator == IntegratorKind::Path && !desc.has_light() {
         return Err(crate::Error::scene(
@@ -200,7 +223,8 @@ pub fn render(
     let threads = pool.current_num_threads();
 
     let t_build = Instant::now();
-    let accel = Accel::build(desc, threads)?;
+    let query = wrap(Accel::build(desc, threads)?);
+    let accel = query.accel();
     let build_s = t_build.elapsed().as_secs_f64();
 
     let scene_camera = match (&settings.camera, desc.camera(settings.camera.as_deref())) {
@@ -231,7 +255,7 @@ pub fn render(
     let (lo, hi) = camera::bounds(desc);
     let scene_radius = ((hi - lo).length() * 0.5).max(1e-3);
     let integ = PathIntegrator {
-        accel: &accel,
+        accel: &query,
         shading: shading::ShadingScene::new(desc),
         lights: light::LightSet::new(desc, scene_radius),
         max_depth: settings.max_depth,
@@ -264,7 +288,7 @@ pub fn render(
     let diffusor_warnings: Vec<Option<String>> = diffusors
         .iter()
         .enumerate()
-        .map(|(i, d)| placement_warning(&accel, i, d, settings.seed, scene_radius))
+        .map(|(i, d)| placement_warning(accel, i, d, settings.seed, scene_radius))
         .collect();
 
     let (w, h) = (settings.width, settings.height);
@@ -415,17 +439,21 @@ pub fn render(
         .iter()
         .map(|d| cam.project(Vec3A::from(d.position)))
         .collect();
-    Ok(RenderOutput {
-        image,
-        diffusors: diffusor_readings,
-        diffusor_pixels,
-        stats,
-        warnings,
-    })
+    drop(integ);
+    Ok((
+        RenderOutput {
+            image,
+            diffusors: diffusor_readings,
+            diffusor_pixels,
+            stats,
+            warnings,
+        },
+        query,
+    ))
 }
 
-fn render_tile(
-    integ: &PathIntegrator,
+fn render_tile<Q: RayQuery>(
+    integ: &PathIntegrator<Q>,
     cam: &PinholeCamera,
     s: &RenderSettings,
     tx: u32,
@@ -488,8 +516,8 @@ fn render_tile(
 
 /// The survey authors' default placement: an n×n grid through the image plane, a diffusor
 /// at each first hit with the surface normal facing the camera, skipping misses and emitters.
-fn auto_diffusors(
-    integ: &PathIntegrator,
+fn auto_diffusors<Q: RayQuery>(
+    integ: &PathIntegrator<Q>,
     cam: &PinholeCamera,
     n: u32,
     width: u32,
@@ -502,7 +530,8 @@ fn auto_diffusors(
             let x = (i as f32 + 0.5) / n as f32 * width as f32;
             let y = (j as f32 + 0.5) / n as f32 * height as f32;
             let dir = cam.direction(x, y);
-            let Some(hit) = integ.accel.intersect(org, dir, 0.0, f32::INFINITY) else {
+            // Not part of the render pass: not recorded.
+            let Some(hit) = integ.accel.accel().intersect(org, dir, 0.0, f32::INFINITY) else {
                 continue;
             };
             let sp = integ.shading.surface(org, dir, &hit);
