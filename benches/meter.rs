@@ -1,7 +1,7 @@
 //! The cost of metering: the default scene rendered at the default settings
 //! (`RenderSettings::default()`, 2 threads) with 0 and with 16 diffusors (a 4x4 automatic
-//! grid) at the default budget (`diffusor_spp`), alternately, best of `REPEATS`; prints
-//! the times and their ratio.
+//! grid) at the default budget (`diffusor_spp`), alternately, best of two (a full default
+//! render takes ~10 s on 2 cores); prints the times and their ratio.
 
 mod common;
 use common::*;
@@ -20,7 +20,7 @@ fn main() {
         ..base.clone()
     };
     let (mut t0, mut t16) = (f64::INFINITY, f64::INFINITY);
-    for _ in 0..REPEATS {
+    for _ in 0..2 {
         t0 = t0.min(
             render(&desc, &[], &base, &NoProgress)
                 .expect("render")

@@ -89,5 +89,5 @@ pub fn machine() -> String {
     let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
     let load = load.split_whitespace().next().unwrap_or("?").to_string();
-    format!("{cores} cores available, 1-min load average {load} (shared machine: timings are noisy, each figure is the best of {REPEATS})")
+    format!("{cores} cores available, 1-min load average {load} (shared machine: timings are noisy; each figure is the fastest of repeated runs)")
 }

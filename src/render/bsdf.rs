@@ -119,7 +119,12 @@ impl Bsdf {
         if wo.z <= 0.0 || wi.z <= 0.0 {
             return (Vec3A::ZERO, 0.0);
         }
-        let ps = self.specular_probability(wo.z);
+        self.eval_with(wo, wi, self.specular_probability(wo.z))
+    }
+
+    /// `eval` for wo.z > 0, wi.z > 0 with the lobe probability `ps` already known.
+    #[inline]
+    fn eval_with(&self, wo: Vec3A, wi: Vec3A, ps: f32) -> (Vec3A, f32) {
         let mut f = self.diffuse * FRAC_1_PI;
         let mut pdf = (1.0 - ps) * cosine_hemisphere_pdf(wi.z);
         if ps > 0.0 {
@@ -151,7 +156,7 @@ impl Bsdf {
         if wi.z <= 0.0 {
             return None;
         }
-        let (f, pdf) = self.eval(wo, wi);
+        let (f, pdf) = self.eval_with(wo, wi, ps);
         if pdf <= 0.0 {
             return None;
         }

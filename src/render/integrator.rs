@@ -90,15 +90,12 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
         let desc = self.shading.desc;
         let m = &desc.meshes[mesh as usize];
         let t = m.indices[triangle as usize];
-        let p0 = Vec3A::from(m.positions[t[0] as usize]);
-        let p1 = Vec3A::from(m.positions[t[1] as usize]);
-        let p2 = Vec3A::from(m.positions[t[2] as usize]);
-        let ng = (p1 - p0).cross(p2 - p0).normalize_or_zero();
+        let ng = self.shading.triangle(mesh, triangle).normal;
         let uv = m.uvs.as_ref().map_or(glam::Vec2::ZERO, |uv| {
             uv[t[0] as usize] * (1.0 - b1 - b2) + uv[t[1] as usize] * b1 + uv[t[2] as usize] * b2
         });
         let sp = SurfacePoint {
-            p: p0,
+            p: Vec3A::from(m.positions[t[0] as usize]),
             ng,
             ns: ng,
             uv,
@@ -234,13 +231,7 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
             let le = self.shading.emission(&sp, wi);
             if le.max_element() > 0.0 {
                 let prob = self.lights.triangle_probability(sp.mesh, sp.triangle);
-                let m = &desc.meshes[sp.mesh as usize];
-                let t = m.indices[sp.triangle as usize];
-                let p0 = Vec3A::from(m.positions[t[0] as usize]);
-                let area = 0.5
-                    * (Vec3A::from(m.positions[t[1] as usize]) - p0)
-                        .cross(Vec3A::from(m.positions[t[2] as usize]) - p0)
-                        .length();
+                let area = self.shading.triangle(sp.mesh, sp.triangle).area;
                 let dist2 = (sp.p - origin).length_squared();
                 let cos_l = sp.ng.dot(wi).abs().max(1e-8);
                 let pdf_light = if area > 0.0 {

@@ -20,6 +20,8 @@ pub enum Light {
         triangle: u32,
         /// Area, m².
         area: f32,
+        /// Unit geometric normal (front face), zero if degenerate.
+        normal: Vec3A,
     },
     /// Point light.
     Point {
@@ -103,11 +105,13 @@ impl LightSet {
                 let p0 = Vec3A::from(mesh.positions[t[0] as usize]);
                 let p1 = Vec3A::from(mesh.positions[t[1] as usize]);
                 let p2 = Vec3A::from(mesh.positions[t[2] as usize]);
-                let area = 0.5 * (p1 - p0).cross(p2 - p0).length();
+                let td = super::shading::TriangleData::new(p0, p1, p2);
+                let area = td.area;
                 lights.push(Light::Triangle {
                     mesh: mi as u32,
                     triangle: ti as u32,
                     area,
+                    normal: td.normal,
                 });
                 power.push(PI * area * y * sides);
             }
@@ -254,6 +258,7 @@ impl LightSet {
                 mesh,
                 triangle,
                 area,
+                normal: ng,
             } => {
                 let m = &desc.meshes[mesh as usize];
                 let t = m.indices[triangle as usize];
@@ -262,7 +267,6 @@ impl LightSet {
                 let p2 = Vec3A::from(m.positions[t[2] as usize]);
                 let (b1, b2) = uniform_triangle(u.0, u.1);
                 let q = p0 * (1.0 - b1 - b2) + p1 * b1 + p2 * b2;
-                let ng = (p1 - p0).cross(p2 - p0).normalize_or_zero();
                 let d = q - p;
                 let dist2 = d.length_squared();
                 if dist2 <= 0.0 || area <= 0.0 {

@@ -35,20 +35,68 @@ fn srgb_lut() -> [f32; 256] {
     lut
 }
 
+/// Per-triangle data precomputed once per render (bit-identical to computing it at each
+/// hit, which the profile showed in `surface`): the unit geometric normal of the front
+/// face (zero for a degenerate triangle) and the area in m².
+#[derive(Debug, Clone, Copy)]
+pub struct TriangleData {
+    /// `(p1 − p0) × (p2 − p0)` normalised, or zero.
+    pub normal: Vec3A,
+    /// Area, m².
+    pub area: f32,
+}
+
+impl TriangleData {
+    /// From the three corners.
+    #[inline]
+    pub fn new(p0: Vec3A, p1: Vec3A, p2: Vec3A) -> Self {
+        let c = (p1 - p0).cross(p2 - p0);
+        TriangleData {
+            normal: c.normalize_or_zero(),
+            area: 0.5 * c.length(),
+        }
+    }
+}
+
 /// Scene data the integrator reads at hits.
 pub struct ShadingScene<'a> {
     /// The scene description.
     pub desc: &'a SceneDesc,
     lut: [f32; 256],
+    /// Per mesh, per triangle.
+    triangles: Vec<Vec<TriangleData>>,
 }
 
 impl<'a> ShadingScene<'a> {
     /// Wrap a scene description.
     pub fn new(desc: &'a SceneDesc) -> Self {
+        let triangles = desc
+            .meshes
+            .iter()
+            .map(|m| {
+                m.indices
+                    .iter()
+                    .map(|t| {
+                        TriangleData::new(
+                            Vec3A::from(m.positions[t[0] as usize]),
+                            Vec3A::from(m.positions[t[1] as usize]),
+                            Vec3A::from(m.positions[t[2] as usize]),
+                        )
+                    })
+                    .collect()
+            })
+            .collect();
         ShadingScene {
             desc,
             lut: srgb_lut(),
+            triangles,
         }
+    }
+
+    /// Precomputed data of a triangle.
+    #[inline]
+    pub fn triangle(&self, mesh: u32, triangle: u32) -> &TriangleData {
+        &self.triangles[mesh as usize][triangle as usize]
     }
 
     /// The surface point of a hit on the ray `org + t·dir`.
@@ -68,9 +116,12 @@ impl<'a> ShadingScene<'a> {
         } else {
             org + dir * hit.t
         };
-        let ng = (p1 - p0)
-            .cross(p2 - p0)
-            .normalize_or(hit.ng.normalize_or(Vec3A::Z));
+        let ng = self.triangle(hit.mesh, hit.triangle).normal;
+        let ng = if ng == Vec3A::ZERO {
+            hit.ng.normalize_or(Vec3A::Z)
+        } else {
+            ng
+        };
         let ns = match &mesh.normals {
             Some(n) => {
                 let s = Vec3A::from(n[i0]) * b0 + Vec3A::from(n[i1]) * b1 + Vec3A::from(n[i2]) * b2;
@@ -113,12 +164,13 @@ impl<'a> ShadingScene<'a> {
         let x = uv.x * w as f32 - 0.5;
         let y = uv.y * h as f32 - 0.5;
         let (fx, fy) = (x - x.floor(), y - y.floor());
-        let xi = x.floor() as i64;
-        let yi = y.floor() as i64;
-        let texel = |dx: i64, dy: i64| {
-            let tx = (xi + dx).rem_euclid(w as i64) as usize;
-            let ty = (yi + dy).rem_euclid(h as i64) as usize;
-            let c = tex.rgba8[ty * w + tx];
+        // Wrap once per axis (two divisions instead of eight); the +1 neighbour wraps to 0.
+        let x0 = (x.floor() as i64).rem_euclid(w as i64) as usize;
+        let y0 = (y.floor() as i64).rem_euclid(h as i64) as usize;
+        let xs = [x0, if x0 + 1 == w { 0 } else { x0 + 1 }];
+        let ys = [y0, if y0 + 1 == h { 0 } else { y0 + 1 }];
+        let texel = |dx: usize, dy: usize| {
+            let c = tex.rgba8[ys[dy] * w + xs[dx]];
             Vec3A::new(
                 self.lut[c[0] as usize],
                 self.lut[c[1] as usize],
