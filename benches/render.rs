@@ -29,12 +29,22 @@ fn main() {
         );
         let mut render_best = [f64::INFINITY; 2];
         let mut raw_best = [f64::INFINITY; 2];
+        // 1-thread CPU seconds: the noise-robust companion of the wall-time figures.
+        let (mut raw_cpu, mut render_cpu) = (f64::INFINITY, f64::INFINITY);
         for (i, threads) in [1usize, 2].into_iter().enumerate() {
             let p = pool(threads);
             for _ in 0..REPEATS {
-                raw_best[i] = raw_best[i].min(replay(&accel, &rays, &p));
-                let out = render(&desc, &[], &settings(threads), &NoProgress).expect("render");
+                let (wall, _, cpu) = timed(|| replay(&accel, &rays, &p));
+                raw_best[i] = raw_best[i].min(wall);
+                let s = settings(threads);
+                let (out, _, cpu_r) =
+                    timed(|| render(&desc, &[], &s, &NoProgress).expect("render"));
                 render_best[i] = render_best[i].min(out.stats.render_s);
+                if threads == 1 {
+                    raw_cpu = raw_cpu.min(cpu);
+                    // The render's CPU time includes the BVH build; take it out.
+                    render_cpu = render_cpu.min(cpu_r - out.stats.build_s);
+                }
             }
             println!(
                 "{label}: {threads} thread(s): raw Embree {:.2} Mrays/s, path tracer {:.2} Mrays/s ({:.3} s render pass)",
@@ -43,13 +53,19 @@ fn main() {
                 render_best[i]
             );
         }
-        summary.push((label, raw_best, render_best));
-    }
-    for (label, raw, ren) in summary {
         println!(
-            "{label}: path tracer / raw Embree ceiling: 1 thread {:.3}, 2 threads {:.3} (target >= 0.8 at 2); 2-vs-1-thread speed-up: path tracer {:.2}x (target >= 1.8), raw Embree {:.2}x",
-            raw[0] / ren[0],
+            "{label}: 1 thread, per CPU second: raw Embree {:.2} Mrays/s, path tracer {:.2} Mrays/s",
+            mrays(n, raw_cpu),
+            mrays(n, render_cpu)
+        );
+        summary.push((label, raw_best, render_best, raw_cpu / render_cpu));
+    }
+    for (label, raw, ren, cpu_ratio) in summary {
+        println!(
+            "{label}: path tracer / raw Embree ceiling: 2 threads {:.3} (target >= 0.8), 1 thread {:.3} (by CPU time {:.3}); 2-vs-1-thread speed-up: path tracer {:.2}x (target >= 1.8), raw Embree {:.2}x",
             raw[1] / ren[1],
+            raw[0] / ren[0],
+            cpu_ratio,
             ren[0] / ren[1],
             raw[0] / raw[1]
         );

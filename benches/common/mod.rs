@@ -91,3 +91,22 @@ pub fn machine() -> String {
     let load = load.split_whitespace().next().unwrap_or("?").to_string();
     format!("{cores} cores available, 1-min load average {load} (shared machine: timings are noisy; each figure is the fastest of repeated runs)")
 }
+
+/// CPU time of the whole process so far (all threads, live and exited), s: utime + stime
+/// from /proc/self/stat in USER_HZ = 100 ticks/s (10 ms resolution). Unlike wall time it
+/// does not grow when other users' processes take the cores.
+pub fn cpu_s() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
+    let rest = stat.rsplit_once(')').map_or("", |(_, r)| r);
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let tick = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
+    (tick(11) + tick(12)) / 100.0
+}
+
+/// Run `f`, returning its result with (wall s, process CPU s).
+pub fn timed<T>(f: impl FnOnce() -> T) -> (T, f64, f64) {
+    let (c0, t0) = (cpu_s(), Instant::now());
+    let out = f();
+    (out, t0.elapsed().as_secs_f64(), cpu_s() - c0)
+}
