@@ -1,7 +1,8 @@
 //! The cost of metering: the default scene rendered at the default settings
 //! (`RenderSettings::default()`, 2 threads) with 0 and with 16 diffusors (a 4x4 automatic
-//! grid) at the default budget (`diffusor_spp`), alternately, best of two (a full default
-//! render takes ~10 s on 2 cores); prints the times and their ratio.
+//! grid) at the default budget (`diffusor_spp`), once each (a full default render takes
+//! 10–40 s on the shared 2 cores); prints wall and process CPU times and their ratios (CPU
+//! time does not grow when other users take the cores, so its ratio is the steadier one).
 
 mod common;
 use common::*;

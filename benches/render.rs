@@ -17,6 +17,10 @@ fn main() {
         let (_, accel, rays) =
             tonemeter::render::record_rays(&desc, &settings(1)).expect("recording render");
         let n = rays.len();
+        // CPU seconds of a 1-thread BVH build, taken out of the render's CPU time below.
+        let build_cpu = (0..REPEATS)
+            .map(|_| timed(|| tonemeter::accel::Accel::build(&desc, 1).expect("BVH")).2)
+            .fold(f64::INFINITY, f64::min);
         let s1 = settings(1);
         println!(
             "{label}: {}x{} px, {} spp, max depth {}, {} diffusors x {} samples; {n} rays",
@@ -43,7 +47,7 @@ fn main() {
                 if threads == 1 {
                     raw_cpu = raw_cpu.min(cpu);
                     // The render's CPU time includes the BVH build; take it out.
-                    render_cpu = render_cpu.min(cpu_r - out.stats.build_s);
+                    render_cpu = render_cpu.min(cpu_r - build_cpu);
                 }
             }
             println!(
