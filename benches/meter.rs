@@ -20,25 +20,19 @@ fn main() {
         auto_diffusors: Some(4),
         ..base.clone()
     };
-    let (mut t0, mut t16) = (f64::INFINITY, f64::INFINITY);
-    for _ in 0..2 {
-        t0 = t0.min(
-            render(&desc, &[], &base, &NoProgress)
-                .expect("render")
-                .stats
-                .render_s,
-        );
-        let out = render(&desc, &[], &metered, &NoProgress).expect("render");
-        assert_eq!(out.diffusors.len(), 16, "auto grid placed every diffusor");
-        t16 = t16.min(out.stats.render_s);
-    }
+    let (out0, _, c0) = timed(|| render(&desc, &[], &base, &NoProgress).expect("render"));
+    let (out16, _, c16) = timed(|| render(&desc, &[], &metered, &NoProgress).expect("render"));
+    assert_eq!(out16.diffusors.len(), 16, "auto grid placed every diffusor");
+    let (t0, t16) = (out0.stats.render_s, out16.stats.render_s);
     println!(
-        "default scene {}x{} px, {} spp, 2 threads: 0 diffusors {:.3} s, 16 diffusors x {} samples {:.3} s",
-        base.width, base.height, base.spp, t0, base.diffusor_spp, t16
+        "default scene {}x{} px, {} spp, 2 threads: 0 diffusors {:.3} s wall ({:.3} s CPU), 16 diffusors x {} samples {:.3} s wall ({:.3} s CPU)",
+        base.width, base.height, base.spp, t0, c0, base.diffusor_spp, t16, c16
     );
     println!(
-        "metering 16 diffusors: render time ratio {:.3} ({:+.1} % extra, target <= 5 %)",
+        "metering 16 diffusors: render time ratio {:.3} wall ({:+.1} % extra), {:.3} CPU ({:+.1} % extra); target <= 5 %",
         t16 / t0,
-        (t16 / t0 - 1.0) * 100.0
+        (t16 / t0 - 1.0) * 100.0,
+        c16 / c0,
+        (c16 / c0 - 1.0) * 100.0
     );
 }

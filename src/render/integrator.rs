@@ -124,7 +124,7 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
         let mut l = le;
         if self.max_depth > 1 {
             let v = self.vertex(&sp, -dir);
-            self.continue_path(v, Vec3A::ONE, 1, sampler, &mut l, &mut rays);
+            self.continue_path(v, Vec3A::ONE, 1, 1.0, sampler, &mut l, &mut rays);
         }
         PathSample {
             radiance: l,
@@ -147,15 +147,21 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
         };
         let mut e = Vec3A::ZERO;
         let mut rays = 0;
-        self.continue_path(v, Vec3A::ONE, 0, sampler, &mut e, &mut rays);
+        // The receiver's f·cos/pdf is π (f = 1, cosine pdf cos/π): its throughput starts at
+        // π, not at ≤ 1 like a camera path's, so Russian roulette judges beta / π.
+        self.continue_path(v, Vec3A::ONE, 0, PI, sampler, &mut e, &mut rays);
         (e, rays)
     }
 
+    /// Extend a path from vertex `v`; `beta_scale` is the throughput that counts as "full"
+    /// for Russian roulette (survival probability min(max(beta) / beta_scale, 0.95)).
+    #[allow(clippy::too_many_arguments)]
     fn continue_path(
         &self,
         mut v: Vertex,
         mut beta: Vec3A,
         mut depth: u32,
+        beta_scale: f32,
         sampler: &mut Sampler,
         l: &mut Vec3A,
         rays: &mut u32,
@@ -243,7 +249,7 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
             }
             depth += 1;
             if depth >= self.rr_depth {
-                let q = beta.max_element().min(0.95);
+                let q = (beta.max_element() / beta_scale).min(0.95);
                 if q <= 0.0 || sampler.next_f32() >= q {
                     return;
                 }
