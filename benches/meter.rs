@@ -35,4 +35,12 @@ fn main() {
         c16 / c0,
         (c16 / c0 - 1.0) * 100.0
     );
+    // Rays are deterministic: the noise-free measure of the work metering adds.
+    let (r0, r16) = (out0.stats.rays as f64, out16.stats.rays as f64);
+    println!(
+        "metering 16 diffusors: rays {} -> {} ({:+.2} % extra, deterministic)",
+        out0.stats.rays,
+        out16.stats.rays,
+        (r16 / r0 - 1.0) * 100.0
+    );
 }
