@@ -11,7 +11,7 @@ use super::light::LightSet;
 use super::sampler::Sampler;
 use super::sampling::{power_heuristic, Frame};
 use super::shading::{ShadingScene, SurfacePoint};
-use crate::accel::Accel;
+use crate::accel::{Accel, RayKind, RayQuery};
 
 /// Relative ray-origin offset: spawn points are pushed off the surface by this fraction of
 /// their coordinate magnitude (~170 float ulps), so self-intersection cannot occur whatever
@@ -55,10 +55,11 @@ struct Vertex {
     bsdf: Bsdf,
 }
 
-/// The path tracer over one scene.
-pub struct PathIntegrator<'a> {
+/// The path tracer over one scene, generic over its ray queries (statically dispatched:
+/// [`Accel`] in normal renders, a recording wrapper in benchmarks).
+pub struct PathIntegrator<'a, Q: RayQuery = Accel> {
     /// Intersection queries.
-    pub accel: &'a Accel,
+    pub accel: &'a Q,
     /// Surface data.
     pub shading: ShadingScene<'a>,
     /// Lights.
@@ -69,7 +70,7 @@ pub struct PathIntegrator<'a> {
     pub rr_depth: u32,
 }
 
-impl<'a> PathIntegrator<'a> {
+impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
     fn vertex(&self, sp: &SurfacePoint, wo: Vec3A) -> Vertex {
         let ng = if sp.ng.dot(wo) >= 0.0 { sp.ng } else { -sp.ng };
         let ns = if sp.ns.dot(ng) >= 0.0 { sp.ns } else { -sp.ns };
@@ -89,15 +90,12 @@ impl<'a> PathIntegrator<'a> {
         let desc = self.shading.desc;
         let m = &desc.meshes[mesh as usize];
         let t = m.indices[triangle as usize];
-        let p0 = Vec3A::from(m.positions[t[0] as usize]);
-        let p1 = Vec3A::from(m.positions[t[1] as usize]);
-        let p2 = Vec3A::from(m.positions[t[2] as usize]);
-        let ng = (p1 - p0).cross(p2 - p0).normalize_or_zero();
+        let ng = self.shading.triangle(mesh, triangle).normal;
         let uv = m.uvs.as_ref().map_or(glam::Vec2::ZERO, |uv| {
             uv[t[0] as usize] * (1.0 - b1 - b2) + uv[t[1] as usize] * b1 + uv[t[2] as usize] * b2
         });
         let sp = SurfacePoint {
-            p: p0,
+            p: Vec3A::from(m.positions[t[0] as usize]),
             ng,
             ns: ng,
             uv,
@@ -111,7 +109,10 @@ impl<'a> PathIntegrator<'a> {
     /// One camera sample along `org + t·dir` (dir unit length).
     pub fn camera_sample(&self, org: Vec3A, dir: Vec3A, sampler: &mut Sampler) -> PathSample {
         let mut rays = 1;
-        let Some(hit) = self.accel.intersect(org, dir, 0.0, f32::INFINITY) else {
+        let Some(hit) = self
+            .accel
+            .trace(org, dir, 0.0, f32::INFINITY, RayKind::Camera)
+        else {
             return PathSample {
                 radiance: self.lights.sky().unwrap_or(Vec3A::ZERO),
                 first_hit_emissive: false,
@@ -123,7 +124,7 @@ impl<'a> PathIntegrator<'a> {
         let mut l = le;
         if self.max_depth > 1 {
             let v = self.vertex(&sp, -dir);
-            self.continue_path(v, Vec3A::ONE, 1, sampler, &mut l, &mut rays);
+            self.continue_path(v, Vec3A::ONE, 1, 1.0, sampler, &mut l, &mut rays);
         }
         PathSample {
             radiance: l,
@@ -146,15 +147,21 @@ impl<'a> PathIntegrator<'a> {
         };
         let mut e = Vec3A::ZERO;
         let mut rays = 0;
-        self.continue_path(v, Vec3A::ONE, 0, sampler, &mut e, &mut rays);
+        // The receiver's f·cos/pdf is π (f = 1, cosine pdf cos/π): its throughput starts at
+        // π, not at ≤ 1 like a camera path's, so Russian roulette judges beta / π.
+        self.continue_path(v, Vec3A::ONE, 0, PI, sampler, &mut e, &mut rays);
         (e, rays)
     }
 
+    /// Extend a path from vertex `v`; `beta_scale` is the throughput that counts as "full"
+    /// for Russian roulette (survival probability min(max(beta) / beta_scale, 0.95)).
+    #[allow(clippy::too_many_arguments)]
     fn continue_path(
         &self,
         mut v: Vertex,
         mut beta: Vec3A,
         mut depth: u32,
+        beta_scale: f32,
         sampler: &mut Sampler,
         l: &mut Vec3A,
         rays: &mut u32,
@@ -196,7 +203,7 @@ impl<'a> PathIntegrator<'a> {
                                 f32::INFINITY
                             };
                             *rays += 1;
-                            if tfar > 0.0 && !self.accel.occluded(origin, ls.wi, 0.0, tfar) {
+                            if tfar > 0.0 && !self.accel.blocked(origin, ls.wi, 0.0, tfar) {
                                 *l += contrib;
                             }
                         }
@@ -216,7 +223,10 @@ impl<'a> PathIntegrator<'a> {
             }
             beta *= bs.f * (bs.wi.z / bs.pdf);
             *rays += 1;
-            let Some(hit) = self.accel.intersect(origin, wi, 0.0, f32::INFINITY) else {
+            let Some(hit) = self
+                .accel
+                .trace(origin, wi, 0.0, f32::INFINITY, RayKind::Bounce)
+            else {
                 if let Some(sky) = self.lights.sky() {
                     let pdf_light = self.lights.sky_probability() * wi.dot(v.frame.n).max(0.0) / PI;
                     *l += beta * sky * power_heuristic(bs.pdf, pdf_light);
@@ -227,13 +237,7 @@ impl<'a> PathIntegrator<'a> {
             let le = self.shading.emission(&sp, wi);
             if le.max_element() > 0.0 {
                 let prob = self.lights.triangle_probability(sp.mesh, sp.triangle);
-                let m = &desc.meshes[sp.mesh as usize];
-                let t = m.indices[sp.triangle as usize];
-                let p0 = Vec3A::from(m.positions[t[0] as usize]);
-                let area = 0.5
-                    * (Vec3A::from(m.positions[t[1] as usize]) - p0)
-                        .cross(Vec3A::from(m.positions[t[2] as usize]) - p0)
-                        .length();
+                let area = self.shading.triangle(sp.mesh, sp.triangle).area;
                 let dist2 = (sp.p - origin).length_squared();
                 let cos_l = sp.ng.dot(wi).abs().max(1e-8);
                 let pdf_light = if area > 0.0 {
@@ -245,7 +249,7 @@ impl<'a> PathIntegrator<'a> {
             }
             depth += 1;
             if depth >= self.rr_depth {
-                let q = beta.max_element().min(0.95);
+                let q = (beta.max_element() / beta_scale).min(0.95);
                 if q <= 0.0 || sampler.next_f32() >= q {
                     return;
                 }
@@ -257,7 +261,10 @@ impl<'a> PathIntegrator<'a> {
 
     /// Debug estimators: albedo shaded by |cos θ| or the shading normal.
     pub fn debug_sample(&self, kind: IntegratorKind, org: Vec3A, dir: Vec3A) -> PathSample {
-        let Some(hit) = self.accel.intersect(org, dir, 0.0, f32::INFINITY) else {
+        let Some(hit) = self
+            .accel
+            .trace(org, dir, 0.0, f32::INFINITY, RayKind::Camera)
+        else {
             return PathSample {
                 radiance: Vec3A::ZERO,
                 first_hit_emissive: false,
