@@ -212,11 +212,21 @@ fn http_api() {
     let n = u32::from_le_bytes(b[..4].try_into().unwrap()) as usize;
     let head: serde_json::Value = serde_json::from_slice(&b[4..4 + n]).unwrap();
     assert_eq!(head["interval"]["names"][0], "s");
-    let rgb = &b[4 + n..];
+    assert_eq!(head["factor"], 1);
+    let rgba = &b[4 + n..];
+    assert_eq!(rgba.len(), 40 * 30 * 4);
+    assert!(rgba.chunks(4).all(|c| c[3] == 255), "alpha is opaque");
+    let rgb: Vec<u8> = rgba.chunks(4).flat_map(|c| [c[0], c[1], c[2]]).collect();
     let pf = d.join("p.json");
     std::fs::write(&pf, params).unwrap();
     tonemap_params(&exr, &pf, &d.join("cli.png"));
-    assert_eq!(png_rgb(&d.join("cli.png")), (40, 30, rgb.to_vec()));
+    assert_eq!(png_rgb(&d.join("cli.png")), (40, 30, rgb));
+    // A 40×30 image has no preview: /api/preview sends the exact frame.
+    assert!(info["preview"].is_null());
+    let (st, b2) = http(p, "POST", "/api/preview", None, params);
+    assert_eq!(st, 200, "{}", text(&b2));
+    let n2 = u32::from_le_bytes(b2[..4].try_into().unwrap()) as usize;
+    assert_eq!(&b2[4 + n2..], rgba);
 
     // Save writes PNG + JSON next to the EXR; the JSON reproduces the PNG byte for byte.
     for op in tonemeter::tonemap::ALL_OPERATOR_NAMES {
@@ -320,9 +330,38 @@ fn browser() {
         serde_json::from_str(&std::fs::read_to_string(d.join("latency.json")).unwrap()).unwrap();
     eprintln!("view latency (64×48 px): {lat}");
 
-    // Latency on a 1-megapixel EXR (reported, not asserted: speed targets live in benchmarks).
+    latency_1mp_in(&d);
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// Input → repaint latency on a 1-megapixel EXR (reported, not asserted: speed targets live
+/// in benchmarks).
+fn latency_1mp_in(d: &Path) {
     let big = d.join("big.exr");
     write_exr(&big, 1024, 1024);
-    run_browser(&["latency", BIN, big.to_str().unwrap(), d.to_str().unwrap()]).unwrap();
+    if run_browser(&["latency", BIN, big.to_str().unwrap(), d.to_str().unwrap()]).is_none() {
+        return;
+    }
+    // After previews during the moves and the drag, the page settles on the exact frame.
+    let px = std::fs::read(d.join("big_final.rgb")).unwrap();
+    let meta = std::fs::read_to_string(d.join("big_final.json")).unwrap();
+    let meta: serde_json::Value = serde_json::from_str(&meta).unwrap();
+    let pf = d.join("big_final_params.json");
+    std::fs::write(&pf, meta["params"].to_string()).unwrap();
+    let out = d.join("big_final_cli.png");
+    tonemap_params(&big, &pf, &out);
+    assert!(
+        png_rgb(&out) == (1024, 1024, px),
+        "1 MP: the settled browser frame differs from tonemeter tonemap --params"
+    );
+}
+
+/// The 1-megapixel latency alone: `cargo test --release --test view_e2e latency_1mp --
+/// --ignored --nocapture`.
+#[test]
+#[ignore]
+fn latency_1mp() {
+    let d = dir("latency");
+    latency_1mp_in(&d);
     std::fs::remove_dir_all(&d).unwrap();
 }

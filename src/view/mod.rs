@@ -215,13 +215,20 @@ impl ViewParams {
 }
 
 /// [`encode_8bit`] as a step function: `thresholds[k-1]` is the smallest f32 in [0, 1]
-/// whose code is ≥ k (found by bisection over the f32 bit patterns), so a code is a binary
-/// search instead of a `powf`. Equal to `encode_8bit` wherever that is monotone in n
-/// (checked around every threshold and on random values by the tests, and over every f32
-/// in [0, 1] by an ignored exhaustive test).
+/// whose code is ≥ k (found by bisection over the f32 bit patterns). A code is a table
+/// look-up on the top bits of the f32 (the code at the start of that run of
+/// 2^[`BUCKET_SHIFT`] consecutive floats) stepped past any thresholds inside the run, so it
+/// equals the binary search over `thresholds` exactly and costs no `powf`. Equal to
+/// `encode_8bit` wherever that is monotone in n (checked around every threshold and on
+/// random values by the tests, and over every f32 in [0, 1] by an ignored exhaustive test).
 pub struct Encoder8 {
     thresholds: [f32; 255],
+    /// Code of the first f32 of each bucket of consecutive bit patterns.
+    base: Vec<u8>,
 }
+
+/// log2 of the number of consecutive f32 bit patterns per [`Encoder8`] bucket.
+const BUCKET_SHIFT: u32 = 12;
 
 impl Encoder8 {
     /// The table for `encoding`.
@@ -246,15 +253,98 @@ impl Encoder8 {
                 f32::from_bits(lo)
             };
         }
-        Encoder8 { thresholds }
+        let base = (0..=(one >> BUCKET_SHIFT))
+            .map(|i| {
+                let v = f32::from_bits(i << BUCKET_SHIFT);
+                thresholds.partition_point(|&t| t <= v) as u8
+            })
+            .collect();
+        Encoder8 { thresholds, base }
     }
 
     /// The 8-bit code of linear n (clipped to [0, 1]; NaN → 0).
     #[inline]
     pub fn code(&self, n: f32) -> u8 {
         let v = if n > 0.0 { n.min(1.0) } else { 0.0 };
-        self.thresholds.partition_point(|&t| t <= v) as u8
+        let mut k = self.base[(v.to_bits() >> BUCKET_SHIFT) as usize] as usize;
+        while k < 255 && self.thresholds[k] <= v {
+            k += 1;
+        }
+        k as u8
     }
+
+    /// Encode linear display values to 8-bit codes, `channels` = 3 (RGB) or 4 (RGBA with
+    /// alpha 255), rows of `width` pixels in parallel.
+    pub fn encode(&self, display_linear: &[[f32; 3]], width: usize, channels: usize) -> Vec<u8> {
+        assert!(channels == 3 || channels == 4);
+        let mut bytes = vec![255u8; display_linear.len() * channels];
+        let row = width.max(1);
+        bytes
+            .par_chunks_mut(row * channels)
+            .zip(display_linear.par_chunks(row))
+            .for_each(|(o, src)| {
+                for (o, c) in o.chunks_exact_mut(channels).zip(src) {
+                    for i in 0..3 {
+                        o[i] = self.code(c[i]);
+                    }
+                }
+            });
+        bytes
+    }
+}
+
+/// Longest side of the preview image shown while a slider is being dragged, pixels.
+pub const PREVIEW_MAX_SIDE: usize = 512;
+
+/// `img` box-filtered by an integer `factor`: each preview pixel is the mean of the (up to)
+/// factor×factor linear pixels it covers (edge blocks average the pixels they have).
+pub fn box_downscale(img: &RadianceImage, factor: usize) -> RadianceImage {
+    let f = factor.max(1);
+    let (w, h) = (img.width, img.height);
+    let (pw, ph) = (w.div_ceil(f), h.div_ceil(f));
+    let mut out = RadianceImage::new(pw, ph);
+    out.meta = img.meta.clone();
+    out.rgb
+        .par_chunks_mut(pw.max(1))
+        .enumerate()
+        .for_each(|(py, row)| {
+            let ys = py * f..((py + 1) * f).min(h);
+            for (px, o) in row.iter_mut().enumerate() {
+                let xs = px * f..((px + 1) * f).min(w);
+                let mut acc = [0.0f64; 3];
+                for y in ys.clone() {
+                    for c in &img.rgb[y * w + xs.start..y * w + xs.end] {
+                        for i in 0..3 {
+                            acc[i] += c[i] as f64;
+                        }
+                    }
+                }
+                let n = (ys.len() * xs.len()) as f64;
+                *o = acc.map(|a| (a / n) as f32);
+            }
+        });
+    out
+}
+
+/// A preview: the box-filtered image and its factor (full-resolution pixels per side of a
+/// preview pixel).
+pub struct Preview {
+    /// The downscaled linear image (cd/m² when absolute).
+    pub image: RadianceImage,
+    /// Downscale factor.
+    pub factor: usize,
+}
+
+/// One encoded frame.
+pub struct Frame {
+    /// The mapping (display-linear values and report) of the pixels sent.
+    pub mapped: Mapped,
+    /// 8-bit codes, RGB or RGBA.
+    pub bytes: Vec<u8>,
+    /// Seconds spent mapping and encoding.
+    pub secs: [f64; 2],
+    /// Full-resolution pixels per side of a frame pixel (1: the exact frame).
+    pub factor: usize,
 }
 
 /// An image with its statistics, computed once; [`Session::map`] per parameter set.
@@ -263,6 +353,8 @@ pub struct Session {
     pub image: RadianceImage,
     /// Its statistics (diffusors from the image metadata).
     pub stats: ImageStats,
+    /// The drag preview, when the image is larger than [`PREVIEW_MAX_SIDE`].
+    pub preview: Option<Preview>,
 }
 
 impl Session {
@@ -270,41 +362,67 @@ impl Session {
     pub fn new(image: RadianceImage) -> Result<Self> {
         let stats = ImageStats::from_image(&image)?;
         stats.require_nonblack()?;
-        Ok(Session { image, stats })
+        let long = image.width.max(image.height);
+        let preview = (long > PREVIEW_MAX_SIDE).then(|| {
+            let factor = long.div_ceil(PREVIEW_MAX_SIDE);
+            Preview {
+                image: box_downscale(&image, factor),
+                factor,
+            }
+        });
+        Ok(Session {
+            image,
+            stats,
+            preview,
+        })
+    }
+
+    /// The curve for `p` (validated first), from the full image's statistics.
+    fn prepare(&self, p: &ViewParams) -> Result<tonemap::Prepared> {
+        p.validate()?;
+        tonemap::by_name(&p.op, &p.params()?)?.prepare(&self.stats, &p.display()?)
     }
 
     /// Map with `p` (validated first).
     pub fn map(&self, p: &ViewParams) -> Result<Mapped> {
-        p.validate()?;
-        tonemap::by_name(&p.op, &p.params()?)?
-            .prepare(&self.stats, &p.display()?)?
-            .apply(&self.image)
+        self.prepare(p)?.apply(&self.image)
     }
 
-    /// Map with `p` and encode to 8-bit RGB codes with the PNG writer's per-value function
-    /// ([`crate::tonemap::display::encode_8bit`]), rows in parallel: the same bytes as
-    /// [`crate::image::png::encode_rgb8`], faster. Also returns the seconds spent mapping
-    /// and encoding.
-    pub fn map_rgb8(&self, p: &ViewParams) -> Result<(Mapped, Vec<u8>, [f64; 2])> {
+    /// Map with `p` and encode to 8-bit codes (`channels` 3: RGB, 4: RGBA) with the PNG
+    /// writer's per-value function ([`crate::tonemap::display::encode_8bit`]), rows in
+    /// parallel. With `preview` (and an image larger than [`PREVIEW_MAX_SIDE`]) the
+    /// box-filtered preview is mapped instead, with the same curve (prepared from the full
+    /// image's statistics; a blur pre-step's σ is divided by the factor), so its codes are
+    /// exact for its own pixels; the clipped fraction in its report is the preview's.
+    pub fn map_frame(&self, p: &ViewParams, channels: usize, preview: bool) -> Result<Frame> {
         let t0 = std::time::Instant::now();
-        let m = self.map(p)?;
+        let mut prepared = self.prepare(p)?;
+        let (mapped, factor) = match (&self.preview, preview) {
+            (Some(pv), true) => {
+                prepared.blur_sigma_px = prepared.blur_sigma_px.map(|s| s / pv.factor as f64);
+                (prepared.apply(&pv.image)?, pv.factor)
+            }
+            _ => (prepared.apply(&self.image)?, 1),
+        };
         let t1 = std::time::Instant::now();
-        let lut = Encoder8::new(p.display()?.encoding);
-        let mut bytes = vec![0u8; m.display_linear.len() * 3];
-        let row = m.width.max(1);
-        bytes
-            .par_chunks_mut(row * 3)
-            .zip(m.display_linear.par_chunks(row))
-            .for_each(|(o, src)| {
-                for (o, c) in o.chunks_exact_mut(3).zip(src) {
-                    for i in 0..3 {
-                        o[i] = lut.code(c[i]);
-                    }
-                }
-            });
+        let bytes = Encoder8::new(p.display()?.encoding).encode(
+            &mapped.display_linear,
+            mapped.width,
+            channels,
+        );
         let t2 = std::time::Instant::now();
-        let secs = [(t1 - t0).as_secs_f64(), (t2 - t1).as_secs_f64()];
-        Ok((m, bytes, secs))
+        Ok(Frame {
+            mapped,
+            bytes,
+            secs: [(t1 - t0).as_secs_f64(), (t2 - t1).as_secs_f64()],
+            factor,
+        })
+    }
+
+    /// The exact frame as RGB codes: the same bytes as [`crate::image::png::encode_rgb8`].
+    pub fn map_rgb8(&self, p: &ViewParams) -> Result<(Mapped, Vec<u8>, [f64; 2])> {
+        let f = self.map_frame(p, 3, false)?;
+        Ok((f.mapped, f.bytes, f.secs))
     }
 
     /// The pixel luminance histogram regrouped into `bins` equal log2 bins between the
@@ -378,6 +496,73 @@ mod tests {
                 crate::image::png::encode_rgb8(&m.display_linear, p.display().unwrap().encoding);
             assert_eq!(bytes, want, "{enc}");
         }
+    }
+
+    #[test]
+    fn rgba_frame_is_rgb_plus_opaque_alpha() {
+        let mut img = RadianceImage::new(9, 5);
+        for (i, c) in img.rgb.iter_mut().enumerate() {
+            *c = [i as f32 + 0.5, 2.0 * i as f32, 1.0];
+        }
+        img.meta.units = crate::image::Units::AbsoluteCdM2;
+        let s = Session::new(img).unwrap();
+        let p = ViewParams::default();
+        let (_, rgb, _) = s.map_rgb8(&p).unwrap();
+        let f = s.map_frame(&p, 4, true).unwrap();
+        assert_eq!(f.factor, 1, "small images have no preview");
+        let want: Vec<u8> = rgb
+            .chunks(3)
+            .flat_map(|c| [c[0], c[1], c[2], 255])
+            .collect();
+        assert_eq!(f.bytes, want);
+    }
+
+    #[test]
+    fn preview_is_the_box_filtered_image_mapped_with_the_full_curve() {
+        // 1100×530: factor ceil(1100/512) = 3, preview 367×177 with partial edge blocks.
+        let (w, h) = (1100usize, 530usize);
+        let mut img = RadianceImage::new(w, h);
+        for (i, c) in img.rgb.iter_mut().enumerate() {
+            let v = 1e-2 * ((i % 977) as f32 * 0.011).exp();
+            *c = [v, 0.7 * v, 0.2 * v + 0.01];
+        }
+        img.meta.units = crate::image::Units::AbsoluteCdM2;
+        let s = Session::new(img).unwrap();
+        let pv = s.preview.as_ref().unwrap();
+        assert_eq!((pv.factor, pv.image.width, pv.image.height), (3, 367, 177));
+        // A full block and the bottom-right partial block (2×2 pixels) are means.
+        let mean = |x0: usize, y0: usize, x1: usize, y1: usize| {
+            let mut a = 0.0f64;
+            for y in y0..y1 {
+                for x in x0..x1 {
+                    a += s.image.rgb[y * w + x][0] as f64;
+                }
+            }
+            a / ((x1 - x0) * (y1 - y0)) as f64
+        };
+        let at = |x: usize, y: usize| pv.image.rgb[y * 367 + x][0] as f64;
+        assert!((at(5, 7) - mean(15, 21, 18, 24)).abs() <= 1e-6 * at(5, 7));
+        assert!((at(366, 176) - mean(1098, 528, 1100, 530)).abs() <= 1e-6 * at(366, 176));
+        let p = ViewParams {
+            aperture: Some(0.5),
+            ..Default::default()
+        };
+        let f = s.map_frame(&p, 3, true).unwrap();
+        assert_eq!((f.factor, f.mapped.width, f.mapped.height), (3, 367, 177));
+        let prepared = tonemap::by_name(&p.op, &p.params().unwrap())
+            .unwrap()
+            .prepare(&s.stats, &p.display().unwrap())
+            .unwrap();
+        let want = prepared.apply(&pv.image).unwrap();
+        let enc = p.display().unwrap().encoding;
+        assert_eq!(
+            f.bytes,
+            crate::image::png::encode_rgb8(&want.display_linear, enc)
+        );
+        assert_eq!(f.mapped.report.derived, prepared.derived);
+        // The exact frame is the full image.
+        let full = s.map_frame(&p, 3, false).unwrap();
+        assert_eq!((full.factor, full.mapped.width), (1, w));
     }
 
     fn check_encoder(enc: Encoding, values: impl Iterator<Item = f32>) {

@@ -5,7 +5,9 @@
 //! Routes (anything else is 404; nothing is ever read from disk after start-up):
 //! `GET /` the page · `GET /api/info` image facts, histogram, diffusors (JSON) ·
 //! `GET /api/luminance` Y per pixel (f32 little-endian, cd/m²) · `POST /api/map` params
-//! JSON → `u32 LE n`, n bytes of report JSON, then RGB8 codes · `POST /api/save`
+//! JSON → `u32 LE n`, n bytes of report JSON, then RGBA8 codes (alpha 255, ready for
+//! `ImageData`) · `POST /api/preview` the same for the box-filtered preview the page shows
+//! while a slider is being dragged (the full image when it is small) · `POST /api/save`
 //! `{"name": STEM, "params": {...}}` → writes STEM.png + STEM.json next to the EXR.
 
 use crate::view_http::{self, Request, Response};
@@ -139,6 +141,9 @@ impl App {
             "diffusors": diffusors,
             "operators": tonemeter::tonemap::ALL_OPERATOR_NAMES,
             "defaults": ViewParams::default(),
+            "preview": self.session.preview.as_ref().map(|p| json!({
+                "width": p.image.width, "height": p.image.height, "factor": p.factor,
+            })),
         }))
     }
 
@@ -153,16 +158,17 @@ impl App {
         reply(200, "application/octet-stream", bytes)
     }
 
-    fn map(&self, body: &str) -> Reply {
+    fn map(&self, body: &str, preview: bool) -> Reply {
         let p = match self.params(body) {
             Ok(p) => p,
             Err(r) => return r,
         };
         let t0 = Instant::now();
-        let (m, rgb, [map_s, encode_s]) = match self.session.map_rgb8(&p) {
+        let frame = match self.session.map_frame(&p, 4, preview) {
             Ok(x) => x,
             Err(e) => return error(422, e),
         };
+        let (m, [map_s, encode_s]) = (&frame.mapped, frame.secs);
         let d = |n: &str| {
             m.report
                 .derived
@@ -178,6 +184,7 @@ impl App {
         let head = json!({
             "width": m.width,
             "height": m.height,
+            "factor": frame.factor,
             "report": m.report,
             "interval": interval,
             "tonemap_ms": map_s * 1e3,
@@ -186,14 +193,17 @@ impl App {
         })
         .to_string()
         .into_bytes();
-        let mut out = Vec::with_capacity(4 + head.len() + rgb.len());
+        let mut out = Vec::with_capacity(4 + head.len() + frame.bytes.len());
         out.extend_from_slice(&(head.len() as u32).to_le_bytes());
         out.extend_from_slice(&head);
-        out.extend_from_slice(&rgb);
+        out.extend_from_slice(&frame.bytes);
         if self.log_timing {
             eprintln!(
-                "map {}: tonemap {:.1} ms, encode {:.1} ms, response {:.1} ms",
+                "{} {}: {}×{} px, tonemap {:.1} ms, encode {:.1} ms, response {:.1} ms",
+                if preview { "preview" } else { "map" },
                 p.op,
+                m.width,
+                m.height,
                 map_s * 1e3,
                 encode_s * 1e3,
                 t0.elapsed().as_secs_f64() * 1e3
@@ -253,11 +263,13 @@ impl App {
             }
             ("GET", "/api/info") => self.info(),
             ("GET", "/api/luminance") => self.luminance(),
-            ("POST", "/api/map") => self.map(&body()),
+            ("POST", "/api/map") => self.map(&body(), false),
+            ("POST", "/api/preview") => self.map(&body(), true),
             ("POST", "/api/save") => self.save(&body()),
             (
                 _,
-                "/" | "/index.html" | "/api/info" | "/api/luminance" | "/api/map" | "/api/save",
+                "/" | "/index.html" | "/api/info" | "/api/luminance" | "/api/map" | "/api/preview"
+                | "/api/save",
             ) => error(405, format!("method {} not allowed on {path}", req.method)),
             _ => error(
                 404,
