@@ -355,6 +355,8 @@ pub struct Session {
     pub stats: ImageStats,
     /// The drag preview, when the image is larger than [`PREVIEW_MAX_SIDE`].
     pub preview: Option<Preview>,
+    /// The last encoder built (building one costs a few ms; the encoding rarely changes).
+    encoder: std::sync::Mutex<Option<(Encoding, std::sync::Arc<Encoder8>)>>,
 }
 
 impl Session {
@@ -374,6 +376,7 @@ impl Session {
             image,
             stats,
             preview,
+            encoder: Default::default(),
         })
     }
 
@@ -381,6 +384,19 @@ impl Session {
     fn prepare(&self, p: &ViewParams) -> Result<tonemap::Prepared> {
         p.validate()?;
         tonemap::by_name(&p.op, &p.params()?)?.prepare(&self.stats, &p.display()?)
+    }
+
+    /// The encoder for `enc`, cached.
+    fn encoder(&self, enc: Encoding) -> std::sync::Arc<Encoder8> {
+        let mut c = self.encoder.lock().unwrap_or_else(|e| e.into_inner());
+        match &*c {
+            Some((e, t)) if *e == enc => t.clone(),
+            _ => {
+                let t = std::sync::Arc::new(Encoder8::new(enc));
+                *c = Some((enc, t.clone()));
+                t
+            }
+        }
     }
 
     /// Map with `p` (validated first).
@@ -405,7 +421,7 @@ impl Session {
             _ => (prepared.apply(&self.image)?, 1),
         };
         let t1 = std::time::Instant::now();
-        let bytes = Encoder8::new(p.display()?.encoding).encode(
+        let bytes = self.encoder(p.display()?.encoding).encode(
             &mapped.display_linear,
             mapped.width,
             channels,
