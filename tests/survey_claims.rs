@@ -167,12 +167,13 @@ fn plate3_object_colours() {
         worst_mean_ratio = worst_mean_ratio.min(md / mb);
     }
     // Measured: every top face displays 14-23 % below albedo × E/Ẽ, in both rooms (so the
-    // colours are kept, slightly darker). Not explained yet; suspected: the glTF
-    // metallic-roughness material's dielectric specular layer (F0 = 0.04) takes energy from
-    // the diffuse lobe and sends it off-camera at these view angles, so the surface is not a
-    // pure Lambertian of albedo = base colour. 30 % bounds that offset plus the region
-    // average of a face whose illuminance varies around the point reading (per-region
-    // noise at 16 spp ~2 %).
+    // colours are kept, slightly darker). Why: these are glTF metallic-roughness materials,
+    // not pure Lambertians: the diffuse lobe is weighted by 1 − F(θ_view) with Schlick's
+    // F0 = 0.04, and the camera (1.3 m high, 3–4 m away) sees the top faces at cos θ ≈
+    // 0.25–0.45, where 1 − F = 0.73–0.92; the rough specular lobe returns part of that,
+    // reflecting the dimmer ceiling. 30 % bounds that offset plus the region average of a
+    // face whose illuminance varies around the point reading (per-region noise at 16 spp
+    // ~2 %).
     assert!(
         worst_incident < 0.30,
         "incident off albedo × E/Ẽ by {worst_incident}"
