@@ -7,6 +7,10 @@
 //! tone mapping — five orders inside the 1e-5 of OPERATORS.md's test vectors. No table.
 
 const SQRT2: f64 = std::f64::consts::SQRT_2;
+/// 1.5·2^52: adding and subtracting it rounds an |y| < 2^51 to the nearest integer.
+const ROUND_MAGIC: f64 = 6755399441055744.0;
+/// 1.5·2^23, the f32 counterpart (|y| < 2^22).
+const ROUND_MAGIC_F32: f32 = 12582912.0;
 
 /// log2 of a positive, finite, normal `x` (callers handle x ≤ 0).
 ///
@@ -40,7 +44,9 @@ pub fn log2(x: f64) -> f64 {
 #[inline(always)]
 pub fn exp2(y: f64) -> f64 {
     let y = y.clamp(-1022.0, 1023.0);
-    let n = y.round();
+    // Round to nearest by the 1.5·2^52 trick: `f64::round` is a libm call without SSE4.1
+    // (the baseline x86-64 target), measured at ~2.5 % of the whole tonemap bench.
+    let n = (y + ROUND_MAGIC) - ROUND_MAGIC;
     let t = (y - n) * std::f64::consts::LN_2;
     // Σ t^i/i!, i = 0..=11, Horner from the top (1/11!, 1/10!, …, 1).
     const C: [f64; 12] = [
@@ -74,9 +80,85 @@ pub fn pow(x: f64, r: f64) -> f64 {
     }
 }
 
+/// log2 of `x` in f32 for the display-value loops: within 2·10⁻⁷ + 6·10⁻⁸·|log2 x|
+/// (absolute; the second term is the f32 rounding of `e + p`) of the exact value for
+/// every positive normal f32; `x < f32::MIN_POSITIVE` (0, subnormals,
+/// negatives) gives −126 (callers treat such x as 0). Branch-free, so a row loop vectorises.
+///
+/// Same reduction as [`log2`]; series to s⁹: the first omitted term 2·s¹¹/11 < 1.4·10⁻⁹,
+/// so f32 rounding (a few ulps of |p| ≤ 0.35) dominates.
+#[inline(always)]
+pub fn log2_f32(x: f32) -> f32 {
+    let x = x.max(f32::MIN_POSITIVE);
+    let bits = x.to_bits();
+    let e0 = ((bits >> 23) & 0xff) as i32 - 127;
+    let m0 = f32::from_bits((bits & 0x007f_ffff) | 0x3f80_0000);
+    let big = m0 > std::f32::consts::SQRT_2;
+    let m = if big { 0.5 * m0 } else { m0 };
+    let e = if big { e0 + 1 } else { e0 };
+    let s = (m - 1.0) / (m + 1.0);
+    let s2 = s * s;
+    let mut q = 2.0 / 9.0;
+    q = q * s2 + 2.0 / 7.0;
+    q = q * s2 + 2.0 / 5.0;
+    q = q * s2 + 2.0 / 3.0;
+    q = q * s2 + 2.0;
+    e as f32 + s * q * std::f32::consts::LOG2_E
+}
+
+/// 2^y in f32, relative error < 3·10⁻⁷ for |y| ≤ 126; y is clamped to [−126, 126].
+///
+/// y = n + f, |f| ≤ ½, e^(f·ln 2) by Taylor to degree 7: first omitted term
+/// 0.3466⁸/8! < 5·10⁻⁹. Branch-free.
+#[inline(always)]
+pub fn exp2_f32(y: f32) -> f32 {
+    let y = y.clamp(-126.0, 126.0);
+    let n = (y + ROUND_MAGIC_F32) - ROUND_MAGIC_F32;
+    let t = (y - n) * std::f32::consts::LN_2;
+    const C: [f32; 8] = [
+        1.0 / 5040.0,
+        1.0 / 720.0,
+        1.0 / 120.0,
+        1.0 / 24.0,
+        1.0 / 6.0,
+        1.0 / 2.0,
+        1.0,
+        1.0,
+    ];
+    let mut p = C[0];
+    for &c in &C[1..] {
+        p = p * t + c;
+    }
+    f32::from_bits(((n as i32 + 127) as u32) << 23) * p
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn f32_log2_exp2_within_bound() {
+        let mut worst_l = 0.0f64;
+        let mut x = f32::MIN_POSITIVE;
+        while x < 3e38 {
+            for k in 0..64 {
+                let v = x * (1.0 + k as f32 / 64.0);
+                let exact = (v as f64).log2();
+                let err = (log2_f32(v) as f64 - exact).abs() - 6e-8 * exact.abs();
+                worst_l = worst_l.max(err);
+            }
+            x *= 1.37;
+        }
+        assert!(worst_l < 2e-7, "worst f32 log2 error {worst_l}");
+        assert_eq!(log2_f32(0.0), -126.0);
+        let mut worst_e = 0.0f64;
+        let mut y = -126.0f32;
+        while y < 126.0 {
+            worst_e = worst_e.max((exp2_f32(y) as f64 / (y as f64).exp2() - 1.0).abs());
+            y += 0.00137;
+        }
+        assert!(worst_e < 3e-7, "worst f32 exp2 error {worst_e}");
+    }
 
     #[test]
     fn log2_within_bound() {

@@ -10,11 +10,11 @@
 
 use crate::image::RadianceImage;
 use crate::{Error, Result};
-use rayon::prelude::*;
 use serde::Serialize;
 
 pub mod display;
 pub mod fastmath;
+mod kernels;
 pub mod ops;
 pub mod stats;
 
@@ -345,11 +345,12 @@ impl Prepared {
         };
         // Every element is overwritten below; resize only touches new elements.
         out.resize(rgb.len(), [0.0; 3]);
-        let mode = self.colour_mode;
-        // Dispatch on the curve once, so each pixel loop is monomorphic.
+        // Dispatch on the curve and the colour mode once; each pixel loop is monomorphic
+        // f32 (kernels.rs: why, and the accuracy against the f64 `map_pixel`).
+        let out = &mut out[..];
         let clipped = match self.curve {
             Curve::Ferwerda { mp, ms, k, ldmax } => {
-                run_rows(out, src, width, |c| map_ferwerda(mp, ms, k, ldmax, c))
+                kernels::ferwerda(out, src, (mp / ldmax) as f32, (k * ms / ldmax) as f32)
             }
             Curve::Power {
                 lo,
@@ -358,8 +359,8 @@ impl Prepared {
                 exponent,
                 offset,
             } if exponent == 1.0 => {
-                let f = move |x: f64| scale * x.max(lo).min(hi) + offset;
-                run_rows(out, src, width, |c| map_generic(mode, &f, lo, c))
+                let (l, h, s, o) = (lo as f32, hi as f32, scale as f32, offset as f32);
+                self.run(out, src, lo, move |x: f32| s * x.max(l).min(h) + o)
             }
             Curve::Power {
                 lo,
@@ -368,21 +369,62 @@ impl Prepared {
                 exponent,
                 offset,
             } => {
-                // exp2(r·log2 x): ~1e-10 relative (fastmath), far inside the 1e-5 of the vectors.
-                let f = move |x: f64| scale * fastmath::pow(x.max(lo).min(hi), exponent) + offset;
-                run_rows(out, src, width, |c| map_generic(mode, &f, lo, c))
+                let (l, h, r, o) = (lo as f32, hi as f32, exponent as f32, offset as f32);
+                // scale·x^r = 2^(r·log2 x + log2 scale): near n ≈ 1 the exponent is ≈ 0, so
+                // its f32 rounding costs nothing there; x ≤ 0 (or subnormal) maps to 0^r = 0.
+                let (ls, sgn) = if scale > 0.0 {
+                    (scale.log2() as f32, 1.0f32)
+                } else {
+                    ((-scale).log2() as f32, -1.0f32)
+                };
+                self.run(out, src, lo, move |x: f32| {
+                    let c = x.max(l).min(h);
+                    let p = fastmath::exp2_f32(r * fastmath::log2_f32(c) + ls);
+                    let p = if c >= f32::MIN_POSITIVE { p } else { 0.0 };
+                    sgn * p + o
+                })
             }
             Curve::Exponential { lave } => {
-                let k = -std::f64::consts::LOG2_E / lave;
-                let f = move |x: f64| 1.0 - fastmath::exp2(k * x);
-                run_rows(out, src, width, |c| map_generic(mode, &f, 0.0, c))
+                let k = (-std::f64::consts::LOG2_E / lave) as f32;
+                self.run(out, src, 0.0, move |x: f32| 1.0 - fastmath::exp2_f32(k * x))
             }
-            curve @ Curve::Schlick { .. } => {
-                let f = move |x: f64| curve.eval(x);
-                run_rows(out, src, width, |c| map_generic(mode, &f, 0.0, c))
+            Curve::Schlick {
+                p,
+                lmax,
+                k,
+                geo_mean,
+            } => {
+                // k = 0: uniform (geo_mean may be 0 then; 0·∞ must not make NaN).
+                let ig = if k == 0.0 {
+                    0.0
+                } else {
+                    (1.0 / geo_mean) as f32
+                };
+                let (p, il, k) = (p as f32, (1.0 / lmax) as f32, k as f32);
+                self.run(out, src, 0.0, move |x: f32| {
+                    let p = p * (1.0 - k + k * x * ig);
+                    let t = x * il;
+                    p * t / ((p - 1.0) * t + 1.0)
+                })
             }
         };
         Ok(self.report(clipped as f64 / rgb.len() as f64))
+    }
+
+    /// A curve `f` on luminance or per channel, as the colour mode says (`lo` > 0: the
+    /// window's lower clip, which counts as clipping).
+    fn run<F: Fn(f32) -> f32 + Sync>(
+        &self,
+        out: &mut [[f32; 3]],
+        src: &[[f32; 3]],
+        lo: f64,
+        f: F,
+    ) -> usize {
+        let lo = kernels::f32_at_least(lo);
+        match self.colour_mode {
+            ColourMode::Ratio => kernels::ratio(out, src, f, lo),
+            _ => kernels::channel(out, src, f, lo),
+        }
     }
 
     /// The report with a given clipped fraction.
@@ -453,27 +495,6 @@ fn map_generic<F: Fn(f64) -> f64>(
         }
         (out, clipped)
     }
-}
-
-/// Map rows in parallel; returns the number of clipped pixels (integer sum: deterministic).
-fn run_rows<M: Fn([f32; 3]) -> ([f32; 3], bool) + Sync>(
-    out: &mut [[f32; 3]],
-    src: &[[f32; 3]],
-    width: usize,
-    m: M,
-) -> usize {
-    out.par_chunks_mut(width)
-        .zip(src.par_chunks(width))
-        .map(|(o, s)| {
-            let mut n = 0usize;
-            for (o, &c) in o.iter_mut().zip(s) {
-                let (v, cl) = m(c);
-                *o = v;
-                n += cl as usize;
-            }
-            n
-        })
-        .sum()
 }
 
 /// A global tone mapping operator.
@@ -668,5 +689,76 @@ pub(crate) fn positive(op: &str, what: &str, v: f64) -> Result<f64> {
         Err(Error::Config(format!(
             "{op}: {what} must be a finite number > 0, got {v}"
         )))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::image::Units;
+
+    /// The f32 kernels of `apply` agree with the f64 reference `map_pixel` to 1e-5 (the
+    /// tolerance of OPERATORS.md's vectors) and on the clipped count, for every operator
+    /// and colour mode, on pixels spanning 10 decades with zeros and saturated colours.
+    #[test]
+    fn apply_matches_map_pixel() {
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut rnd = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (w, h) = (97, 61);
+        let mut img = RadianceImage::new(w, h);
+        img.meta.units = Units::AbsoluteCdM2;
+        for p in img.rgb.iter_mut() {
+            let l = 10f64.powf(-4.0 + 10.0 * rnd());
+            *p = [0, 1, 2].map(|_| {
+                let u = rnd();
+                if u < 0.05 {
+                    0.0
+                } else {
+                    (l * (0.02 + u)) as f32
+                }
+            });
+        }
+        img.rgb[5] = [0.0; 3];
+        let stats = ImageStats::from_image(&img)
+            .unwrap()
+            .with_diffusors(&[10.0, 300.0]);
+        let display = Display::default();
+        let modes = [None, Some(ColourMode::Ratio), Some(ColourMode::Channel)];
+        for name in ALL_OPERATOR_NAMES {
+            for mode in modes {
+                let params = Params {
+                    colour_mode: mode,
+                    ..Params::default()
+                };
+                let Ok(p) = by_name(name, &params).unwrap().prepare(&stats, &display) else {
+                    continue;
+                };
+                let mut out = Vec::new();
+                let rep = p.apply_into(&img, &mut out).unwrap();
+                let mut clipped = 0usize;
+                for (c, o) in img.rgb.iter().zip(&out) {
+                    let (want, cl) = p.map_pixel(*c);
+                    clipped += cl as usize;
+                    for i in 0..3 {
+                        assert!(
+                            (o[i] - want[i]).abs() <= 1e-5,
+                            "{name} {mode:?}: {c:?} → {o:?}, reference {want:?}"
+                        );
+                    }
+                }
+                let want = clipped as f64 / img.rgb.len() as f64;
+                // Pixels within f32 rounding of a clip edge may count differently.
+                assert!(
+                    (rep.clipped_fraction - want).abs() <= 2e-3,
+                    "{name} {mode:?}: clipped {} vs {want}",
+                    rep.clipped_fraction
+                );
+            }
+        }
     }
 }

@@ -29,6 +29,14 @@ pub const HIST_BINS: usize = 6001;
 /// Radiance `pfilt`'s "hot" threshold, 100 W/sr/m² × 179 lm/W ≈ 17 900 cd/m².
 pub const DEFAULT_HOT_CD_M2: f64 = 17_900.0;
 
+/// OPERATORS.md §0's luminance weights in f32, for the display-value loops (f32 sums
+/// of them differ from 1 by ~1e-7 relative, far below display resolution).
+pub const W_R: f32 = 0.21263901;
+/// Green weight, see [`W_R`].
+pub const W_G: f32 = 0.71516868;
+/// Blue weight, see [`W_R`].
+pub const W_B: f32 = 0.07219232;
+
 /// Luminance Y in f64 with OPERATORS.md §0's weights (f32 weights would not sum to 1 in
 /// f32 arithmetic, and a grey pixel would not have Y = L).
 #[inline]
