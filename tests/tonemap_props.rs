@@ -92,7 +92,7 @@ proptest! {
             if lp < best_p.1 { best_p = (a, lp); }
         }
         let wc = search_component(&h.component, clip);
-        let wp = search_pixel(&h.pixel_pairs, k, clip);
+        let wp = search_pixel(&h.pixel_bins, k, clip);
         prop_assert_eq!((wc.start, wc.lost), best_c);
         prop_assert_eq!((wp.start, wp.lost), best_p);
     }

@@ -10,7 +10,6 @@ use super::fastmath;
 use crate::image::{RadianceImage, Units, LOG_AVERAGE_MIN_CD_M2};
 use crate::{Error, Result};
 use rayon::prelude::*;
-use std::collections::HashMap;
 
 /// Pixels per chunk of the deterministic parallel sums.
 pub const CHUNK: usize = 4096;
@@ -91,9 +90,9 @@ pub struct LogHistogram {
     pub bin_width: f64,
     /// Component unit: one entry per R, G, B value (3 per pixel), `HIST_BINS` bins.
     pub component: Vec<u64>,
-    /// Pixel unit: distinct `(klo, khi, count)`, the min/max component bin of each pixel,
-    /// sorted; enough to build the pixel-unit window counts in O(P + K).
-    pub pixel_pairs: Vec<(u32, u32, u64)>,
+    /// Pixel unit: per pixel (row-major) its min and max component bin, packed as
+    /// `klo << 16 | khi` ([`HIST_BINS`] < 2¹⁶); the window search is O(N + K) over it.
+    pub pixel_bins: Vec<u32>,
     /// Pixel luminance Y histogram on the same bins (for plots).
     pub luminance: Vec<u64>,
 }
@@ -102,6 +101,12 @@ impl LogHistogram {
     /// Number of bins.
     pub fn bins(&self) -> usize {
         self.component.len()
+    }
+    /// The pixel unit's `(klo, khi)` of pixel `i`.
+    #[inline]
+    pub fn pixel_bin_pair(&self, i: usize) -> (usize, usize) {
+        let v = self.pixel_bins[i];
+        ((v >> 16) as usize, (v & 0xffff) as usize)
     }
     /// Bin index of a value.
     #[inline]
@@ -265,24 +270,6 @@ impl Partial {
     }
 }
 
-/// A tiny multiplicative hasher for the pair counts (SipHash is needlessly slow here).
-#[derive(Default, Clone, Copy)]
-struct FxHasher(u64);
-impl std::hash::Hasher for FxHasher {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.0 = (self.0.rotate_left(5) ^ b as u64).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
-        }
-    }
-    fn write_u32(&mut self, i: u32) {
-        self.0 = (self.0.rotate_left(5) ^ i as u64).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
-    }
-}
-type FxMap = HashMap<u32, u64, std::hash::BuildHasherDefault<FxHasher>>;
-
 #[inline]
 fn clamp0(v: f32) -> f32 {
     if v > 0.0 {
@@ -308,18 +295,17 @@ impl ImageStats {
                 n, img.width, img.height
             )));
         }
-        if let Some(i) = img
-            .rgb
-            .par_iter()
-            .position_first(|c| c.iter().any(|v| !v.is_finite()))
-        {
-            return Err(Error::Config(format!(
-                "pixel ({}, {}) is not finite ({:?}): cannot tone map NaN or infinite radiance",
-                i % img.width,
-                i / img.width,
-                img.rgb[i]
-            )));
-        }
+        let max_c = match max_component_checked(&img.rgb) {
+            Ok(m) => m,
+            Err(i) => {
+                return Err(Error::Config(format!(
+                    "pixel ({}, {}) is not finite ({:?}): cannot tone map NaN or infinite radiance",
+                    i % img.width,
+                    i / img.width,
+                    img.rgb[i]
+                )))
+            }
+        };
         if !(opts.hot_cd_m2 > 0.0) {
             return Err(Error::Config(format!(
                 "hot must be > 0 cd/m², got {}",
@@ -329,7 +315,6 @@ impl ImageStats {
         let mask = img.emitter_fraction.as_deref().filter(|m| m.len() == n);
         let var = img.variance.as_deref().filter(|v| v.len() == n);
         let hot = opts.hot_cd_m2;
-        let max_c = max_component(&img.rgb);
         let (t, histogram) = fused_pass(&img.rgb, mask, var, hot, max_c);
         let n_f = n as f64;
         let diffusors_lux = match &opts.diffusors_lux {
@@ -457,44 +442,57 @@ pub fn median_std_error(values: &[f64], std_errors: Option<&[f64]>) -> Option<f6
     })
 }
 
-/// Largest channel value (negatives count as 0); bandwidth-bound, order-free.
-fn max_component(rgb: &[[f32; 3]]) -> f64 {
-    rgb.par_chunks(CHUNK)
+/// Largest channel value (negatives count as 0), or the index of the first non-finite
+/// pixel. One bandwidth-bound pass; max and "any non-finite" are order-free.
+fn max_component_checked(rgb: &[[f32; 3]]) -> std::result::Result<f64, usize> {
+    let (m, bad) = rgb
+        .par_chunks(CHUNK)
         .map(|ch| {
-            ch.iter()
-                .fold(0.0f32, |m, c| m.max(c[0]).max(c[1]).max(c[2]))
+            ch.iter().fold((0.0f32, false), |(m, bad), c| {
+                let bad = bad | !(c[0] - c[0] == 0.0 && c[1] - c[1] == 0.0 && c[2] - c[2] == 0.0);
+                (m.max(c[0]).max(c[1]).max(c[2]), bad)
+            })
         })
-        .reduce(|| 0.0f32, f32::max) as f64
+        .reduce(|| (0.0f32, false), |a, b| (a.0.max(b.0), a.1 | b.1));
+    if bad {
+        // Error path only: the exact first position.
+        Err(rgb
+            .par_iter()
+            .position_first(|c| c.iter().any(|v| !v.is_finite()))
+            .unwrap_or(0))
+    } else {
+        Ok(m as f64)
+    }
 }
 
 /// Guard band (in bin units) around a bin boundary inside which [`bin_fast`] defers to
 /// the reference [`bin_of`]. The fast log2 is within 3·10⁻¹¹ of the exact one, i.e.
-/// 6·10⁻⁹ bins at d = 0.005, plus a few ulps of u ≤ 6001 (~10⁻¹²): 10⁻⁷ is ample.
+/// 6·10⁻⁹ bins at d = 0.005, plus a few ulps of u ≤ 6001 (~10⁻¹²) and the product with
+/// `1/d` instead of the quotient by d (~10⁻¹²): 10⁻⁷ is ample.
 const BIN_GUARD: f64 = 1e-7;
 
 /// [`bin_of`] with the fast log2; identical to it for every input: where the fast `u`
-/// is within [`BIN_GUARD`] of an integer, the reference decides.
+/// is within [`BIN_GUARD`] of an integer, the reference decides. `inv_d` = 1/d.
 #[inline(always)]
-pub fn bin_fast(x: f64, lo: f64, log2_lo: f64, d: f64, bins: usize) -> usize {
+pub fn bin_fast(x: f64, lo: f64, log2_lo: f64, d: f64, inv_d: f64, bins: usize) -> usize {
     if !(x > lo) {
         return 0;
     }
-    bin_from_log2(x, fastmath::log2(x), lo, log2_lo, d, bins)
+    bin_from_log2(x, fastmath::log2(x), lo, log2_lo, d, inv_d, bins)
 }
 
-/// [`bin_fast`] given `lx = fastmath::log2(x)`.
+/// [`bin_fast`] given `lx = fastmath::log2(x)`, x > lo. No `floor` (a libm call on the
+/// baseline x86-64 target, 5 % of the bench in the profile): u > 0 here, so truncation is
+/// the floor.
 #[inline(always)]
-fn bin_from_log2(x: f64, lx: f64, lo: f64, log2_lo: f64, d: f64, bins: usize) -> usize {
-    if !(x > lo) {
-        return 0;
-    }
-    let u = (lx - log2_lo) / d + 0.5;
-    let k = u.floor();
-    let frac = u - k;
+fn bin_from_log2(x: f64, lx: f64, lo: f64, log2_lo: f64, d: f64, inv_d: f64, bins: usize) -> usize {
+    let u = ((lx - log2_lo) * inv_d + 0.5).max(0.0);
+    let k = u as usize;
+    let frac = u - k as f64;
     if !(frac > BIN_GUARD && frac < 1.0 - BIN_GUARD) {
         return bin_of(x, lo, log2_lo, d, bins);
     }
-    (k.max(0.0) as usize).min(bins - 1)
+    k.min(bins - 1)
 }
 
 /// Per-thread state of the fused pass: float partials by chunk index (summed in index
@@ -503,7 +501,6 @@ struct Acc {
     partials: Vec<(usize, Partial)>,
     hc: Vec<u64>,
     hy: Vec<u64>,
-    pairs: FxMap,
 }
 
 /// One pass over the pixels for every statistic and the histogram, given the top value.
@@ -518,20 +515,24 @@ fn fused_pass(
     let lo = top * (-HIST_OCTAVES).exp2();
     let log2_lo = lo.log2();
     let d = HIST_BIN_WIDTH;
+    let inv_d = 1.0 / d;
     let k = HIST_BINS;
     let new_acc = || Acc {
         partials: Vec::new(),
         hc: vec![0u64; k],
         hy: vec![0u64; k],
-        pairs: FxMap::default(),
     };
+    // The pixel unit's (klo, khi) per pixel, packed: a dense O(N) store instead of the
+    // previous hash-map insert per pixel (10 % of the bench in the profile).
+    let mut pixel_bins = vec![0u32; rgb.len()];
     let acc = rgb
         .par_chunks(CHUNK)
+        .zip(pixel_bins.par_chunks_mut(CHUNK))
         .enumerate()
-        .fold(new_acc, |mut a, (ci, chunk)| {
+        .fold(new_acc, |mut a, (ci, (chunk, keys))| {
             let mut p = Partial::new();
             let base = ci * CHUNK;
-            for (j, c) in chunk.iter().enumerate() {
+            for (j, (c, key)) in chunk.iter().zip(keys.iter_mut()).enumerate() {
                 let c = [clamp0(c[0]), clamp0(c[1]), clamp0(c[2])];
                 let y = luminance64(c);
                 let mc = c[0].max(c[1]).max(c[2]) as f64;
@@ -568,18 +569,18 @@ fn fused_pass(
                         p.max_y_ne = p.max_y_ne.max(y);
                     }
                 }
-                let b = [
-                    bin_fast(c[0] as f64, lo, log2_lo, d, k),
-                    bin_fast(c[1] as f64, lo, log2_lo, d, k),
-                    bin_fast(c[2] as f64, lo, log2_lo, d, k),
-                ];
+                let b = c.map(|v| bin_fast(v as f64, lo, log2_lo, d, inv_d, k));
                 a.hc[b[0]] += 1;
                 a.hc[b[1]] += 1;
                 a.hc[b[2]] += 1;
-                a.hy[bin_from_log2(y, ly, lo, log2_lo, d, k)] += 1;
+                if y > lo {
+                    a.hy[bin_from_log2(y, ly, lo, log2_lo, d, inv_d, k)] += 1;
+                } else {
+                    a.hy[0] += 1;
+                }
                 let klo = b[0].min(b[1]).min(b[2]) as u32;
                 let khi = b[0].max(b[1]).max(b[2]) as u32;
-                *a.pairs.entry(klo * k as u32 + khi).or_insert(0) += 1;
+                *key = klo << 16 | khi;
             }
             a.partials.push((ci, p));
             a
@@ -590,27 +591,18 @@ fn fused_pass(
                 a.hc[i] += b.hc[i];
                 a.hy[i] += b.hy[i];
             }
-            for (key, v) in b.pairs {
-                *a.pairs.entry(key).or_insert(0) += v;
-            }
             a
         });
     let Acc {
         mut partials,
         hc,
         hy,
-        pairs,
     } = acc;
     partials.sort_unstable_by_key(|(i, _)| *i);
     let mut t = Partial::new();
     for (_, p) in &partials {
         t.merge(p);
     }
-    let mut pixel_pairs: Vec<(u32, u32, u64)> = pairs
-        .into_iter()
-        .map(|(key, v)| (key / k as u32, key % k as u32, v))
-        .collect();
-    pixel_pairs.sort_unstable();
     (
         t,
         LogHistogram {
@@ -618,7 +610,7 @@ fn fused_pass(
             log2_lo,
             bin_width: d,
             component: hc,
-            pixel_pairs,
+            pixel_bins,
             luminance: hy,
         },
     )
@@ -643,10 +635,11 @@ mod tests {
             let lo = top * (-HIST_OCTAVES).exp2();
             let l2 = lo.log2();
             let (d, k) = (HIST_BIN_WIDTH, HIST_BINS);
+            let inv_d = 1.0 / d;
             for _ in 0..200_000 {
                 let x = (top * (-32.0 * rnd()).exp2()) as f32 as f64;
                 assert_eq!(
-                    bin_fast(x, lo, l2, d, k),
+                    bin_fast(x, lo, l2, d, inv_d, k),
                     bin_of(x, lo, l2, d, k),
                     "x = {x:e}"
                 );
@@ -660,7 +653,7 @@ mod tests {
                 for _ in 0..9 {
                     let x = v as f64;
                     assert_eq!(
-                        bin_fast(x, lo, l2, d, k),
+                        bin_fast(x, lo, l2, d, inv_d, k),
                         bin_of(x, lo, l2, d, k),
                         "x = {x:e}"
                     );

@@ -96,24 +96,46 @@ pub fn search_component(hist: &[u64], clip: usize) -> Window {
     first_minimum(lost, total)
 }
 
-/// Pixel unit, O(P + K): each `(klo, khi, count)` is kept for a ∈ [khi − CLIP + 1, klo]
-/// (empty when khi − klo ≥ CLIP); difference array, prefix sum; first minimum.
-pub fn search_pixel(pairs: &[(u32, u32, u64)], bins: usize, clip: usize) -> Window {
+/// Pixels per task of the parallel pixel-unit search.
+const SEARCH_CHUNK: usize = 64 * 1024;
+
+/// Pixel unit, O(N + K) over the per-pixel packed `klo << 16 | khi`
+/// ([`crate::tonemap::LogHistogram::pixel_bins`]): a pixel is kept for
+/// a ∈ [khi − CLIP + 1, klo] (empty when khi − klo ≥ CLIP); difference array (integer
+/// counts per fixed chunk, added up: independent of the thread count), prefix sum; first
+/// minimum.
+pub fn search_pixel(pixel_bins: &[u32], bins: usize, clip: usize) -> Window {
+    use rayon::prelude::*;
     let clip = clip.min(bins);
     let last = bins - clip;
-    let mut diff = vec![0i64; last + 2];
-    let mut total = 0u64;
-    for &(klo, khi, n) in pairs {
-        total += n;
-        let (klo, khi) = (klo as usize, khi as usize);
-        let start = (khi + 1).saturating_sub(clip);
-        let stop = klo.min(last);
-        if khi - klo >= clip || start > stop {
-            continue;
-        }
-        diff[start] += n as i64;
-        diff[stop + 1] -= n as i64;
-    }
+    let total = pixel_bins.len() as u64;
+    let diff = pixel_bins
+        .par_chunks(SEARCH_CHUNK)
+        .fold(
+            || vec![0i64; last + 2],
+            |mut diff, keys| {
+                for &key in keys {
+                    let (klo, khi) = ((key >> 16) as usize, (key & 0xffff) as usize);
+                    let start = (khi + 1).saturating_sub(clip);
+                    let stop = klo.min(last);
+                    if khi - klo >= clip || start > stop {
+                        continue;
+                    }
+                    diff[start] += 1;
+                    diff[stop + 1] -= 1;
+                }
+                diff
+            },
+        )
+        .reduce(
+            || vec![0i64; last + 2],
+            |mut a, b| {
+                for (a, b) in a.iter_mut().zip(&b) {
+                    *a += b;
+                }
+                a
+            },
+        );
     let mut kept = 0i64;
     let lost = diff[..=last].iter().map(|d| {
         kept += d;
@@ -138,7 +160,7 @@ impl ToneMapper for MinInfoLoss {
         let clip = clip_bins(c, h.bin_width);
         let w = match self.unit {
             Unit::Component => search_component(&h.component, clip),
-            Unit::Pixel => search_pixel(&h.pixel_pairs, h.bins(), clip),
+            Unit::Pixel => search_pixel(&h.pixel_bins, h.bins(), clip),
         };
         let a = h.value_of_bin(w.start as f64);
         let b = c * a;
