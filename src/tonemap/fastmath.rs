@@ -89,7 +89,11 @@ pub fn pow(x: f64, r: f64) -> f64 {
 /// so f32 rounding (a few ulps of |p| ≤ 0.35) dominates.
 #[inline(always)]
 pub fn log2_f32(x: f32) -> f32 {
-    let x = x.max(f32::MIN_POSITIVE);
+    let x = if x > f32::MIN_POSITIVE {
+        x
+    } else {
+        f32::MIN_POSITIVE
+    };
     let bits = x.to_bits();
     let e0 = ((bits >> 23) & 0xff) as i32 - 127;
     let m0 = f32::from_bits((bits & 0x007f_ffff) | 0x3f80_0000);
@@ -112,7 +116,8 @@ pub fn log2_f32(x: f32) -> f32 {
 /// 0.3466⁸/8! < 5·10⁻⁹. Branch-free.
 #[inline(always)]
 pub fn exp2_f32(y: f32) -> f32 {
-    let y = y.clamp(-126.0, 126.0);
+    let y = if y > -126.0 { y } else { -126.0 };
+    let y = if y < 126.0 { y } else { 126.0 };
     let n = (y + ROUND_MAGIC_F32) - ROUND_MAGIC_F32;
     let t = (y - n) * std::f32::consts::LN_2;
     const C: [f32; 8] = [

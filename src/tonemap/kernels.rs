@@ -23,13 +23,40 @@ const TASK: usize = 16 * 1024;
 /// Pixels per inner block (its scratch arrays live on the stack).
 const BLOCK: usize = 64;
 
+/// `clamp(x, lo, hi)` as two compare-selects (NaN → lo).
+#[inline(always)]
+pub(crate) fn clamp_sel(x: f32, lo: f32, hi: f32) -> f32 {
+    let x = if x > lo { x } else { lo };
+    if x < hi {
+        x
+    } else {
+        hi
+    }
+}
+
+/// `max(x, 0)` as one compare-select (NaN → 0; `f32::max`'s NaN rule costs more).
+trait Pos {
+    fn pos(self) -> Self;
+}
+impl Pos for f32 {
+    #[inline(always)]
+    fn pos(self) -> f32 {
+        if self > 0.0 {
+            self
+        } else {
+            0.0
+        }
+    }
+}
+
 /// Clip to [0, 1] (NaN → 0).
 #[inline(always)]
 fn clip01(v: f32) -> f32 {
-    if v > 0.0 {
-        v.min(1.0)
+    let v = if v > 0.0 { v } else { 0.0 };
+    if v < 1.0 {
+        v
     } else {
-        0.0
+        1.0
     }
 }
 
@@ -68,7 +95,7 @@ pub fn channel<F: Fn(f32) -> f32 + Sync>(
             let (sf, of) = (sb.as_flattened(), ob.as_flattened_mut());
             let mut flag = [0u8; 3 * BLOCK];
             for ((&x, o), fl) in sf.iter().zip(of.iter_mut()).zip(flag.iter_mut()) {
-                let x = x.max(0.0);
+                let x = x.pos();
                 let v = f(x);
                 *fl = (v > 1.0) as u8 | (x < lo) as u8;
                 *o = clip01(v);
@@ -96,14 +123,14 @@ pub fn ratio<F: Fn(f32) -> f32 + Sync>(
             let mut y = [0.0f32; BLOCK];
             let mut g = [0.0f32; BLOCK];
             for (c, y) in sb.iter().zip(y.iter_mut()) {
-                *y = W_R * c[0].max(0.0) + W_G * c[1].max(0.0) + W_B * c[2].max(0.0);
+                *y = W_R * c[0].pos() + W_G * c[1].pos() + W_B * c[2].pos();
             }
             for (&y, g) in y.iter().zip(g.iter_mut()) {
                 let v = f(y);
                 *g = if y > 0.0 { v / y } else { 0.0 };
             }
             for ((c, o), (&y, &g)) in sb.iter().zip(ob.iter_mut()).zip(y.iter().zip(&g)) {
-                let v = [c[0].max(0.0) * g, c[1].max(0.0) * g, c[2].max(0.0) * g];
+                let v = [c[0].pos() * g, c[1].pos() * g, c[2].pos() * g];
                 let cl = v[0] > 1.0 || v[1] > 1.0 || v[2] > 1.0 || (y > 0.0 && y < lo);
                 clipped += cl as usize;
                 *o = [clip01(v[0]), clip01(v[1]), clip01(v[2])];
@@ -121,10 +148,10 @@ pub fn ferwerda(out: &mut [[f32; 3]], src: &[[f32; 3]], a: f32, b: f32) -> usize
         for (sb, ob) in s.chunks(BLOCK).zip(o.chunks_mut(BLOCK)) {
             let mut sc = [0.0f32; BLOCK];
             for (c, sc) in sb.iter().zip(sc.iter_mut()) {
-                *sc = b * scotopic_f32([c[0].max(0.0), c[1].max(0.0), c[2].max(0.0)]);
+                *sc = b * scotopic_f32([c[0].pos(), c[1].pos(), c[2].pos()]);
             }
             for ((c, o), &sc) in sb.iter().zip(ob.iter_mut()).zip(&sc) {
-                let v = c.map(|x| a * x.max(0.0) + sc);
+                let v = c.map(|x| a * x.pos() + sc);
                 clipped += (v[0] > 1.0 || v[1] > 1.0 || v[2] > 1.0) as usize;
                 *o = v.map(clip01);
             }
@@ -142,7 +169,7 @@ fn scotopic_f32(c: [f32; 3]) -> f32 {
     let z = 0.0193339 * c[0] + 0.1191920 * c[1] + 0.9503041 * c[2];
     let v = y * (1.33 * (1.0 + (y + z) / x.max(f32::MIN_POSITIVE)) - 1.68);
     if x > 0.0 {
-        v.max(0.0)
+        v.pos()
     } else {
         0.0
     }

@@ -360,7 +360,9 @@ impl Prepared {
                 offset,
             } if exponent == 1.0 => {
                 let (l, h, s, o) = (lo as f32, hi as f32, scale as f32, offset as f32);
-                self.run(out, src, lo, move |x: f32| s * x.max(l).min(h) + o)
+                self.run(out, src, lo, move |x: f32| {
+                    s * kernels::clamp_sel(x, l, h) + o
+                })
             }
             Curve::Power {
                 lo,
@@ -378,7 +380,7 @@ impl Prepared {
                     ((-scale).log2() as f32, -1.0f32)
                 };
                 self.run(out, src, lo, move |x: f32| {
-                    let c = x.max(l).min(h);
+                    let c = kernels::clamp_sel(x, l, h);
                     let p = fastmath::exp2_f32(r * fastmath::log2_f32(c) + ls);
                     let p = if c >= f32::MIN_POSITIVE { p } else { 0.0 };
                     sgn * p + o

@@ -270,6 +270,17 @@ impl Partial {
     }
 }
 
+/// `max` without NaN handling (a single `maxss`; `f32::max`'s NaN rule costs a blend,
+/// f32.rs in the profile). NaN never reaches it: non-finite pixels are rejected first.
+#[inline(always)]
+fn fmax(a: f32, b: f32) -> f32 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
 #[inline]
 fn clamp0(v: f32) -> f32 {
     if v > 0.0 {
@@ -450,7 +461,7 @@ fn max_component_checked(rgb: &[[f32; 3]]) -> std::result::Result<f64, usize> {
         .map(|ch| {
             ch.iter().fold((0.0f32, false), |(m, bad), c| {
                 let bad = bad | !(c[0] - c[0] == 0.0 && c[1] - c[1] == 0.0 && c[2] - c[2] == 0.0);
-                (m.max(c[0]).max(c[1]).max(c[2]), bad)
+                (fmax(fmax(fmax(m, c[0]), c[1]), c[2]), bad)
             })
         })
         .reduce(|| (0.0f32, false), |a, b| (a.0.max(b.0), a.1 | b.1));
@@ -486,13 +497,15 @@ pub fn bin_fast(x: f64, lo: f64, log2_lo: f64, d: f64, inv_d: f64, bins: usize) 
 /// the floor.
 #[inline(always)]
 fn bin_from_log2(x: f64, lx: f64, lo: f64, log2_lo: f64, d: f64, inv_d: f64, bins: usize) -> usize {
-    let u = ((lx - log2_lo) * inv_d + 0.5).max(0.0);
-    let k = u as usize;
+    let u = (lx - log2_lo) * inv_d + 0.5;
+    let u = if u > 0.0 { u.min(1e9) } else { 0.0 };
+    // i32, not usize: f64 → usize is a branchy sequence on x86-64 (the profile's top line).
+    let k = u as i32;
     let frac = u - k as f64;
     if !(frac > BIN_GUARD && frac < 1.0 - BIN_GUARD) {
         return bin_of(x, lo, log2_lo, d, bins);
     }
-    k.min(bins - 1)
+    (k as usize).min(bins - 1)
 }
 
 /// Per-thread state of the fused pass: float partials by chunk index (summed in index
@@ -535,7 +548,7 @@ fn fused_pass(
             for (j, (c, key)) in chunk.iter().zip(keys.iter_mut()).enumerate() {
                 let c = [clamp0(c[0]), clamp0(c[1]), clamp0(c[2])];
                 let y = luminance64(c);
-                let mc = c[0].max(c[1]).max(c[2]) as f64;
+                let mc = fmax(fmax(c[0], c[1]), c[2]) as f64;
                 p.max_y = p.max_y.max(y);
                 let vi = var.map_or(0.0, |v| v[base + j].max(0.0) as f64);
                 p.var_y += vi;
