@@ -20,7 +20,8 @@ use serde_json::Value;
 use std::collections::HashMap;
 use std::path::{Component, Path, PathBuf};
 
-/// Largest texture accepted, in texels (width × height).
+/// Default largest texture accepted, in texels (width × height); a load can raise it with
+/// [`super::LoadLimits`] (the CLI's `--max-texture-pixels`).
 pub const MAX_TEXTURE_TEXELS: u64 = 1 << 26;
 
 /// Deepest node hierarchy accepted (guards against stack-like blow-ups on hostile files).
@@ -439,16 +440,20 @@ pub(crate) fn decode_texture(bytes: &[u8], name: String) -> Result<Texture, Stri
         .into_dimensions()
         .map_err(|e| format!("cannot decode image: {e}"))?;
     let texels = u64::from(w) * u64::from(h);
-    if texels == 0 || texels > MAX_TEXTURE_TEXELS {
+    let limit = super::texture_texel_limit();
+    if texels == 0 {
+        return Err(format!("image is {w}×{h} texels; it needs at least 1"));
+    }
+    if texels > limit {
         return Err(format!(
-            "image is {w}×{h} texels; the limit is {MAX_TEXTURE_TEXELS} texels and at least 1"
+            "image is {w}×{h} = {texels} texels, more than the texture limit of {limit} texels (raise it with --max-texture-pixels)"
         ));
     }
     let mut r = reader()?;
     let mut limits = image::Limits::default();
     limits.max_image_width = Some(w);
     limits.max_image_height = Some(h);
-    limits.max_alloc = Some(MAX_TEXTURE_TEXELS * 16);
+    limits.max_alloc = Some(limit.saturating_mul(16));
     r.limits(limits);
     let img = r
         .decode()

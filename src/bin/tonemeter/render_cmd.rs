@@ -70,6 +70,42 @@ pub struct RenderArgs {
     /// section to the report. Operator defaults are OPERATORS.md's.
     #[arg(long, value_delimiter = ',')]
     pub tonemap: Vec<String>,
+    /// Refuse scenes with more triangles than this (Embree's BVH needs ~100 bytes each).
+    #[arg(long, default_value_t = 20_000_000)]
+    pub max_triangles: u64,
+    /// Refuse textures larger than this many texels (width × height), checked on the image
+    /// header before decoding; RGBA8, so 4 bytes each.
+    #[arg(long, default_value_t = tonemeter::scene::gltf::MAX_TEXTURE_TEXELS)]
+    pub max_texture_pixels: u64,
+    /// Refuse images with more pixels than this (width × height; the film keeps ~40 bytes each).
+    #[arg(long, default_value_t = 8192 * 8192)]
+    pub max_pixels: u64,
+    /// Refuse renders with more camera samples than this (spp × pixels).
+    #[arg(long, default_value_t = 100_000_000_000)]
+    pub max_samples: u64,
+}
+
+/// Check the user-raisable limits on a loaded scene and the final settings, before the BVH or
+/// the film is allocated. Each error names the limit and the flag that raises it.
+fn check_limits(
+    args: &RenderArgs,
+    desc: &scene::SceneDesc,
+    s: &RenderSettings,
+) -> anyhow::Result<()> {
+    let src = args.scene.display();
+    let tris = desc.triangle_count() as u64;
+    if tris > args.max_triangles {
+        bail!("{src}: the scene has {tris} triangles, more than the limit of {} triangles (raise it with --max-triangles)", args.max_triangles);
+    }
+    let pixels = u64::from(s.width) * u64::from(s.height);
+    if pixels > args.max_pixels {
+        bail!("{src}: the image would be {}x{} = {pixels} pixels, more than the limit of {} pixels (raise it with --max-pixels)", s.width, s.height, args.max_pixels);
+    }
+    let samples = pixels.saturating_mul(u64::from(s.spp));
+    if samples > args.max_samples {
+        bail!("{src}: {} spp × {pixels} pixels = {samples} samples, more than the limit of {} samples (raise it with --max-samples)", s.spp, args.max_samples);
+    }
+    Ok(())
 }
 
 fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
@@ -173,7 +209,10 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
     }
 
     let t_load = Instant::now();
-    let desc = scene::load(&args.scene)?;
+    let limits = scene::LoadLimits {
+        max_texture_texels: args.max_texture_pixels,
+    };
+    let desc = scene::load_with(&args.scene, &limits)?;
     let load_s = t_load.elapsed().as_secs_f64();
     for w in &desc.warnings {
         eprintln!("tonemeter: warning: {w}");
@@ -209,6 +248,16 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
     if settings.diffusor_spp == 0 {
         bail!("--diffusor-spp must be at least 1");
     }
+    if settings.width == 0 || settings.height == 0 || settings.spp == 0 {
+        bail!(
+            "{}: the resolution and spp must be at least 1 (got {}x{} px, {} spp)",
+            args.scene.display(),
+            settings.width,
+            settings.height,
+            settings.spp
+        );
+    }
+    check_limits(&args, &desc, &settings)?;
 
     let bar = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr());
     bar.set_style(
@@ -222,11 +271,12 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
         cancel: cancel.clone(),
     };
     let result = render::render(&desc, &args.diffusor, &settings, &progress);
+    let (done, total) = (progress.bar.position(), progress.bar.length().unwrap_or(0));
     progress.bar.finish_and_clear();
     let out = match result {
         Ok(o) => o,
         Err(tonemeter::Error::Render(m)) if m == "interrupted" => {
-            eprintln!("tonemeter: interrupted: the render did not finish; no output was written and earlier files in {} are untouched", args.out.display());
+            eprintln!("tonemeter: interrupted: the render of {} did not finish ({done} of {total} samples done); no output was written and earlier files in {} are untouched", args.scene.display(), args.out.display());
             return Ok(130);
         }
         Err(e) => return Err(e.into()),

@@ -86,35 +86,8 @@ fn sibling(out: &Path, suffix: &str) -> PathBuf {
 }
 
 fn read_diffusors(path: &Path) -> anyhow::Result<Vec<f64>> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let v: serde_json::Value =
-        serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
-    let arr = match &v {
-        serde_json::Value::Array(a) => a,
-        serde_json::Value::Object(o) => match o.get("diffusors") {
-            Some(serde_json::Value::Array(a)) => a,
-            _ => bail!(
-                "{}: expected a key \"diffusors\" with an array",
-                path.display()
-            ),
-        },
-        _ => bail!(
-            "{}: expected an array or an object with \"diffusors\"",
-            path.display()
-        ),
-    };
-    arr.iter()
-        .map(|e| match e {
-            serde_json::Value::Number(n) => n.as_f64().context("bad number"),
-            serde_json::Value::Object(o) => o
-                .get("illuminance_lux")
-                .and_then(|x| x.as_f64())
-                .context("diffusor without a numeric illuminance_lux"),
-            _ => bail!("diffusor entries must be numbers or objects with illuminance_lux"),
-        })
-        .collect::<anyhow::Result<Vec<f64>>>()
-        .with_context(|| format!("in {}", path.display()))
+    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    Ok(tonemeter::meter::parse_diffusor_json(path, &bytes)?)
 }
 
 fn as_tiles(mapped: &[(String, tonemap::Mapped)]) -> Vec<sheet::Tile<'_>> {
