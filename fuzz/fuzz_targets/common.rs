@@ -1,3 +1,4 @@
+#![allow(dead_code)] // each target uses only part of this
 // Shared by the fuzz targets: a private scratch folder, because the loaders read paths
 // (tobj and the glTF/sidecar resolvers open sibling files), exactly as the CLI does.
 use std::path::PathBuf;
