@@ -183,9 +183,11 @@ pub fn parse_diffusor_json(path: &std::path::Path, bytes: &[u8]) -> crate::Resul
                     Some(Value::Number(n)) => n.as_f64(),
                     _ => return Err(err(format!("diffusor {i} has no numeric illuminance_lux"))),
                 },
-                _ => return Err(err(format!(
+                _ => {
+                    return Err(err(format!(
                     "diffusor {i}: entries must be numbers (lux) or objects with illuminance_lux"
-                ))),
+                )))
+                }
             };
             match lux {
                 Some(x) if x.is_finite() && x >= 0.0 => Ok(x),

@@ -440,3 +440,49 @@ fn sigint_keeps_earlier_outputs() {
     assert_eq!(left, keep.iter().cloned().collect::<BTreeSet<_>>());
     let _ = fs::remove_dir_all(&out);
 }
+
+/// Each user limit refuses one unit over it with a message naming the flag, and a render
+/// exactly at every limit goes through (so the limits are raisable, not hard-wired).
+#[test]
+fn limits_name_their_flag_and_can_be_raised() {
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/default.gltf");
+    let out = std::env::temp_dir().join(format!("tonemeter-limits-{}", std::process::id()));
+    let run = |extra: &[&str]| {
+        Command::new(BIN)
+            .arg("render")
+            .arg(&scene)
+            .args([
+                "--resolution",
+                "64x48",
+                "--spp",
+                "4",
+                "--diffusor-spp",
+                "16",
+                "--threads",
+                "1",
+                "--out",
+            ])
+            .arg(&out)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    for (extra, flag) in [
+        (&["--max-pixels", "3071"][..], "--max-pixels"),
+        (&["--max-samples", "12287"][..], "--max-samples"),
+        (&["--max-triangles", "1"][..], "--max-triangles"),
+    ] {
+        let r = run(extra);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(1), "{extra:?}: {err}");
+        assert!(
+            err.contains(flag) && err.contains("default.gltf") && err.contains("limit"),
+            "{err}"
+        );
+        assert!(!out.exists(), "{extra:?} wrote output");
+    }
+    let r = run(&["--max-pixels", "3072", "--max-samples", "12288"]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(out.join("default.exr").is_file());
+    let _ = fs::remove_dir_all(&out);
+}
