@@ -83,6 +83,14 @@ const TABLE: &[(&str, &[&str])] = &[
     ("obj-bad-number.obj", &["line 2", "malformed"]),
     ("obj-binary-garbage.obj", &["nothing to render"]),
     ("obj-broken-mtl.obj", &["obj-broken-mtl.mtl", "malformed"]),
+    (
+        "obj-fuzz-mtl-short-kd.obj", // fuzz crash input, as found
+        &["line 3", "vertex"],
+    ),
+    (
+        "obj-mtl-short-kd.obj",
+        &["obj-mtl-short-kd.mtl", "malformed"],
+    ),
     ("obj-index-out-of-range.obj", &["line 4", "does not exist"]),
     ("obj-mtl-missing.obj", &["nowhere.mtl", "not found"]),
     (

@@ -40,6 +40,25 @@ pub fn load(path: &Path, options: &ObjOptions) -> crate::Result<SceneDesc> {
         .unwrap_or_else(|_| Err(Error::scene(path, "malformed OBJ: the OBJ reader failed")))
 }
 
+/// `tobj::load_mtl`, but first refusing the lines tobj 4.0.5 panics on: `Ka`/`Kd`/`Ks`/`Ke`
+/// with fewer than three values reach `parse_float3`, which `.unwrap()`s a short `Vec`
+/// into `[f32; 3]` (found by the `obj` fuzz target; regression file
+/// `tests/malformed/obj-fuzz-mtl-short-kd.obj`). Such a line becomes a MaterialParseError,
+/// the error tobj gives for a malformed number on the same line.
+fn load_mtl_checked(full: &Path) -> tobj::MTLLoadResult {
+    let bytes = std::fs::read(full).map_err(|_| tobj::LoadError::OpenFileFailed)?;
+    for line in bytes.split(|&b| b == b'\n') {
+        let Ok(line) = std::str::from_utf8(line) else {
+            continue; // tobj's own UTF-8 check reports this line as a ReadError
+        };
+        let mut words = line.split_whitespace();
+        if matches!(words.next(), Some("Ka" | "Kd" | "Ks" | "Ke")) && words.count() < 3 {
+            return Err(tobj::LoadError::MaterialParseError);
+        }
+    }
+    tobj::load_mtl_buf(&mut std::io::Cursor::new(bytes))
+}
+
 fn load_inner(path: &Path, options: &ObjOptions) -> crate::Result<SceneDesc> {
     let mpu = options.metres_per_unit;
     if !(mpu.is_finite() && mpu > 0.0) {
@@ -66,7 +85,7 @@ fn load_inner(path: &Path, options: &ObjOptions) -> crate::Result<SceneDesc> {
                 Err(tobj::LoadError::OpenFileFailed)
             }
             Ok(full) => {
-                let r = tobj::load_mtl(&full);
+                let r = load_mtl_checked(&full);
                 let result = match &r {
                     Ok((mats, _)) => Ok(mats.len()),
                     Err(e) => Err(format!("MTL file '{rel}': {}", describe(e))),
