@@ -9,5 +9,5 @@ for t in ${@:-gltf exr obj sidecar diffusor_json}; do
   RUSTC_BOOTSTRAP=1 nice -n 19 cargo fuzz run -s none "$t" "corpus/$t" -- \
     -max_total_time="$SECS" -rss_limit_mb=2048 -timeout=10 \
     -print_final_stats=1 > "logs/$t.log" 2>&1
-  echo "$t: exit $?; $(grep -E '^#[0-9]+ +DONE' logs/$t.log | tail -n1)"
+  echo "$t: exit $?; $(grep -E '^Done [0-9]+ runs' logs/$t.log)"
 done
