@@ -2,7 +2,6 @@
 //! relative error, each operator's display RMSE) over an spp ladder, against a cached
 //! high-spp reference; PNG, SVG and CSV.
 
-use anyhow::Context;
 use std::path::PathBuf;
 use tonemeter::analysis::{chart, plot};
 
@@ -48,17 +47,11 @@ pub fn run(args: ChartArgs) -> anyhow::Result<u8> {
             .map(|s| s.to_string())
             .collect(),
     };
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create output folder {}", args.out.display()))?;
+    let stem = crate::output_stem(&args.out, &args.scene)?;
     let result = chart::run(&desc, &args.scene, &settings, &args.out, &mut |spp| {
         eprint!("\rrendering {spp} spp   ")
     })?;
     eprintln!();
-    let stem = args
-        .scene
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "scene".into());
     let path = |ext: &str| args.out.join(format!("{stem}.chart.{ext}"));
     let panels = result.panels();
     plot::write_png(&path("png"), &panels, 1600, 700)?;

@@ -42,6 +42,20 @@ enum Command {
     View(view_cmd::ViewArgs),
 }
 
+/// Create the output folder and return the file stem outputs are named after (the scene's).
+pub(crate) fn output_stem(
+    out: &std::path::Path,
+    scene: &std::path::Path,
+) -> anyhow::Result<String> {
+    use anyhow::Context;
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("cannot create output folder {}", out.display()))?;
+    Ok(scene
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "scene".into()))
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {

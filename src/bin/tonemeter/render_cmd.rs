@@ -1,7 +1,7 @@
 //! `tonemeter render`: load a scene, render image and diffusors in one pass, write
 //! `<out>/<stem>.exr`, `.json` and `.png` previews atomically.
 
-use anyhow::{bail, Context};
+use anyhow::bail;
 use clap::ValueEnum;
 use glam::Vec3;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -288,13 +288,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
         bail!("{}: the render produced a NaN, infinite or negative pixel at ({}, {}); nothing was written", args.scene.display(), i % out.image.width, i / out.image.width);
     }
 
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create output folder {}", args.out.display()))?;
-    let stem = args
-        .scene
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "render".into());
+    let stem = crate::output_stem(&args.out, &args.scene)?;
     let path = |ext: &str| args.out.join(format!("{stem}.{ext}"));
     tonemeter::image::exr::write(&path("exr"), &out.image)?;
     let mut report = tonemeter::report::RenderReport::new(

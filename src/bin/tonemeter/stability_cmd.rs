@@ -1,7 +1,6 @@
 //! `tonemeter stability`: how much each operator's scalefactor / curve parameters and mean
 //! display value vary across seeds at each spp (table on stdout, JSON and chart PNG).
 
-use anyhow::Context;
 use std::path::PathBuf;
 use tonemeter::analysis::{plot, stability};
 
@@ -47,13 +46,7 @@ pub fn run(args: StabilityArgs) -> anyhow::Result<u8> {
         eprint!("\rrendering {spp} spp, seed {seed}/{}   ", args.seeds)
     })?;
     eprintln!();
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create output folder {}", args.out.display()))?;
-    let stem = args
-        .scene
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "scene".into());
+    let stem = crate::output_stem(&args.out, &args.scene)?;
     let json = args.out.join(format!("{stem}.stability.json"));
     tonemeter::io::write_atomic(&json, &serde_json::to_vec_pretty(&result)?)?;
     let png = args.out.join(format!("{stem}.stability.png"));
