@@ -137,23 +137,7 @@ fn same_pixels_with_one_and_two_threads() {
         max_depth: 8,
         ..RenderSettings::default()
     };
-    let one = render(
-        &desc,
-        &[],
-        &RenderSettings {
-            threads: 1,
-            ..base.clone()
-        },
-        &NoProgress,
-    )
-    .unwrap();
-    let two = render(
-        &desc,
-        &[],
-        &RenderSettings { threads: 2, ..base },
-        &NoProgress,
-    )
-    .unwrap();
+    let (one, two) = render_one_and_two_threads(&desc, &[], &base);
     let bits = |o: &tonemeter::render::RenderOutput| {
         o.image
             .rgb

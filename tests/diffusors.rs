@@ -234,26 +234,7 @@ fn readings_identical_with_one_and_two_threads_and_image_unchanged() {
         diffusor_spp: 2048,
         ..RenderSettings::default()
     };
-    let one = render(
-        &desc,
-        &ds,
-        &RenderSettings {
-            threads: 1,
-            ..base.clone()
-        },
-        &NoProgress,
-    )
-    .unwrap();
-    let two = render(
-        &desc,
-        &ds,
-        &RenderSettings {
-            threads: 2,
-            ..base.clone()
-        },
-        &NoProgress,
-    )
-    .unwrap();
+    let (one, two) = render_one_and_two_threads(&desc, &ds, &base);
     assert_eq!(one.diffusors, two.diffusors);
     let none = render(
         &desc,

@@ -171,3 +171,22 @@ pub fn region_mean(
 pub fn vec3a(v: Vec3) -> Vec3A {
     Vec3A::from(v)
 }
+
+/// Render the same scene with 1 and with 2 threads (for determinism tests).
+pub fn render_one_and_two_threads(
+    desc: &SceneDesc,
+    diffusors: &[Diffusor],
+    base: &tonemeter::render::RenderSettings,
+) -> (
+    tonemeter::render::RenderOutput,
+    tonemeter::render::RenderOutput,
+) {
+    let with = |threads| {
+        let s = tonemeter::render::RenderSettings {
+            threads,
+            ..base.clone()
+        };
+        tonemeter::render::render(desc, diffusors, &s, &tonemeter::render::NoProgress).unwrap()
+    };
+    (with(1), with(2))
+}
