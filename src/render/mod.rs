@@ -325,7 +325,11 @@ fn render_with<Q: RayQuery>(
 
     let t_render = Instant::now();
     let outs: Vec<crate::Result<WorkOut>> = pool.install(|| {
+        // One work item per rayon job: rayon's default splitting hands each thread a run of
+        // ~n/4 items that it then works through alone, and on small renders one thread sat
+        // idle for the last third of the pass (measured: 0.109 s vs 0.166 s busy).
         work.par_iter()
+            .with_max_len(1)
             .map(|&(is_diffusor, index)| {
                 if progress.cancelled() {
                     return Err(crate::Error::Render("interrupted".into()));
