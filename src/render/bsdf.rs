@@ -5,7 +5,7 @@
 use glam::Vec3A;
 use std::f32::consts::{FRAC_1_PI, PI};
 
-use super::sampling::{cosine_hemisphere, cosine_hemisphere_pdf};
+use super::sampling::{cosine_hemisphere, cosine_hemisphere_pdf, sin_cos_turns};
 
 /// Smallest GGX alpha: a perfect mirror (roughness 0) becomes a very sharp lobe, which keeps
 /// every path a finite-pdf path (no delta special cases in MIS).
@@ -41,22 +41,9 @@ fn schlick(f0: Vec3A, cos: f32) -> Vec3A {
 }
 
 #[inline]
-fn ggx_d(alpha: f32, cos_h: f32) -> f32 {
-    let a2 = alpha * alpha;
+fn ggx_d(a2: f32, cos_h: f32) -> f32 {
     let d = cos_h * cos_h * (a2 - 1.0) + 1.0;
     a2 / (PI * d * d)
-}
-
-#[inline]
-fn smith_lambda(alpha: f32, cos: f32) -> f32 {
-    let c2 = (cos * cos).max(1e-12);
-    let tan2 = (1.0 - c2).max(0.0) / c2;
-    0.5 * (-1.0 + (1.0 + alpha * alpha * tan2).sqrt())
-}
-
-#[inline]
-fn smith_g1(alpha: f32, cos: f32) -> f32 {
-    1.0 / (1.0 + smith_lambda(alpha, cos))
 }
 
 #[inline]
@@ -100,11 +87,11 @@ impl Bsdf {
 
     /// Probability of sampling the glossy lobe, from the lobes' expected weights at `wo`.
     #[inline]
-    fn specular_probability(&self, cos_o: f32) -> f32 {
+    fn specular_probability(&self, fresnel_o: Vec3A) -> f32 {
         if !self.has_specular() {
             return 0.0;
         }
-        let ws = luminance(schlick(self.f0, cos_o));
+        let ws = luminance(fresnel_o);
         let wd = luminance(self.diffuse) * (1.0 - ws).max(0.0);
         if wd <= 0.0 {
             1.0
@@ -113,50 +100,129 @@ impl Bsdf {
         }
     }
 
+    /// The BSDF with its outgoing direction `wo` (local frame) fixed: a path vertex
+    /// evaluates it for the light sample and samples it for the next segment, and
+    /// everything that depends on `wo` alone is computed once here.
+    #[inline]
+    pub fn at(&self, wo: Vec3A) -> BsdfAt {
+        let cos_o = wo.z;
+        let valid = cos_o > 0.0;
+        let a2 = self.alpha * self.alpha;
+        if !self.has_specular() || !valid {
+            return BsdfAt {
+                wo,
+                valid,
+                diffuse_f: self.diffuse * FRAC_1_PI,
+                f0: self.f0,
+                alpha: self.alpha,
+                a2,
+                ps: 0.0,
+                smith_o: 0.0,
+                specular_pdf_scale: 0.0,
+            };
+        }
+        let fresnel_o = schlick(self.f0, cos_o);
+        let ps = self.specular_probability(fresnel_o);
+        let smith_o = smith_root(a2, cos_o);
+        // Visible-normal sampling pdf is G1(wo)·D(h)/(4·cos_o), G1 = 2·cos_o/(cos_o + S_o).
+        let g1_o = 2.0 * cos_o / (cos_o + smith_o);
+        BsdfAt {
+            wo,
+            valid,
+            // The diffuse base only receives what the coating does not reflect.
+            diffuse_f: self.diffuse * FRAC_1_PI * (Vec3A::ONE - fresnel_o),
+            f0: self.f0,
+            alpha: self.alpha,
+            a2,
+            ps,
+            smith_o,
+            specular_pdf_scale: ps * g1_o / (4.0 * cos_o),
+        }
+    }
+
     /// f(wo, wi) and the pdf of sampling wi (both zero below the surface).
     #[inline]
     pub fn eval(&self, wo: Vec3A, wi: Vec3A) -> (Vec3A, f32) {
-        if wo.z <= 0.0 || wi.z <= 0.0 {
-            return (Vec3A::ZERO, 0.0);
-        }
-        self.eval_with(wo, wi, self.specular_probability(wo.z))
-    }
-
-    /// `eval` for wo.z > 0, wi.z > 0 with the lobe probability `ps` already known.
-    #[inline]
-    fn eval_with(&self, wo: Vec3A, wi: Vec3A, ps: f32) -> (Vec3A, f32) {
-        let mut f = self.diffuse * FRAC_1_PI;
-        let mut pdf = (1.0 - ps) * cosine_hemisphere_pdf(wi.z);
-        if ps > 0.0 {
-            let h = (wo + wi).normalize();
-            let cos_oh = wo.dot(h).max(0.0);
-            let fres = schlick(self.f0, cos_oh);
-            let d = ggx_d(self.alpha, h.z);
-            let g2 = 1.0 / (1.0 + smith_lambda(self.alpha, wo.z) + smith_lambda(self.alpha, wi.z));
-            // The diffuse base only receives what the coating does not reflect.
-            f = f * (Vec3A::ONE - schlick(self.f0, wo.z)) + fres * (d * g2 / (4.0 * wo.z * wi.z));
-            // Visible-normal sampling pdf: G1(wo)·D(h) / (4·cos_o).
-            pdf += ps * smith_g1(self.alpha, wo.z) * d / (4.0 * wo.z);
-        }
-        (f, pdf)
+        self.at(wo).eval(wi)
     }
 
     /// Sample an incident direction for `wo` from three uniform numbers.
     #[inline]
     pub fn sample(&self, wo: Vec3A, u_lobe: f32, u: f32, v: f32) -> Option<BsdfSample> {
-        if wo.z <= 0.0 {
+        self.at(wo).sample(u_lobe, u, v)
+    }
+}
+
+/// `S(c) = sqrt(α² + (1 − α²)·c²)`: Smith's Λ(c) = (S − c)/(2c), so the height-correlated
+/// G2/(4·cos_o·cos_i) is 1/(2·(cos_i·S_o + cos_o·S_i)) — one root per direction and no
+/// tangents (the same function as 1/(1 + Λo + Λi), with fewer roots and divisions).
+#[inline]
+fn smith_root(a2: f32, cos: f32) -> f32 {
+    (a2 + (1.0 - a2) * cos * cos).max(0.0).sqrt()
+}
+
+/// A [`Bsdf`] with the outgoing direction fixed ([`Bsdf::at`]).
+#[derive(Debug, Clone, Copy)]
+pub struct BsdfAt {
+    wo: Vec3A,
+    /// wo is above the surface (otherwise everything is zero).
+    valid: bool,
+    /// Diffuse f (albedo/π, × (1 − F(cos_o)) under a coating).
+    diffuse_f: Vec3A,
+    f0: Vec3A,
+    alpha: f32,
+    a2: f32,
+    /// Probability of sampling the glossy lobe (0 = no glossy lobe).
+    ps: f32,
+    /// [`smith_root`] at cos_o.
+    smith_o: f32,
+    /// ps · G1(wo)/(4·cos_o): the glossy sampling pdf is this × D(h).
+    specular_pdf_scale: f32,
+}
+
+impl BsdfAt {
+    /// f(wo, wi) and the pdf of sampling wi (both zero below the surface).
+    #[inline]
+    pub fn eval(&self, wi: Vec3A) -> (Vec3A, f32) {
+        if !self.valid || wi.z <= 0.0 {
+            return (Vec3A::ZERO, 0.0);
+        }
+        self.eval_above(wi)
+    }
+
+    /// `eval` for wi.z > 0.
+    #[inline]
+    fn eval_above(&self, wi: Vec3A) -> (Vec3A, f32) {
+        let mut f = self.diffuse_f;
+        let mut pdf = (1.0 - self.ps) * cosine_hemisphere_pdf(wi.z);
+        if self.ps > 0.0 {
+            let (cos_o, cos_i) = (self.wo.z, wi.z);
+            let h = (self.wo + wi).normalize();
+            let fres = schlick(self.f0, self.wo.dot(h).max(0.0));
+            let d = ggx_d(self.a2, h.z);
+            let smith_i = smith_root(self.a2, cos_i);
+            let g2_over_4cc = 0.5 / (cos_i * self.smith_o + cos_o * smith_i);
+            f += fres * (d * g2_over_4cc);
+            pdf += self.specular_pdf_scale * d;
+        }
+        (f, pdf)
+    }
+
+    /// Sample an incident direction from three uniform numbers.
+    #[inline]
+    pub fn sample(&self, u_lobe: f32, u: f32, v: f32) -> Option<BsdfSample> {
+        if !self.valid {
             return None;
         }
-        let ps = self.specular_probability(wo.z);
-        let wi = if u_lobe < ps {
-            reflect(wo, sample_ggx_vndf(wo, self.alpha, u, v))
+        let wi = if u_lobe < self.ps {
+            reflect(self.wo, sample_ggx_vndf(self.wo, self.alpha, u, v))
         } else {
             cosine_hemisphere(u, v)
         };
         if wi.z <= 0.0 {
             return None;
         }
-        let (f, pdf) = self.eval_with(wo, wi, ps);
+        let (f, pdf) = self.eval_above(wi);
         if pdf <= 0.0 {
             return None;
         }
@@ -181,10 +247,10 @@ fn sample_ggx_vndf(wo: Vec3A, alpha: f32, u1: f32, u2: f32) -> Vec3A {
     };
     let t2 = vh.cross(t1);
     let r = u1.sqrt();
-    let phi = 2.0 * PI * u2;
-    let p1 = r * phi.cos();
+    let (sin_phi, cos_phi) = sin_cos_turns(u2);
+    let p1 = r * cos_phi;
     let s = 0.5 * (1.0 + vh.z);
-    let p2 = (1.0 - s) * (1.0 - p1 * p1).max(0.0).sqrt() + s * r * phi.sin();
+    let p2 = (1.0 - s) * (1.0 - p1 * p1).max(0.0).sqrt() + s * r * sin_phi;
     let nh = p1 * t1 + p2 * t2 + (1.0 - p1 * p1 - p2 * p2).max(0.0).sqrt() * vh;
     Vec3A::new(alpha * nh.x, alpha * nh.y, nh.z.max(0.0)).normalize()
 }

@@ -6,7 +6,7 @@
 use glam::Vec3A;
 use std::f32::consts::PI;
 
-use super::bsdf::Bsdf;
+use super::bsdf::{Bsdf, BsdfAt};
 use super::light::LightSet;
 use super::sampler::Sampler;
 use super::sampling::{power_heuristic, Frame};
@@ -51,8 +51,8 @@ struct Vertex {
     /// Geometric normal on the side the path arrived from.
     ng: Vec3A,
     frame: Frame,
-    wo: Vec3A,
-    bsdf: Bsdf,
+    /// The BSDF with the outgoing direction (towards the previous vertex) fixed.
+    bsdf: BsdfAt,
 }
 
 /// The path tracer over one scene, generic over its ray queries (statically dispatched:
@@ -71,7 +71,7 @@ pub struct PathIntegrator<'a, Q: RayQuery = Accel> {
 }
 
 impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
-    fn vertex(&self, sp: &SurfacePoint, wo: Vec3A) -> Vertex {
+    fn vertex(&self, sp: &SurfacePoint, wo: Vec3A, sampler: &mut Sampler) -> Vertex {
         let ng = if sp.ng.dot(wo) >= 0.0 { sp.ng } else { -sp.ng };
         let ns = if sp.ns.dot(ng) >= 0.0 { sp.ns } else { -sp.ns };
         // Where interpolated normals disagree with the view, shade with the true normal.
@@ -81,25 +81,23 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
             p: sp.p,
             ng,
             frame,
-            wo: frame.to_local(wo),
-            bsdf: self.shading.bsdf(sp),
+            bsdf: self
+                .shading
+                .bsdf_sampled(sp, || sampler.next_2d())
+                .at(frame.to_local(wo)),
         }
     }
 
     fn emission_at(&self, mesh: u32, triangle: u32, b1: f32, b2: f32, wi: Vec3A) -> Vec3A {
-        let desc = self.shading.desc;
-        let m = &desc.meshes[mesh as usize];
-        let t = m.indices[triangle as usize];
         let ng = self.shading.triangle(mesh, triangle).normal;
-        let uv = m.uvs.as_ref().map_or(glam::Vec2::ZERO, |uv| {
-            uv[t[0] as usize] * (1.0 - b1 - b2) + uv[t[1] as usize] * b1 + uv[t[2] as usize] * b2
-        });
+        let uv = self.shading.uv_at(mesh, triangle, b1, b2);
+        // Only the material, normal and uv of the point matter for emission.
         let sp = SurfacePoint {
-            p: Vec3A::from(m.positions[t[0] as usize]),
+            p: Vec3A::ZERO,
             ng,
             ns: ng,
             uv,
-            material: m.material as u32,
+            material: self.shading.desc.meshes[mesh as usize].material as u32,
             mesh,
             triangle,
         };
@@ -123,7 +121,7 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
         let le = self.shading.emission(&sp, dir);
         let mut l = le;
         if self.max_depth > 1 {
-            let v = self.vertex(&sp, -dir);
+            let v = self.vertex(&sp, -dir, sampler);
             self.continue_path(v, Vec3A::ONE, 1, 1.0, sampler, &mut l, &mut rays);
         }
         PathSample {
@@ -142,8 +140,7 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
             p,
             ng: n,
             frame,
-            wo: Vec3A::Z,
-            bsdf: Bsdf::cosine_receiver(),
+            bsdf: Bsdf::cosine_receiver().at(Vec3A::Z),
         };
         let mut e = Vec3A::ZERO;
         let mut rays = 0;
@@ -166,7 +163,6 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
         l: &mut Vec3A,
         rays: &mut u32,
     ) {
-        let desc = self.shading.desc;
         loop {
             if depth >= self.max_depth {
                 return;
@@ -177,19 +173,15 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
             let u_light = sampler.next_f32();
             let u_pos = sampler.next_2d();
             if let Some((li, prob)) = self.lights.choose(u_light) {
-                let sample = self.lights.sample(
-                    li,
-                    prob,
-                    origin,
-                    v.frame.n,
-                    u_pos,
-                    desc,
-                    |m, t, b1, b2, wi| self.emission_at(m, t, b1, b2, wi),
-                );
+                let sample =
+                    self.lights
+                        .sample(li, prob, origin, v.frame.n, u_pos, |m, t, b1, b2, wi| {
+                            self.emission_at(m, t, b1, b2, wi)
+                        });
                 if let Some(ls) = sample {
                     if ls.wi.dot(v.ng) > 0.0 {
                         let wi_local = v.frame.to_local(ls.wi);
-                        let (f, pdf_bsdf) = v.bsdf.eval(v.wo, wi_local);
+                        let (f, pdf_bsdf) = v.bsdf.eval(wi_local);
                         let weight = if ls.is_delta {
                             1.0
                         } else {
@@ -214,7 +206,7 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
             // BSDF sampling for the next segment.
             let u_lobe = sampler.next_f32();
             let (u1, u2) = sampler.next_2d();
-            let Some(bs) = v.bsdf.sample(v.wo, u_lobe, u1, u2) else {
+            let Some(bs) = v.bsdf.sample(u_lobe, u1, u2) else {
                 return;
             };
             let wi = v.frame.to_world(bs.wi);
@@ -255,7 +247,7 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
                 }
                 beta /= q;
             }
-            v = self.vertex(&sp, -wi);
+            v = self.vertex(&sp, -wi, sampler);
         }
     }
 

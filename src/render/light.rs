@@ -22,6 +22,16 @@ pub enum Light {
         area: f32,
         /// Unit geometric normal (front face), zero if degenerate.
         normal: Vec3A,
+        /// Vertex 0 and the edges to vertices 1 and 2 (a sample reads no mesh arrays).
+        p0: Vec3A,
+        /// p1 − p0.
+        e1: Vec3A,
+        /// p2 − p0.
+        e2: Vec3A,
+        /// Emitted luminance per channel, cd/m², when no texture varies it.
+        emission_cd_m2: Option<Vec3A>,
+        /// Emits from both faces.
+        double_sided: bool,
     },
     /// Point light.
     Point {
@@ -112,6 +122,14 @@ impl LightSet {
                     triangle: ti as u32,
                     area,
                     normal: td.normal,
+                    p0,
+                    e1: p1 - p0,
+                    e2: p2 - p0,
+                    emission_cd_m2: mat
+                        .emission_texture
+                        .is_none()
+                        .then(|| Vec3A::from(mat.emission_cd_m2)),
+                    double_sided: mat.double_sided,
                 });
                 power.push(PI * area * y * sides);
             }
@@ -250,7 +268,6 @@ impl LightSet {
         p: Vec3A,
         n: Vec3A,
         u: (f32, f32),
-        desc: &SceneDesc,
         emission: impl Fn(u32, u32, f32, f32, Vec3A) -> Vec3A,
     ) -> Option<LightSample> {
         match self.lights[index] {
@@ -259,14 +276,14 @@ impl LightSet {
                 triangle,
                 area,
                 normal: ng,
+                p0,
+                e1,
+                e2,
+                emission_cd_m2,
+                double_sided,
             } => {
-                let m = &desc.meshes[mesh as usize];
-                let t = m.indices[triangle as usize];
-                let p0 = Vec3A::from(m.positions[t[0] as usize]);
-                let p1 = Vec3A::from(m.positions[t[1] as usize]);
-                let p2 = Vec3A::from(m.positions[t[2] as usize]);
                 let (b1, b2) = uniform_triangle(u.0, u.1);
-                let q = p0 * (1.0 - b1 - b2) + p1 * b1 + p2 * b2;
+                let q = p0 + e1 * b1 + e2 * b2;
                 let d = q - p;
                 let dist2 = d.length_squared();
                 if dist2 <= 0.0 || area <= 0.0 {
@@ -275,7 +292,12 @@ impl LightSet {
                 let dist = dist2.sqrt();
                 let wi = d / dist;
                 let cos_l = ng.dot(-wi);
-                let value = emission(mesh, triangle, b1, b2, wi);
+                let value = match emission_cd_m2 {
+                    // One-sided emitters send nothing from their back (as `emission`).
+                    Some(_) if !double_sided && ng.dot(wi) >= 0.0 => Vec3A::ZERO,
+                    Some(e) => e,
+                    None => emission(mesh, triangle, b1, b2, wi),
+                };
                 if value == Vec3A::ZERO {
                     return None;
                 }

@@ -53,6 +53,32 @@ pub fn cosine_hemisphere_pdf(cos_theta: f32) -> f32 {
     cos_theta.max(0.0) * FRAC_1_PI
 }
 
+/// (sin x, cos x) for |x| ≤ π/4 by Taylor polynomials (errors below 3e-7 and 3e-8 at
+/// the ends): the warps only ever need this range, and libm's general `sincosf` with its
+/// range reduction was 2 % of a render's instructions.
+#[inline]
+pub fn sin_cos_eighth(x: f32) -> (f32, f32) {
+    let x2 = x * x;
+    let sin = x * (1.0 + x2 * (-1.0 / 6.0 + x2 * (1.0 / 120.0 + x2 * (-1.0 / 5040.0))));
+    let cos = 1.0 + x2 * (-0.5 + x2 * (1.0 / 24.0 + x2 * (-1.0 / 720.0 + x2 * (1.0 / 40320.0))));
+    (sin, cos)
+}
+
+/// (sin 2πu, cos 2πu) for u in [0, 1): reduced to the nearest quarter turn, then
+/// [`sin_cos_eighth`].
+#[inline]
+pub fn sin_cos_turns(u: f32) -> (f32, f32) {
+    let t = 4.0 * u;
+    let q = (t + 0.5).floor();
+    let (s, c) = sin_cos_eighth((t - q) * (PI / 2.0));
+    match (q as i32) & 3 {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
+}
+
 /// Shirley–Chiu concentric map of the unit square to the unit disk.
 #[inline]
 pub fn concentric_disk(u: f32, v: f32) -> (f32, f32) {
@@ -61,12 +87,15 @@ pub fn concentric_disk(u: f32, v: f32) -> (f32, f32) {
     if a == 0.0 && b == 0.0 {
         return (0.0, 0.0);
     }
-    let (r, phi) = if a.abs() > b.abs() {
-        (a, (PI / 4.0) * (b / a))
+    if a.abs() > b.abs() {
+        // φ = π/4 · b/a
+        let (s, c) = sin_cos_eighth((PI / 4.0) * (b / a));
+        (a * c, a * s)
     } else {
-        (b, PI / 2.0 - (PI / 4.0) * (a / b))
-    };
-    (r * phi.cos(), r * phi.sin())
+        // φ = π/2 − θ with θ = π/4 · a/b: cos φ = sin θ, sin φ = cos θ.
+        let (s, c) = sin_cos_eighth((PI / 4.0) * (a / b));
+        (b * s, b * c)
+    }
 }
 
 /// Uniform point on a triangle as barycentrics (b1, b2) of vertices 1 and 2.
@@ -82,8 +111,8 @@ pub fn uniform_triangle(u: f32, v: f32) -> (f32, f32) {
 pub fn uniform_sphere(u: f32, v: f32) -> Vec3A {
     let z = 1.0 - 2.0 * u;
     let r = (1.0 - z * z).max(0.0).sqrt();
-    let phi = 2.0 * PI * v;
-    Vec3A::new(r * phi.cos(), r * phi.sin(), z)
+    let (s, c) = sin_cos_turns(v);
+    Vec3A::new(r * c, r * s, z)
 }
 
 /// Power heuristic (β = 2) weight of strategy `a` against `b`.
@@ -120,6 +149,41 @@ mod tests {
             assert!((f.to_world(f.to_local(v)) - v).length() < 1e-5);
         }
     }
+    #[test]
+    fn fast_sin_cos_match_std() {
+        for i in 0..=20_000 {
+            let x = (i as f32 / 20_000.0 - 0.5) * (PI / 2.0);
+            let (s, c) = sin_cos_eighth(x);
+            assert!(
+                (s - x.sin()).abs() < 4e-7 && (c - x.cos()).abs() < 2e-7,
+                "x = {x}"
+            );
+        }
+        for i in 0..100_000 {
+            let u = i as f32 / 100_000.0;
+            let (s, c) = sin_cos_turns(u);
+            let phi = 2.0 * std::f64::consts::PI * u as f64;
+            assert!(
+                (s as f64 - phi.sin()).abs() < 1e-6 && (c as f64 - phi.cos()).abs() < 1e-6,
+                "u = {u}: {s} {c}"
+            );
+        }
+        // The concentric map equals Shirley–Chiu's with libm's sin/cos.
+        for i in 0..200 {
+            for j in 0..200 {
+                let (u, v) = ((i as f32 + 0.5) / 200.0, (j as f32 + 0.5) / 200.0);
+                let (a, b) = (2.0 * u - 1.0, 2.0 * v - 1.0);
+                let (r, phi) = if a.abs() > b.abs() {
+                    (a, (PI / 4.0) * (b / a))
+                } else {
+                    (b, PI / 2.0 - (PI / 4.0) * (a / b))
+                };
+                let (x, y) = concentric_disk(u, v);
+                assert!((x - r * phi.cos()).abs() < 1e-6 && (y - r * phi.sin()).abs() < 1e-6);
+            }
+        }
+    }
+
     #[test]
     fn cosine_hemisphere_mean_cos() {
         // E[cos θ] under the cosine density is 2/3.

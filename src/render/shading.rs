@@ -58,92 +58,239 @@ impl TriangleData {
     }
 }
 
+/// What a hit needs of its triangle's geometry, in one 64-byte record: a hit reads one
+/// cache line instead of an index triple and three scattered vertices.
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(64))]
+struct TriangleGeom {
+    p0: Vec3A,
+    e1: Vec3A,
+    e2: Vec3A,
+    /// Unit front-face normal, zero if degenerate.
+    normal: Vec3A,
+}
+
+/// Per-vertex shading attributes of a triangle as a base value and two differences, so
+/// interpolation at barycentrics (b1, b2) is `a0 + b1·d1 + b2·d2`.
+#[derive(Debug, Clone, Copy)]
+struct TriangleAttrs {
+    n0: Vec3A,
+    dn1: Vec3A,
+    dn2: Vec3A,
+    uv0: Vec2,
+    duv1: Vec2,
+    duv2: Vec2,
+}
+
+/// Where a mesh's triangles start in the flat per-triangle arrays.
+#[derive(Debug, Clone, Copy)]
+struct MeshInfo {
+    first: u32,
+    /// First entry in `attrs`, or `u32::MAX` when the mesh has neither normals nor uvs.
+    attr_first: u32,
+    has_normals: bool,
+    material: u32,
+}
+
+/// A material as the integrator reads it at every hit, derived once per render: the BSDF
+/// ready-made when no texture varies it, the emission test without scanning channels.
+#[derive(Debug, Clone, Copy)]
+struct MaterialInfo {
+    base_color: Vec3A,
+    base_color_texture: Option<usize>,
+    /// The BSDF of untextured materials.
+    fixed_bsdf: Option<Bsdf>,
+    emissive: bool,
+    emission_cd_m2: Vec3A,
+    emission_texture: Option<usize>,
+    double_sided: bool,
+}
+
+impl MaterialInfo {
+    fn new(m: &Material) -> Self {
+        let base_color = Vec3A::from(m.base_color);
+        MaterialInfo {
+            base_color,
+            base_color_texture: m.base_color_texture.map(|t| t.texture),
+            fixed_bsdf: m
+                .base_color_texture
+                .is_none()
+                .then(|| material_bsdf(m, base_color)),
+            emissive: m.is_emissive(),
+            emission_cd_m2: Vec3A::from(m.emission_cd_m2),
+            emission_texture: m.emission_texture.map(|t| t.texture),
+            double_sided: m.double_sided,
+        }
+    }
+}
+
+fn material_bsdf(m: &Material, base: Vec3A) -> Bsdf {
+    match m.specular {
+        Some(ks) => Bsdf::diffuse_specular(base, Vec3A::from(ks), m.roughness),
+        None => Bsdf::metallic_roughness(base, m.metallic, m.roughness),
+    }
+}
+
+/// The four texels around a texture coordinate and the bilinear weights between them.
+struct TexelFootprint {
+    xs: [usize; 2],
+    ys: [usize; 2],
+    fx: f32,
+    fy: f32,
+}
+
+impl TexelFootprint {
+    #[inline]
+    fn new(tex: &Texture, uv: Vec2) -> Option<Self> {
+        let (w, h) = (tex.width as usize, tex.height as usize);
+        if w == 0 || h == 0 {
+            return None;
+        }
+        let x = uv.x * w as f32 - 0.5;
+        let y = uv.y * h as f32 - 0.5;
+        let (fx, fy) = (x - x.floor(), y - y.floor());
+        // Wrap once per axis (two divisions instead of eight); the +1 neighbour wraps to 0.
+        let x0 = (x.floor() as i64).rem_euclid(w as i64) as usize;
+        let y0 = (y.floor() as i64).rem_euclid(h as i64) as usize;
+        Some(TexelFootprint {
+            xs: [x0, if x0 + 1 == w { 0 } else { x0 + 1 }],
+            ys: [y0, if y0 + 1 == h { 0 } else { y0 + 1 }],
+            fx,
+            fy,
+        })
+    }
+}
+
 /// Scene data the integrator reads at hits.
 pub struct ShadingScene<'a> {
     /// The scene description.
     pub desc: &'a SceneDesc,
     lut: [f32; 256],
-    /// Per mesh, per triangle.
-    triangles: Vec<Vec<TriangleData>>,
+    materials: Vec<MaterialInfo>,
+    meshes: Vec<MeshInfo>,
+    geom: Vec<TriangleGeom>,
+    area: Vec<f32>,
+    attrs: Vec<TriangleAttrs>,
 }
 
 impl<'a> ShadingScene<'a> {
     /// Wrap a scene description.
     pub fn new(desc: &'a SceneDesc) -> Self {
-        let triangles = desc
-            .meshes
-            .iter()
-            .map(|m| {
-                m.indices
-                    .iter()
-                    .map(|t| {
-                        TriangleData::new(
-                            Vec3A::from(m.positions[t[0] as usize]),
-                            Vec3A::from(m.positions[t[1] as usize]),
-                            Vec3A::from(m.positions[t[2] as usize]),
-                        )
-                    })
-                    .collect()
-            })
-            .collect();
+        let total: usize = desc.meshes.iter().map(|m| m.indices.len()).sum();
+        let mut geom = Vec::with_capacity(total);
+        let mut area = Vec::with_capacity(total);
+        let mut attrs = Vec::new();
+        let mut meshes = Vec::with_capacity(desc.meshes.len());
+        for m in &desc.meshes {
+            let has_attrs = m.normals.is_some() || m.uvs.is_some();
+            meshes.push(MeshInfo {
+                first: geom.len() as u32,
+                attr_first: if has_attrs {
+                    attrs.len() as u32
+                } else {
+                    u32::MAX
+                },
+                has_normals: m.normals.is_some(),
+                material: m.material as u32,
+            });
+            for t in &m.indices {
+                let [i0, i1, i2] = t.map(|i| i as usize);
+                let p0 = Vec3A::from(m.positions[i0]);
+                let p1 = Vec3A::from(m.positions[i1]);
+                let p2 = Vec3A::from(m.positions[i2]);
+                let td = TriangleData::new(p0, p1, p2);
+                geom.push(TriangleGeom {
+                    p0,
+                    e1: p1 - p0,
+                    e2: p2 - p0,
+                    normal: td.normal,
+                });
+                area.push(td.area);
+                if has_attrs {
+                    let n = |i: usize| m.normals.as_ref().map_or(Vec3A::ZERO, |n| n[i].into());
+                    let uv = |i: usize| m.uvs.as_ref().map_or(Vec2::ZERO, |uv| uv[i]);
+                    attrs.push(TriangleAttrs {
+                        n0: n(i0),
+                        dn1: n(i1) - n(i0),
+                        dn2: n(i2) - n(i0),
+                        uv0: uv(i0),
+                        duv1: uv(i1) - uv(i0),
+                        duv2: uv(i2) - uv(i0),
+                    });
+                }
+            }
+        }
         ShadingScene {
             desc,
             lut: srgb_lut(),
-            triangles,
+            materials: desc.materials.iter().map(MaterialInfo::new).collect(),
+            meshes,
+            geom,
+            area,
+            attrs,
         }
     }
 
     /// Precomputed data of a triangle.
     #[inline]
-    pub fn triangle(&self, mesh: u32, triangle: u32) -> &TriangleData {
-        &self.triangles[mesh as usize][triangle as usize]
+    pub fn triangle(&self, mesh: u32, triangle: u32) -> TriangleData {
+        let k = self.meshes[mesh as usize].first as usize + triangle as usize;
+        TriangleData {
+            normal: self.geom[k].normal,
+            area: self.area[k],
+        }
+    }
+
+    /// Texture coordinates at barycentrics (b1, b2) of a triangle (zero without uvs).
+    #[inline]
+    pub fn uv_at(&self, mesh: u32, triangle: u32, b1: f32, b2: f32) -> Vec2 {
+        let mi = &self.meshes[mesh as usize];
+        if mi.attr_first == u32::MAX {
+            return Vec2::ZERO;
+        }
+        let a = &self.attrs[mi.attr_first as usize + triangle as usize];
+        a.uv0 + a.duv1 * b1 + a.duv2 * b2
     }
 
     /// The surface point of a hit on the ray `org + t·dir`.
     #[inline]
     pub fn surface(&self, org: Vec3A, dir: Vec3A, hit: &Hit) -> SurfacePoint {
-        let mesh = &self.desc.meshes[hit.mesh as usize];
-        let [i0, i1, i2] = mesh.indices[hit.triangle as usize];
-        let (i0, i1, i2) = (i0 as usize, i1 as usize, i2 as usize);
+        let mi = &self.meshes[hit.mesh as usize];
+        let g = &self.geom[mi.first as usize + hit.triangle as usize];
         let (b1, b2) = (hit.u, hit.v);
-        let b0 = 1.0 - b1 - b2;
-        let p0 = Vec3A::from(mesh.positions[i0]);
-        let p1 = Vec3A::from(mesh.positions[i1]);
-        let p2 = Vec3A::from(mesh.positions[i2]);
         // Barycentric position is more precise than org + t·dir far from the origin.
-        let p = if b0 >= 0.0 {
-            p0 * b0 + p1 * b1 + p2 * b2
+        let p = if 1.0 - b1 - b2 >= 0.0 {
+            g.p0 + g.e1 * b1 + g.e2 * b2
         } else {
             org + dir * hit.t
         };
-        let ng = self.triangle(hit.mesh, hit.triangle).normal;
-        let ng = if ng == Vec3A::ZERO {
+        let ng = if g.normal == Vec3A::ZERO {
             hit.ng.normalize_or(Vec3A::Z)
         } else {
-            ng
+            g.normal
         };
-        let ns = match &mesh.normals {
-            Some(n) => {
-                let s = Vec3A::from(n[i0]) * b0 + Vec3A::from(n[i1]) * b1 + Vec3A::from(n[i2]) * b2;
-                let s = s.normalize_or(ng);
+        let (ns, uv) = if mi.attr_first == u32::MAX {
+            (ng, Vec2::ZERO)
+        } else {
+            let a = &self.attrs[mi.attr_first as usize + hit.triangle as usize];
+            let ns = if mi.has_normals {
+                let s = (a.n0 + a.dn1 * b1 + a.dn2 * b2).normalize_or(ng);
                 if s.dot(ng) < 0.0 {
                     -s
                 } else {
                     s
                 }
-            }
-            None => ng,
-        };
-        let uv = match &mesh.uvs {
-            Some(t) => t[i0] * b0 + t[i1] * b1 + t[i2] * b2,
-            None => Vec2::ZERO,
+            } else {
+                ng
+            };
+            (ns, a.uv0 + a.duv1 * b1 + a.duv2 * b2)
         };
         SurfacePoint {
             p,
             ng,
             ns,
             uv,
-            material: mesh.material as u32,
+            material: mi.material,
             mesh: hit.mesh,
             triangle: hit.triangle,
         }
@@ -157,65 +304,146 @@ impl<'a> ShadingScene<'a> {
 
     /// Bilinear, repeat-wrapped lookup of a colour texture, decoded to linear RGB.
     pub fn texture_rgb(&self, tex: &Texture, uv: Vec2) -> Vec3A {
-        let (w, h) = (tex.width as usize, tex.height as usize);
-        if w == 0 || h == 0 {
+        let Some(t) = TexelFootprint::new(tex, uv) else {
             return Vec3A::ONE;
-        }
-        let x = uv.x * w as f32 - 0.5;
-        let y = uv.y * h as f32 - 0.5;
-        let (fx, fy) = (x - x.floor(), y - y.floor());
-        // Wrap once per axis (two divisions instead of eight); the +1 neighbour wraps to 0.
-        let x0 = (x.floor() as i64).rem_euclid(w as i64) as usize;
-        let y0 = (y.floor() as i64).rem_euclid(h as i64) as usize;
-        let xs = [x0, if x0 + 1 == w { 0 } else { x0 + 1 }];
-        let ys = [y0, if y0 + 1 == h { 0 } else { y0 + 1 }];
-        let texel = |dx: usize, dy: usize| {
-            let c = tex.rgba8[ys[dy] * w + xs[dx]];
-            Vec3A::new(
-                self.lut[c[0] as usize],
-                self.lut[c[1] as usize],
-                self.lut[c[2] as usize],
-            )
         };
-        let top = texel(0, 0) * (1.0 - fx) + texel(1, 0) * fx;
-        let bottom = texel(0, 1) * (1.0 - fx) + texel(1, 1) * fx;
-        top * (1.0 - fy) + bottom * fy
+        let top = self.texel(tex, &t, 0, 0) * (1.0 - t.fx) + self.texel(tex, &t, 1, 0) * t.fx;
+        let bottom = self.texel(tex, &t, 0, 1) * (1.0 - t.fx) + self.texel(tex, &t, 1, 1) * t.fx;
+        top * (1.0 - t.fy) + bottom * t.fy
+    }
+
+    /// Stochastic bilinear lookup (Pharr et al. 2024, "Filtering After Shading with
+    /// Stochastic Texture Filtering"): one of the four texels, picked with probability
+    /// equal to its bilinear weight, so the expected value is exactly [`texture_rgb`]'s.
+    /// The path tracer averages many samples per pixel anyway, and one fetch instead of
+    /// four took the staircase's texture cost (16 % of its render pass, mostly cache
+    /// misses in large textures) down by about three quarters.
+    ///
+    /// [`texture_rgb`]: ShadingScene::texture_rgb
+    pub fn texture_rgb_stochastic(&self, tex: &Texture, uv: Vec2, u: (f32, f32)) -> Vec3A {
+        let Some(t) = TexelFootprint::new(tex, uv) else {
+            return Vec3A::ONE;
+        };
+        self.texel(tex, &t, (u.0 < t.fx) as usize, (u.1 < t.fy) as usize)
+    }
+
+    #[inline]
+    fn texel(&self, tex: &Texture, t: &TexelFootprint, dx: usize, dy: usize) -> Vec3A {
+        let c = tex.rgba8[t.ys[dy] * tex.width as usize + t.xs[dx]];
+        Vec3A::new(
+            self.lut[c[0] as usize],
+            self.lut[c[1] as usize],
+            self.lut[c[2] as usize],
+        )
     }
 
     /// Base colour (albedo) at a surface point.
     #[inline]
     pub fn base_color(&self, sp: &SurfacePoint) -> Vec3A {
-        let m = self.material(sp);
-        let mut c = Vec3A::from(m.base_color);
-        if let Some(t) = m.base_color_texture {
-            c *= self.texture_rgb(&self.desc.textures[t.texture], sp.uv);
+        let m = &self.materials[sp.material as usize];
+        match m.base_color_texture {
+            Some(t) => m.base_color * self.texture_rgb(&self.desc.textures[t], sp.uv),
+            None => m.base_color,
         }
-        c
     }
 
-    /// The BSDF at a surface point.
+    /// The BSDF at a surface point (textures filtered bilinearly).
     #[inline]
     pub fn bsdf(&self, sp: &SurfacePoint) -> Bsdf {
-        let m = self.material(sp);
-        let base = self.base_color(sp);
-        match m.specular {
-            Some(ks) => Bsdf::diffuse_specular(base, Vec3A::from(ks), m.roughness),
-            None => Bsdf::metallic_roughness(base, m.metallic, m.roughness),
+        let m = &self.materials[sp.material as usize];
+        match m.fixed_bsdf {
+            Some(b) => b,
+            None => material_bsdf(self.material(sp), self.base_color(sp)),
         }
+    }
+
+    /// The BSDF at a surface point for a path vertex: a textured base colour is looked up
+    /// stochastically ([`ShadingScene::texture_rgb_stochastic`]) with the two uniform
+    /// numbers that `texel_u` draws only then, so untextured materials take no samples.
+    #[inline]
+    pub fn bsdf_sampled(&self, sp: &SurfacePoint, texel_u: impl FnOnce() -> (f32, f32)) -> Bsdf {
+        let m = &self.materials[sp.material as usize];
+        match (m.fixed_bsdf, m.base_color_texture) {
+            (Some(b), _) => b,
+            (None, Some(t)) => {
+                let tex = &self.desc.textures[t];
+                let base = m.base_color * self.texture_rgb_stochastic(tex, sp.uv, texel_u());
+                material_bsdf(self.material(sp), base)
+            }
+            (None, None) => material_bsdf(self.material(sp), m.base_color),
+        }
+    }
+
+    /// Whether the material at a surface point emits.
+    #[inline]
+    pub fn is_emissive(&self, sp: &SurfacePoint) -> bool {
+        self.materials[sp.material as usize].emissive
     }
 
     /// Emitted luminance towards `-dir` (cd/m² per channel); zero from the back of a
     /// one-sided emitter.
     #[inline]
     pub fn emission(&self, sp: &SurfacePoint, dir: Vec3A) -> Vec3A {
-        let m = self.material(sp);
-        if !m.is_emissive() || (!m.double_sided && sp.ng.dot(dir) >= 0.0) {
+        let m = &self.materials[sp.material as usize];
+        if !m.emissive || (!m.double_sided && sp.ng.dot(dir) >= 0.0) {
             return Vec3A::ZERO;
         }
-        let mut e = Vec3A::from(m.emission_cd_m2);
-        if let Some(t) = m.emission_texture {
-            e *= self.texture_rgb(&self.desc.textures[t.texture], sp.uv);
+        match m.emission_texture {
+            Some(t) => m.emission_cd_m2 * self.texture_rgb(&self.desc.textures[t], sp.uv),
+            None => m.emission_cd_m2,
         }
-        e
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::render::sampler::{Sampler, Stream};
+
+    /// The stochastic lookup is unbiased: its mean over many draws is the bilinear value,
+    /// including at the wrap-around edge.
+    #[test]
+    fn stochastic_texel_mean_is_bilinear() {
+        let (w, h) = (5u32, 3u32);
+        let rgba8 = (0..w * h)
+            .map(|i| {
+                [
+                    (i * 37 % 256) as u8,
+                    (i * 91 % 256) as u8,
+                    (255 - i * 13) as u8,
+                    255,
+                ]
+            })
+            .collect();
+        let desc = SceneDesc {
+            textures: vec![Texture {
+                name: "t".into(),
+                width: w,
+                height: h,
+                rgba8,
+            }],
+            ..Default::default()
+        };
+        let shading = ShadingScene::new(&desc);
+        let tex = &desc.textures[0];
+        let mut s = Sampler::new(1, Stream::Pixel(0), 0);
+        for uv in [
+            Vec2::new(0.31, 0.47),
+            Vec2::new(0.99, 0.02),
+            Vec2::new(-0.2, 1.7),
+        ] {
+            let exact = shading.texture_rgb(tex, uv);
+            let n = 200_000;
+            let mut sum = Vec3A::ZERO;
+            for _ in 0..n {
+                sum += shading.texture_rgb_stochastic(tex, uv, s.next_2d());
+            }
+            let mean = sum / n as f32;
+            // Texel values are in [0, 1]: the standard error of the mean is below 1/√n.
+            assert!(
+                (mean - exact).abs().max_element() < 4.0 / (n as f32).sqrt(),
+                "uv {uv}: mean {mean} vs bilinear {exact}"
+            );
+        }
     }
 }
