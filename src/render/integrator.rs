@@ -9,7 +9,7 @@ use std::f32::consts::PI;
 use super::bsdf::{Bsdf, BsdfAt};
 use super::light::LightSet;
 use super::sampler::Sampler;
-use super::sampling::{power_heuristic, Frame};
+use super::sampling::{power_heuristic, power_heuristic_over_pdf, Frame};
 use super::shading::{ShadingScene, SurfacePoint};
 use crate::accel::{Accel, RayKind, RayQuery};
 
@@ -71,6 +71,9 @@ pub struct PathIntegrator<'a, Q: RayQuery = Accel> {
 }
 
 impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
+    // Inlined: returned by value, the vertex was otherwise copied with memcpy (2 % of the
+    // render pass's instructions).
+    #[inline(always)]
     fn vertex(&self, sp: &SurfacePoint, wo: Vec3A, sampler: &mut Sampler) -> Vertex {
         let ng = if sp.ng.dot(wo) >= 0.0 { sp.ng } else { -sp.ng };
         let ns = if sp.ns.dot(ng) >= 0.0 { sp.ns } else { -sp.ns };
@@ -185,7 +188,7 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
                         let weight = if ls.is_delta {
                             1.0
                         } else {
-                            power_heuristic(ls.pdf, pdf_bsdf) / ls.pdf
+                            power_heuristic_over_pdf(ls.pdf, pdf_bsdf)
                         };
                         let contrib = beta * f * (wi_local.z * weight) * ls.value;
                         if contrib.max_element() > 0.0 {

@@ -289,8 +289,10 @@ impl LightSet {
                 if dist2 <= 0.0 || area <= 0.0 {
                     return None;
                 }
-                let dist = dist2.sqrt();
-                let wi = d / dist;
+                // One division for the direction and the distance.
+                let inv_dist = dist2.sqrt().recip();
+                let wi = d * inv_dist;
+                let dist = dist2 * inv_dist;
                 let cos_l = ng.dot(-wi);
                 let value = match emission_cd_m2 {
                     // One-sided emitters send nothing from their back (as `emission`).

@@ -129,6 +129,19 @@ pub fn power_heuristic(pdf_a: f32, pdf_b: f32) -> f32 {
     }
 }
 
+/// [`power_heuristic`]`(pdf_a, pdf_b) / pdf_a` (the MIS weight of a light sample divided
+/// by its pdf) with one division: `pdf_a / (pdf_a² + pdf_b²)`; 0 where either is not
+/// finite or both are 0, as the quotient's limit.
+#[inline]
+pub fn power_heuristic_over_pdf(pdf_a: f32, pdf_b: f32) -> f32 {
+    let d = pdf_a * pdf_a + pdf_b * pdf_b;
+    if d > 0.0 && d.is_finite() {
+        pdf_a / d
+    } else {
+        0.0
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -182,6 +195,19 @@ mod tests {
                 assert!((x - r * phi.cos()).abs() < 1e-6 && (y - r * phi.sin()).abs() < 1e-6);
             }
         }
+    }
+
+    #[test]
+    fn power_heuristic_over_pdf_is_the_quotient() {
+        for (a, b) in [(1.0f32, 0.0f32), (0.3, 2.0), (5e3, 1e-4), (1e-6, 3e-6)] {
+            let q = power_heuristic(a, b) / a;
+            assert!(
+                (power_heuristic_over_pdf(a, b) - q).abs() <= 1e-6 * q,
+                "{a} {b}"
+            );
+        }
+        assert_eq!(power_heuristic_over_pdf(0.0, 0.0), 0.0);
+        assert_eq!(power_heuristic_over_pdf(f32::INFINITY, 1.0), 0.0);
     }
 
     #[test]
