@@ -302,6 +302,54 @@ mod tests {
         assert!((albedo_by_sampling(&r, wo) - PI as f64).abs() < 1e-3);
     }
 
+    /// The textbook form, with Smith's Λ via tan²θ and the VNDF pdf G1·D/(4 cos_o), as a
+    /// reference for the per-vertex form in `BsdfAt`.
+    fn reference_eval(b: &Bsdf, wo: Vec3A, wi: Vec3A) -> (Vec3A, f32) {
+        let lambda = |c: f32| {
+            let c2 = c * c;
+            0.5 * (-1.0 + (1.0 + b.alpha * b.alpha * (1.0 - c2) / c2).sqrt())
+        };
+        let fo = schlick(b.f0, wo.z);
+        let ws = luminance(fo);
+        let wd = luminance(b.diffuse) * (1.0 - ws);
+        let ps = if wd > 0.0 {
+            (ws / (ws + wd)).clamp(0.1, 0.9)
+        } else {
+            1.0
+        };
+        let h = (wo + wi).normalize();
+        let d = ggx_d(b.alpha * b.alpha, h.z);
+        let g2 = 1.0 / (1.0 + lambda(wo.z) + lambda(wi.z));
+        let f = b.diffuse / PI * (Vec3A::ONE - fo)
+            + schlick(b.f0, wo.dot(h)) * (d * g2 / (4.0 * wo.z * wi.z));
+        let pdf = (1.0 - ps) * wi.z / PI + ps * d / (1.0 + lambda(wo.z)) / (4.0 * wo.z);
+        (f, pdf)
+    }
+
+    #[test]
+    fn prepared_eval_matches_textbook_form() {
+        let mut s = Sampler::new(5, Stream::Pixel(1), 0);
+        for (rough, metal) in [(1.0, 0.0), (0.2, 1.0), (0.5, 0.3), (0.05, 0.0)] {
+            let b = Bsdf::metallic_roughness(Vec3A::new(0.8, 0.5, 0.2), metal, rough);
+            for _ in 0..2000 {
+                let (u, v) = s.next_2d();
+                let wo = cosine_hemisphere(u, v).normalize();
+                let (u, v) = s.next_2d();
+                let wi = cosine_hemisphere(u, v).normalize();
+                if wo.z < 1e-3 || wi.z < 1e-3 {
+                    continue;
+                }
+                let (f, pdf) = b.eval(wo, wi);
+                let (fr, pdfr) = reference_eval(&b, wo, wi);
+                let rel = |a: f32, r: f32| (a - r).abs() / r.abs().max(1e-6);
+                assert!(
+                    (0..3).all(|c| rel(f[c], fr[c]) < 1e-4) && rel(pdf, pdfr) < 1e-4,
+                    "rough {rough} metal {metal} wo {wo} wi {wi}: {f} {pdf} vs {fr} {pdfr}"
+                );
+            }
+        }
+    }
+
     #[test]
     fn glossy_sampling_matches_pdf() {
         for (rough, metal) in [(0.3, 1.0), (0.5, 0.0), (0.8, 0.5)] {
