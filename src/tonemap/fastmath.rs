@@ -85,56 +85,51 @@ pub fn pow(x: f64, r: f64) -> f64 {
 /// every positive normal f32; `x < f32::MIN_POSITIVE` (0, subnormals,
 /// negatives) gives −126 (callers treat such x as 0). Branch-free, so a row loop vectorises.
 ///
-/// Same reduction as [`log2`]; series to s⁹: the first omitted term 2·s¹¹/11 < 1.4·10⁻⁹,
-/// so f32 rounding (a few ulps of |p| ≤ 0.35) dominates.
+/// x = 2^e·m, m ∈ [√½, √2), by integer arithmetic on the bits (subtracting √½'s bits
+/// borrows from the exponent exactly when m < √½), then log2 m = s·Q(s²),
+/// s = (m−1)/(m+1), |s| ≤ 0.1716, Q a degree-2 Chebyshev fit (mpmath `chebyfit`) of
+/// `2·atanh(s)/(s·ln 2)` on [0, 0.1716²]: fit error < 6·10⁻⁸, so f32 rounding (a few ulps
+/// of |s·Q| ≤ 0.5) dominates. Two Horner steps fewer and no compare-select than the
+/// previous s⁹ series with a [1, 2) reduction (tumblin-rushmeier93: −13 % instructions).
 #[inline(always)]
 pub fn log2_f32(x: f32) -> f32 {
+    const SQRT_HALF_BITS: u32 = 0x3f35_04f3;
     let x = if x > f32::MIN_POSITIVE {
         x
     } else {
         f32::MIN_POSITIVE
     };
-    let bits = x.to_bits();
-    let e0 = ((bits >> 23) & 0xff) as i32 - 127;
-    let m0 = f32::from_bits((bits & 0x007f_ffff) | 0x3f80_0000);
-    let big = m0 > std::f32::consts::SQRT_2;
-    let m = if big { 0.5 * m0 } else { m0 };
-    let e = if big { e0 + 1 } else { e0 };
+    let u = x.to_bits().wrapping_sub(SQRT_HALF_BITS);
+    let e = (u as i32) >> 23;
+    let m = f32::from_bits((u & 0x007f_ffff).wrapping_add(SQRT_HALF_BITS));
     let s = (m - 1.0) / (m + 1.0);
     let s2 = s * s;
-    let mut q = 2.0 / 9.0;
-    q = q * s2 + 2.0 / 7.0;
-    q = q * s2 + 2.0 / 5.0;
-    q = q * s2 + 2.0 / 3.0;
-    q = q * s2 + 2.0;
-    e as f32 + s * q * std::f32::consts::LOG2_E
+    let q = (0.595_759_6 * s2 + 0.961_588_9) * s2 + 2.885_390_4;
+    e as f32 + s * q
 }
 
 /// 2^y in f32, relative error < 3·10⁻⁷ for |y| ≤ 126; y is clamped to [−126, 126].
 ///
-/// y = n + f, |f| ≤ ½, e^(f·ln 2) by Taylor to degree 7: first omitted term
-/// 0.3466⁸/8! < 5·10⁻⁹. Branch-free.
+/// y = n + f, |f| ≤ ½, 2^f by a degree-5 Chebyshev fit (mpmath `chebyfit`, absolute fit
+/// error < 8·10⁻⁸ on [−½, ½], i.e. < 1.2·10⁻⁷ relative) plus f32 rounding. Branch-free.
 #[inline(always)]
 pub fn exp2_f32(y: f32) -> f32 {
     let y = if y > -126.0 { y } else { -126.0 };
     let y = if y < 126.0 { y } else { 126.0 };
-    let n = (y + ROUND_MAGIC_F32) - ROUND_MAGIC_F32;
-    let t = (y - n) * std::f32::consts::LN_2;
-    const C: [f32; 8] = [
-        1.0 / 5040.0,
-        1.0 / 720.0,
-        1.0 / 120.0,
-        1.0 / 24.0,
-        1.0 / 6.0,
-        1.0 / 2.0,
-        1.0,
-        1.0,
-    ];
-    let mut p = C[0];
-    for &c in &C[1..] {
-        p = p * t + c;
-    }
-    f32::from_bits(((n as i32 + 127) as u32) << 23) * p
+    // z = 1.5·2^23 + n holds n (two's complement) in its low mantissa bits, so 2^n's bits
+    // are z's bits + 127 shifted into the exponent field: `n as i32` instead is a
+    // saturating conversion that LLVM scalarises on SSE2 (4× cvttss2si plus fix-ups per
+    // vector, the top lines of tumblin-rushmeier93's profile).
+    let z = y + ROUND_MAGIC_F32;
+    let f = y - (z - ROUND_MAGIC_F32);
+    let p = 0.001_339_086_3f32;
+    let p = p * f + 0.009_676_032;
+    let p = p * f + 0.055_503_57;
+    let p = p * f + 0.240_221_07;
+    // The fit's 0.693147188 rounds to the same f32 as ln 2.
+    let p = p * f + std::f32::consts::LN_2;
+    let p = p * f + 1.000_000_1;
+    f32::from_bits(z.to_bits().wrapping_add(127) << 23) * p
 }
 
 #[cfg(test)]

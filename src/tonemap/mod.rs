@@ -379,12 +379,18 @@ impl Prepared {
                 } else {
                     ((-scale).log2() as f32, -1.0f32)
                 };
-                self.run(out, src, lo, move |x: f32| {
-                    let c = kernels::clamp_sel(x, l, h);
+                let pow = move |c: f32| {
                     let p = fastmath::exp2_f32(r * fastmath::log2_f32(c) + ls);
                     let p = if c >= f32::MIN_POSITIVE { p } else { 0.0 };
                     sgn * p + o
-                })
+                };
+                // The kernels pass x ≥ 0, so without a window the clamp is the identity
+                // (both Tumblin–Rushmeier power laws): skip its two compare-selects.
+                if lo == 0.0 && hi == f64::INFINITY {
+                    self.run(out, src, lo, pow)
+                } else {
+                    self.run(out, src, lo, move |x: f32| pow(kernels::clamp_sel(x, l, h)))
+                }
             }
             Curve::Exponential { lave } => {
                 let k = (-std::f64::consts::LOG2_E / lave) as f32;
