@@ -700,6 +700,17 @@ pub(crate) fn positive(op: &str, what: &str, v: f64) -> Result<f64> {
     }
 }
 
+/// A xorshift64 stream of uniform f64 in [0, 1) for the unit tests' random images.
+#[cfg(test)]
+pub(crate) fn test_uniforms(mut state: u64) -> impl FnMut() -> f64 {
+    move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -710,13 +721,7 @@ mod tests {
     /// and colour mode, on pixels spanning 10 decades with zeros and saturated colours.
     #[test]
     fn apply_matches_map_pixel() {
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut rnd = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rnd = test_uniforms(0x2545_f491_4f6c_dd1d);
         let (w, h) = (97, 61);
         let mut img = RadianceImage::new(w, h);
         img.meta.units = Units::AbsoluteCdM2;

@@ -281,6 +281,16 @@ fn fmax(a: f32, b: f32) -> f32 {
     }
 }
 
+/// `min` without NaN handling, see [`fmax`].
+#[inline(always)]
+fn fmin(a: f32, b: f32) -> f32 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
 #[inline]
 fn clamp0(v: f32) -> f32 {
     if v > 0.0 {
@@ -476,36 +486,107 @@ fn max_component_checked(rgb: &[[f32; 3]]) -> std::result::Result<f64, usize> {
     }
 }
 
-/// Guard band (in bin units) around a bin boundary inside which [`bin_fast`] defers to
-/// the reference [`bin_of`]. The fast log2 is within 3·10⁻¹¹ of the exact one, i.e.
-/// 6·10⁻⁹ bins at d = 0.005, plus a few ulps of u ≤ 6001 (~10⁻¹²) and the product with
-/// `1/d` instead of the quotient by d (~10⁻¹²): 10⁻⁷ is ample.
-const BIN_GUARD: f64 = 1e-7;
+/// log2 of the number of [`BinTable`] buckets per octave. A bucket (at most 2⁻⁹ relative
+/// width) is narrower than a bin (2^0.005 − 1 ≈ 3.5·10⁻³ relative), so it holds at most
+/// one bin boundary.
+const BUCKET_BITS: u32 = 9;
+/// f64 bits → bucket index: the exponent and the top [`BUCKET_BITS`] mantissa bits.
+const BUCKET_SHIFT: u32 = 52 - BUCKET_BITS;
 
-/// [`bin_of`] with the fast log2; identical to it for every input: where the fast `u`
-/// is within [`BIN_GUARD`] of an integer, the reference decides. `inv_d` = 1/d.
-#[inline(always)]
-pub fn bin_fast(x: f64, lo: f64, log2_lo: f64, d: f64, inv_d: f64, bins: usize) -> usize {
-    if !(x > lo) {
-        return 0;
-    }
-    bin_from_log2(x, fastmath::log2(x), lo, log2_lo, d, inv_d, bins)
+/// [`bin_of`] by table, identical to it for every input (the profile's top cost was four
+/// f64 log2 a pixel, three of them for the component bins, plus the guard-band test that
+/// kept the fast log2 exact).
+///
+/// `bin_of` is a non-decreasing step function of x (log2, then monotone f64 operations), so
+/// it is fixed by its boundaries: `thresholds[k − 1]` is the smallest f64 with bin ≥ k,
+/// found by bisection on the f64 bit patterns (ordered like the values for x > 0) with
+/// `bin_of` itself. A bucket of the f64 bit patterns stores the bin at its start and the
+/// one boundary inside it (NaN if none): bin = `k0 + (x ≥ boundary)`. About 1.5 ms per image
+/// (6000 bisections, 15 log2 each, in parallel), ~16 k buckets of 10 bytes.
+pub struct BinTable {
+    lo: f64,
+    first_bucket: u64,
+    k0: Vec<u16>,
+    boundary: Vec<f64>,
 }
 
-/// [`bin_fast`] given `lx = fastmath::log2(x)`, x > lo. No `floor` (a libm call on the
-/// baseline x86-64 target, 5 % of the bench in the profile): u > 0 here, so truncation is
-/// the floor.
-#[inline(always)]
-fn bin_from_log2(x: f64, lx: f64, lo: f64, log2_lo: f64, d: f64, inv_d: f64, bins: usize) -> usize {
-    let u = (lx - log2_lo) * inv_d + 0.5;
-    let u = if u > 0.0 { u.min(1e9) } else { 0.0 };
-    // i32, not usize: f64 → usize is a branchy sequence on x86-64 (the profile's top line).
-    let k = u as i32;
-    let frac = u - k as f64;
-    if !(frac > BIN_GUARD && frac < 1.0 - BIN_GUARD) {
-        return bin_of(x, lo, log2_lo, d, bins);
+impl BinTable {
+    /// The table of `bin_of(·, lo, log2_lo, d, bins)` (`bins` ≤ 2¹⁶, lo > 0 normal).
+    pub fn new(lo: f64, log2_lo: f64, d: f64, bins: usize) -> Self {
+        assert!(bins <= 1 << 16 && lo > f64::MIN_POSITIVE && lo.is_finite());
+        let bin = |x: f64| bin_of(x, lo, log2_lo, d, bins);
+        let thresholds: Vec<f64> = (1..bins)
+            .into_par_iter()
+            .map(|k| {
+                // Bracket the analytic boundary lo·2^((k − ½)d), widening if rounding put
+                // it outside, then bisect to adjacent bit patterns a < b, bin(a) < k ≤ bin(b).
+                let c = lo * ((k as f64 - 0.5) * d).exp2();
+                let mut w = 1e-12;
+                let (mut a, mut b) = (c * (1.0 - w), c * (1.0 + w));
+                while bin(a) >= k {
+                    w *= 16.0;
+                    a = (c * (1.0 - w)).max(lo);
+                }
+                while bin(b) < k {
+                    w *= 16.0;
+                    b = c * (1.0 + w);
+                }
+                let (mut a, mut b) = (a.to_bits(), b.to_bits());
+                while b - a > 1 {
+                    let m = a + (b - a) / 2;
+                    if bin(f64::from_bits(m)) >= k {
+                        b = m;
+                    } else {
+                        a = m;
+                    }
+                }
+                f64::from_bits(b)
+            })
+            .collect();
+        let first_bucket = lo.to_bits() >> BUCKET_SHIFT;
+        // One bucket past the last boundary: from there on every x is in the top bin.
+        let last_bucket = thresholds
+            .last()
+            .map_or(first_bucket, |t| t.to_bits() >> BUCKET_SHIFT)
+            + 1;
+        let n = (last_bucket - first_bucket + 1) as usize;
+        let (mut k0, mut boundary) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        let mut j = 0; // boundaries ≤ the current bucket's start
+        for bucket in first_bucket..=last_bucket {
+            let start = f64::from_bits(bucket << BUCKET_SHIFT);
+            let end = f64::from_bits((bucket + 1) << BUCKET_SHIFT);
+            while j < thresholds.len() && thresholds[j] <= start {
+                j += 1;
+            }
+            k0.push(j as u16);
+            let inside = thresholds.get(j).filter(|&&t| t < end);
+            assert!(
+                thresholds.get(j + 1).is_none_or(|&t| t >= end),
+                "two bin boundaries in one bucket"
+            );
+            // NaN: `x ≥ NaN` is false for every x, ∞ included.
+            boundary.push(inside.copied().unwrap_or(f64::NAN));
+        }
+        BinTable {
+            lo,
+            first_bucket,
+            k0,
+            boundary,
+        }
     }
-    (k as usize).min(bins - 1)
+
+    /// The bin of `x` (any f64; NaN and x ≤ lo: 0).
+    #[inline(always)]
+    pub fn bin(&self, x: f64) -> usize {
+        if x > self.lo {
+            // x > lo, so its bucket is at or after lo's.
+            let i = ((x.to_bits() >> BUCKET_SHIFT) - self.first_bucket)
+                .min(self.k0.len() as u64 - 1) as usize;
+            self.k0[i] as usize + (x >= self.boundary[i]) as usize
+        } else {
+            0
+        }
+    }
 }
 
 /// Per-thread state of the fused pass: float partials by chunk index (summed in index
@@ -528,8 +609,8 @@ fn fused_pass(
     let lo = top * (-HIST_OCTAVES).exp2();
     let log2_lo = lo.log2();
     let d = HIST_BIN_WIDTH;
-    let inv_d = 1.0 / d;
     let k = HIST_BINS;
+    let table = BinTable::new(lo, log2_lo, d, k);
     let new_acc = || Acc {
         partials: Vec::new(),
         hc: vec![0u64; k],
@@ -544,13 +625,23 @@ fn fused_pass(
         .enumerate()
         .fold(new_acc, |mut a, (ci, (chunk, keys))| {
             let mut p = Partial::new();
-            let base = ci * CHUNK;
-            for (j, (c, key)) in chunk.iter().zip(keys.iter_mut()).enumerate() {
+            let range = ci * CHUNK..ci * CHUNK + chunk.len();
+            // Zeros stand in for a missing variance channel or mask (the outputs that
+            // depend on them are dropped then), so the loop zips slices: no per-pixel
+            // Option test or bounds check.
+            static ZEROS: [f32; CHUNK] = [0.0; CHUNK];
+            let vars = var.map_or(&ZEROS[..chunk.len()], |v| &v[range.clone()]);
+            let emitter = mask.map_or(&ZEROS[..chunk.len()], |m| &m[range]);
+            let pixels = chunk
+                .iter()
+                .zip(keys.iter_mut())
+                .zip(vars.iter().zip(emitter));
+            for ((c, key), (&vi, &em)) in pixels {
                 let c = [clamp0(c[0]), clamp0(c[1]), clamp0(c[2])];
                 let y = luminance64(c);
                 let mc = fmax(fmax(c[0], c[1]), c[2]) as f64;
                 p.max_y = p.max_y.max(y);
-                let vi = var.map_or(0.0, |v| v[base + j].max(0.0) as f64);
+                let vi = clamp0(vi) as f64;
                 p.var_y += vi;
                 if y > 0.0 {
                     p.min_y = p.min_y.min(y);
@@ -560,37 +651,39 @@ fn fused_pass(
                         p.var_hot += vi;
                     }
                 }
-                for &v in &c {
-                    if v > 0.0 {
-                        p.min_c = p.min_c.min(v as f64);
-                    }
-                }
+                // Compare-selects, not a branch per channel (36 instructions a pixel).
+                let nz = |v: f32| if v > 0.0 { v } else { f32::INFINITY };
+                p.min_c = p.min_c.min(fmin(fmin(nz(c[0]), nz(c[1])), nz(c[2])) as f64);
                 p.sum_y += y;
-                let ly = if y > 0.0 { fastmath::log2(y) } else { 0.0 };
                 if y > LOG_AVERAGE_MIN_CD_M2 {
-                    p.sum_ln += ly * std::f64::consts::LN_2;
+                    p.sum_ln += fastmath::log2(y) * std::f64::consts::LN_2;
                     p.n_ln += 1;
                     p.var_ln += vi / (y * y);
                 }
-                p.max_v = p.max_v.max(scotopic_luminance(c));
-                if let Some(m) = mask {
-                    if m[base + j] > EMITTER_FRACTION_THRESHOLD {
-                        p.emit += 1;
-                    } else {
-                        p.n_ne += 1;
-                        p.max_c_ne = p.max_c_ne.max(mc);
-                        p.max_y_ne = p.max_y_ne.max(y);
-                    }
+                // V ≤ 7.19·Y for non-negative Rec.709 RGB ((Y+Z)/X is largest, 5.67, for
+                // pure blue), so a pixel with 8·Y ≤ max V cannot raise the maximum: skip
+                // its division (the maximum is unchanged; 20 instructions a pixel).
+                if 8.0 * y > p.max_v {
+                    p.max_v = p.max_v.max(scotopic_luminance(c));
                 }
-                let b = c.map(|v| bin_fast(v as f64, lo, log2_lo, d, inv_d, k));
+                if em > EMITTER_FRACTION_THRESHOLD {
+                    p.emit += 1;
+                } else {
+                    p.n_ne += 1;
+                    p.max_c_ne = p.max_c_ne.max(mc);
+                    p.max_y_ne = p.max_y_ne.max(y);
+                }
+                // Written out: `c.map(..)` was an out-of-line call with a Vec-backed
+                // drop guard (10 % of the pass in callgrind).
+                let b = [
+                    table.bin(c[0] as f64),
+                    table.bin(c[1] as f64),
+                    table.bin(c[2] as f64),
+                ];
                 a.hc[b[0]] += 1;
                 a.hc[b[1]] += 1;
                 a.hc[b[2]] += 1;
-                if y > lo {
-                    a.hy[bin_from_log2(y, ly, lo, log2_lo, d, inv_d, k)] += 1;
-                } else {
-                    a.hy[0] += 1;
-                }
+                a.hy[table.bin(y)] += 1;
                 let klo = b[0].min(b[1]).min(b[2]) as u32;
                 let khi = b[0].max(b[1]).max(b[2]) as u32;
                 *key = klo << 16 | khi;
@@ -633,10 +726,10 @@ fn fused_pass(
 mod tests {
     use super::*;
 
-    /// The fast binning equals the reference on random values and on values a few ulps
-    /// either side of every bin boundary, for several tops.
+    /// The bin table equals the reference on random values and on values a few ulps
+    /// either side of every bin boundary (f32 components and f64 luminances), for several tops.
     #[test]
-    fn bin_fast_equals_bin_of() {
+    fn bin_table_equals_bin_of() {
         let mut state = 0x9e37_79b9_7f4a_7c15u64;
         let mut rnd = || {
             state = state
@@ -644,35 +737,89 @@ mod tests {
                 .wrapping_add(1442695040888963407);
             (state >> 11) as f64 / (1u64 << 53) as f64
         };
-        for &top in &[1.0f64, 3.7, 1234.5, 1.7e-3, 65504.0, 2.0f64.powi(20)] {
+        for &top in &[1.0f64, 3.7, 1234.5, 1.7e-3, 65504.0, 2.0f64.powi(20), 3e38] {
             let lo = top * (-HIST_OCTAVES).exp2();
             let l2 = lo.log2();
             let (d, k) = (HIST_BIN_WIDTH, HIST_BINS);
-            let inv_d = 1.0 / d;
+            let t = BinTable::new(lo, l2, d, k);
             for _ in 0..200_000 {
-                let x = (top * (-32.0 * rnd()).exp2()) as f32 as f64;
-                assert_eq!(
-                    bin_fast(x, lo, l2, d, inv_d, k),
-                    bin_of(x, lo, l2, d, k),
-                    "x = {x:e}"
-                );
+                let x = top * (-32.0 * rnd()).exp2() * 1.001;
+                for x in [x, x as f32 as f64] {
+                    assert_eq!(t.bin(x), bin_of(x, lo, l2, d, k), "x = {x:e}");
+                }
+            }
+            for x in [0.0, -1.0, lo, f64::NAN, f64::INFINITY, f64::MAX] {
+                assert_eq!(t.bin(x), bin_of(x, lo, l2, d, k), "x = {x:e}");
             }
             for b in 0..k {
-                let edge = (lo * ((b as f64 - 0.5) * d).exp2()) as f32;
-                let mut v = edge;
+                let edge = lo * ((b as f64 - 0.5) * d).exp2();
+                let (mut v32, mut v64) = (edge as f32, edge);
                 for _ in 0..4 {
-                    v = f32::from_bits(v.to_bits().saturating_sub(1));
+                    v32 = f32::from_bits(v32.to_bits().saturating_sub(1));
+                    v64 = f64::from_bits(v64.to_bits().saturating_sub(1));
                 }
                 for _ in 0..9 {
-                    let x = v as f64;
-                    assert_eq!(
-                        bin_fast(x, lo, l2, d, inv_d, k),
-                        bin_of(x, lo, l2, d, k),
-                        "x = {x:e}"
-                    );
-                    v = f32::from_bits(v.to_bits() + 1);
+                    for x in [v32 as f64, v64] {
+                        assert_eq!(t.bin(x), bin_of(x, lo, l2, d, k), "x = {x:e}");
+                    }
+                    v32 = f32::from_bits(v32.to_bits() + 1);
+                    v64 = f64::from_bits(v64.to_bits() + 1);
                 }
             }
+        }
+    }
+
+    /// The fused pass's order-free outputs (extrema, histograms, pixel bins, counts) equal
+    /// a plain per-pixel reference with `bin_of` and `scotopic_luminance`, with and without
+    /// a mask, on pixels over 12 decades with zeros, negatives and single-channel colours.
+    #[test]
+    fn fused_pass_matches_reference() {
+        let mut rnd = crate::tonemap::test_uniforms(0x2545_f491_4f6c_dd1d);
+        let n = 3 * CHUNK + 123;
+        let rgb: Vec<[f32; 3]> = (0..n)
+            .map(|_| {
+                let l = 10f64.powf(-6.0 + 12.0 * rnd());
+                [0, 1, 2].map(|_| match (rnd() * 10.0) as u32 {
+                    0 => 0.0,
+                    1 => -1.0,
+                    _ => (l * rnd()) as f32,
+                })
+            })
+            .collect();
+        // The largest V after a brighter grey: pure blue at 0.45 of the grey's Y has
+        // V = 7.19·Y_blue, above the grey's V = 2.57·Y_grey, so a skip bound below 5.7 fails.
+        let mut rgb = rgb;
+        rgb[n - 2] = [2e6; 3];
+        rgb[n - 1] = [0.0, 0.0, (0.45 * 2e6 / 0.07219232) as f32];
+        let mask: Vec<f32> = (0..n).map(|i| (i % 7 == 0) as u32 as f32).collect();
+        let top = rgb.iter().flatten().fold(0.0f32, |m, &v| m.max(v)) as f64;
+        for m in [None, Some(&mask[..])] {
+            let (t, h) = fused_pass(&rgb, m, None, DEFAULT_HOT_CD_M2, top);
+            let (lo, l2) = (h.lo, h.log2_lo);
+            let bin = |x: f64| bin_of(x, lo, l2, HIST_BIN_WIDTH, HIST_BINS);
+            let (mut hc, mut hy) = (vec![0u64; HIST_BINS], vec![0u64; HIST_BINS]);
+            let (mut max_v, mut min_c, mut max_c_ne, mut emit) = (0.0f64, f64::INFINITY, 0.0, 0);
+            for (i, c) in rgb.iter().enumerate() {
+                let c = c.map(|v| v.max(0.0));
+                let b = c.map(|v| bin(v as f64));
+                b.iter().for_each(|&k| hc[k] += 1);
+                hy[bin(luminance64(c))] += 1;
+                let (klo, khi) = (*b.iter().min().unwrap(), *b.iter().max().unwrap());
+                assert_eq!(h.pixel_bin_pair(i), (klo, khi));
+                max_v = max_v.max(scotopic_luminance(c));
+                for v in c.iter().filter(|v| **v > 0.0) {
+                    min_c = min_c.min(*v as f64);
+                }
+                if m.is_some_and(|m| m[i] > EMITTER_FRACTION_THRESHOLD) {
+                    emit += 1;
+                } else {
+                    max_c_ne = c.iter().fold(max_c_ne, |a: f64, &v| a.max(v as f64));
+                }
+            }
+            assert_eq!(h.component, hc);
+            assert_eq!(h.luminance, hy);
+            assert_eq!((t.max_v, t.min_c, t.emit), (max_v, min_c, emit));
+            assert_eq!(t.max_c_ne, max_c_ne);
         }
     }
 
