@@ -291,6 +291,26 @@ fn fmin(a: f32, b: f32) -> f32 {
     }
 }
 
+/// f64 [`fmax`].
+#[inline(always)]
+fn fmax64(a: f64, b: f64) -> f64 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
+/// f64 [`fmin`].
+#[inline(always)]
+fn fmin64(a: f64, b: f64) -> f64 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
 #[inline]
 fn clamp0(v: f32) -> f32 {
     if v > 0.0 {
@@ -613,7 +633,7 @@ fn fused_pass(
     let table = BinTable::new(lo, log2_lo, d, k);
     let new_acc = || Acc {
         partials: Vec::new(),
-        hc: vec![0u64; k],
+        hc: vec![0u64; 3 * k],
         hy: vec![0u64; k],
     };
     // The pixel unit's (klo, khi) per pixel, packed: a dense O(N) store instead of the
@@ -640,11 +660,11 @@ fn fused_pass(
                 let c = [clamp0(c[0]), clamp0(c[1]), clamp0(c[2])];
                 let y = luminance64(c);
                 let mc = fmax(fmax(c[0], c[1]), c[2]) as f64;
-                p.max_y = p.max_y.max(y);
+                p.max_y = fmax64(p.max_y, y);
                 let vi = clamp0(vi) as f64;
                 p.var_y += vi;
                 if y > 0.0 {
-                    p.min_y = p.min_y.min(y);
+                    p.min_y = fmin64(p.min_y, y);
                     if y < hot {
                         p.sum_hot += y;
                         p.n_hot += 1;
@@ -653,7 +673,7 @@ fn fused_pass(
                 }
                 // Compare-selects, not a branch per channel (36 instructions a pixel).
                 let nz = |v: f32| if v > 0.0 { v } else { f32::INFINITY };
-                p.min_c = p.min_c.min(fmin(fmin(nz(c[0]), nz(c[1])), nz(c[2])) as f64);
+                p.min_c = fmin64(p.min_c, fmin(fmin(nz(c[0]), nz(c[1])), nz(c[2])) as f64);
                 p.sum_y += y;
                 if y > LOG_AVERAGE_MIN_CD_M2 {
                     p.sum_ln += fastmath::log2(y) * std::f64::consts::LN_2;
@@ -664,14 +684,14 @@ fn fused_pass(
                 // pure blue), so a pixel with 8·Y ≤ max V cannot raise the maximum: skip
                 // its division (the maximum is unchanged; 20 instructions a pixel).
                 if 8.0 * y > p.max_v {
-                    p.max_v = p.max_v.max(scotopic_luminance(c));
+                    p.max_v = fmax64(p.max_v, scotopic_luminance(c));
                 }
                 if em > EMITTER_FRACTION_THRESHOLD {
                     p.emit += 1;
                 } else {
                     p.n_ne += 1;
-                    p.max_c_ne = p.max_c_ne.max(mc);
-                    p.max_y_ne = p.max_y_ne.max(y);
+                    p.max_c_ne = fmax64(p.max_c_ne, mc);
+                    p.max_y_ne = fmax64(p.max_y_ne, y);
                 }
                 // Written out: `c.map(..)` was an out-of-line call with a Vec-backed
                 // drop guard (10 % of the pass in callgrind).
@@ -680,9 +700,11 @@ fn fused_pass(
                     table.bin(c[1] as f64),
                     table.bin(c[2] as f64),
                 ];
+                // One histogram per channel: a grey pixel's three channels share a bin, and
+                // three increments of one counter wait on each other through memory.
                 a.hc[b[0]] += 1;
-                a.hc[b[1]] += 1;
-                a.hc[b[2]] += 1;
+                a.hc[k + b[1]] += 1;
+                a.hc[2 * k + b[2]] += 1;
                 a.hy[table.bin(y)] += 1;
                 let klo = b[0].min(b[1]).min(b[2]) as u32;
                 let khi = b[0].max(b[1]).max(b[2]) as u32;
@@ -693,9 +715,11 @@ fn fused_pass(
         })
         .reduce(new_acc, |mut a, b| {
             a.partials.extend(b.partials);
-            for i in 0..k {
-                a.hc[i] += b.hc[i];
-                a.hy[i] += b.hy[i];
+            for (x, y) in a.hc.iter_mut().zip(&b.hc) {
+                *x += y;
+            }
+            for (x, y) in a.hy.iter_mut().zip(&b.hy) {
+                *x += y;
             }
             a
         });
@@ -704,6 +728,7 @@ fn fused_pass(
         hc,
         hy,
     } = acc;
+    let component: Vec<u64> = (0..k).map(|i| hc[i] + hc[k + i] + hc[2 * k + i]).collect();
     partials.sort_unstable_by_key(|(i, _)| *i);
     let mut t = Partial::new();
     for (_, p) in &partials {
@@ -715,7 +740,7 @@ fn fused_pass(
             lo,
             log2_lo,
             bin_width: d,
-            component: hc,
+            component,
             pixel_bins,
             luminance: hy,
         },
