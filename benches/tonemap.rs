@@ -1,8 +1,8 @@
 //! Tone mapping throughput on a 3840×2160 synthetic HDR image: statistics once, each
 //! operator's mapping, and a plain streaming pass (read RGB, write RGB) as the
 //! memory-bandwidth floor. Prints ms per operator, ms per megapixel and the ratio to the
-//! floor. Operators map into one reused output buffer (`Prepared::apply_into`), as the
-//! floor writes into one reused buffer. Run: `cargo bench --bench tonemap -- --quick`
+//! floor (each the best of several runs). Operators map into one reused output buffer
+//! (`Prepared::apply_into`), as the floor writes into one reused buffer. Run: `cargo bench --bench tonemap -- --quick`
 //! (the table prints first; a filter that matches nothing, e.g. `-- table`, prints only it).
 
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -48,13 +48,17 @@ fn stream_floor(src: &[[f32; 3]], dst: &mut [[f32; 3]], w: usize) {
         });
 }
 
+/// Best of `reps` timed runs after one warm-up: the machine is shared, and the minimum
+/// is the run least disturbed by other work (a mean moved by up to 2× run to run).
 fn time_ms(mut f: impl FnMut(), reps: usize) -> f64 {
     f();
-    let t = Instant::now();
-    for _ in 0..reps {
-        f();
-    }
-    t.elapsed().as_secs_f64() * 1e3 / reps as f64
+    (0..reps)
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed().as_secs_f64() * 1e3
+        })
+        .fold(f64::INFINITY, f64::min)
 }
 
 fn bench(c: &mut Criterion) {
@@ -62,12 +66,12 @@ fn bench(c: &mut Criterion) {
     let mpix = (w * h) as f64 / 1e6;
     let img = synthetic(w, h);
     let display = Display::default();
-    let stats_ms = time_ms(|| drop(black_box(ImageStats::from_image(&img).unwrap())), 3);
+    let stats_ms = time_ms(|| drop(black_box(ImageStats::from_image(&img).unwrap())), 5);
     let stats = ImageStats::from_image(&img)
         .unwrap()
         .with_diffusors(&[100.0, 300.0, 1000.0]);
     let mut dst = vec![[0.0f32; 3]; w * h];
-    let floor_ms = time_ms(|| stream_floor(&img.rgb, &mut dst, w), 5);
+    let floor_ms = time_ms(|| stream_floor(&img.rgb, &mut dst, w), 9);
     println!(
         "tonemap bench {w}×{h} ({mpix:.2} MP), {} threads",
         rayon::current_num_threads()
@@ -88,7 +92,7 @@ fn bench(c: &mut Criterion) {
             .unwrap()
             .prepare(&stats, &display)
             .unwrap();
-        let ms = time_ms(|| drop(black_box(p.apply_into(&img, &mut out).unwrap())), 3);
+        let ms = time_ms(|| drop(black_box(p.apply_into(&img, &mut out).unwrap())), 7);
         total += ms;
         println!(
             "  {name:24}{ms:8.1} ms  {:6.2} ms/MP  ×{:.1} floor",
