@@ -89,8 +89,9 @@ pub fn pow(x: f64, r: f64) -> f64 {
 /// borrows from the exponent exactly when m < √½), then log2 m = s·Q(s²),
 /// s = (m−1)/(m+1), |s| ≤ 0.1716, Q a degree-2 Chebyshev fit (mpmath `chebyfit`) of
 /// `2·atanh(s)/(s·ln 2)` on [0, 0.1716²]: fit error < 6·10⁻⁸, so f32 rounding (a few ulps
-/// of |s·Q| ≤ 0.5) dominates. Two Horner steps fewer and no compare-select than the
-/// previous s⁹ series with a [1, 2) reduction (tumblin-rushmeier93: −13 % instructions).
+/// of |s·Q| ≤ 0.5) dominates. Two Horner steps and the compare-selects fewer than the
+/// previous s⁹ series with a [1, 2) reduction (with the exp2 fit below:
+/// tumblin-rushmeier93 77 → 60 instructions a pixel in callgrind).
 #[inline(always)]
 pub fn log2_f32(x: f32) -> f32 {
     const SQRT_HALF_BITS: u32 = 0x3f35_04f3;
