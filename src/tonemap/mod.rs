@@ -379,12 +379,18 @@ impl Prepared {
                 } else {
                     ((-scale).log2() as f32, -1.0f32)
                 };
-                self.run(out, src, lo, move |x: f32| {
-                    let c = kernels::clamp_sel(x, l, h);
+                let pow = move |c: f32| {
                     let p = fastmath::exp2_f32(r * fastmath::log2_f32(c) + ls);
                     let p = if c >= f32::MIN_POSITIVE { p } else { 0.0 };
                     sgn * p + o
-                })
+                };
+                // The kernels pass x ≥ 0, so without a window the clamp is the identity
+                // (both Tumblin–Rushmeier power laws): skip its two compare-selects.
+                if lo == 0.0 && hi == f64::INFINITY {
+                    self.run(out, src, lo, pow)
+                } else {
+                    self.run(out, src, lo, move |x: f32| pow(kernels::clamp_sel(x, l, h)))
+                }
             }
             Curve::Exponential { lave } => {
                 let k = (-std::f64::consts::LOG2_E / lave) as f32;
@@ -694,6 +700,17 @@ pub(crate) fn positive(op: &str, what: &str, v: f64) -> Result<f64> {
     }
 }
 
+/// A xorshift64 stream of uniform f64 in [0, 1) for the unit tests' random images.
+#[cfg(test)]
+pub(crate) fn test_uniforms(mut state: u64) -> impl FnMut() -> f64 {
+    move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -704,13 +721,7 @@ mod tests {
     /// and colour mode, on pixels spanning 10 decades with zeros and saturated colours.
     #[test]
     fn apply_matches_map_pixel() {
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut rnd = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rnd = test_uniforms(0x2545_f491_4f6c_dd1d);
         let (w, h) = (97, 61);
         let mut img = RadianceImage::new(w, h);
         img.meta.units = Units::AbsoluteCdM2;
