@@ -1,12 +1,15 @@
 //! The cost of metering: the default scene rendered at the default settings
 //! (`RenderSettings::default()`, 2 threads) with 0 and with 16 diffusors (a 4x4 automatic
-//! grid) at the default budget (`diffusor_spp`), once each (a full default render takes
-//! 10–40 s on the shared 2 cores); prints wall and process CPU times and their ratios (CPU
-//! time does not grow when other users take the cores, so its ratio is the steadier one).
+//! grid) at the default budget (`diffusor_spp`), alternately, best of `METER_REPEATS` (a
+//! full default render takes ~9 s on the 2 cores; measured once each, other tenants'
+//! bursts moved the ratio by ±8 %); prints wall and process CPU times and their ratios.
 
 mod common;
 use common::*;
 use tonemeter::render::{render, NoProgress, RenderSettings};
+
+/// Alternating repetitions of the two renders.
+const METER_REPEATS: usize = 3;
 
 fn main() {
     println!("meter: {}", machine());
@@ -20,10 +23,20 @@ fn main() {
         auto_diffusors: Some(4),
         ..base.clone()
     };
-    let (out0, _, c0) = timed(|| render(&desc, &[], &base, &NoProgress).expect("render"));
-    let (out16, _, c16) = timed(|| render(&desc, &[], &metered, &NoProgress).expect("render"));
+    let (mut t0, mut t16, mut c0, mut c16) =
+        (f64::INFINITY, f64::INFINITY, f64::INFINITY, f64::INFINITY);
+    let (mut out0, mut out16) = (None, None);
+    for _ in 0..METER_REPEATS {
+        let (o0, _, cpu0) = timed(|| render(&desc, &[], &base, &NoProgress).expect("render"));
+        let (o16, _, cpu16) = timed(|| render(&desc, &[], &metered, &NoProgress).expect("render"));
+        t0 = t0.min(o0.stats.render_s);
+        t16 = t16.min(o16.stats.render_s);
+        c0 = c0.min(cpu0);
+        c16 = c16.min(cpu16);
+        (out0, out16) = (Some(o0), Some(o16));
+    }
+    let (out0, out16) = (out0.expect("ran"), out16.expect("ran"));
     assert_eq!(out16.diffusors.len(), 16, "auto grid placed every diffusor");
-    let (t0, t16) = (out0.stats.render_s, out16.stats.render_s);
     println!(
         "default scene {}x{} px, {} spp, 2 threads: 0 diffusors {:.3} s wall ({:.3} s CPU), 16 diffusors x {} samples {:.3} s wall ({:.3} s CPU)",
         base.width, base.height, base.spp, t0, c0, base.diffusor_spp, t16, c16

@@ -17,10 +17,6 @@ fn main() {
         let (_, accel, rays) =
             tonemeter::render::record_rays(&desc, &settings(1)).expect("recording render");
         let n = rays.len();
-        // CPU seconds of a 1-thread BVH build, taken out of the render's CPU time below.
-        let build_cpu = (0..REPEATS)
-            .map(|_| timed(|| tonemeter::accel::Accel::build(&desc, 1).expect("BVH")).2)
-            .fold(f64::INFINITY, f64::min);
         let s1 = settings(1);
         println!(
             "{label}: {}x{} px, {} spp, max depth {}, {} diffusors x {} samples; {n} rays",
@@ -33,22 +29,16 @@ fn main() {
         );
         let mut render_best = [f64::INFINITY; 2];
         let mut raw_best = [f64::INFINITY; 2];
-        // 1-thread CPU seconds: the noise-robust companion of the wall-time figures.
-        let (mut raw_cpu, mut render_cpu) = (f64::INFINITY, f64::INFINITY);
+        // Wall time only: process CPU time (10 ms ticks, summed over every thread, including
+        // pools and Embree's TBB workers winding down from the previous measurement) read
+        // up to 2× the wall time of a 1-thread pass and is not reported.
         for (i, threads) in [1usize, 2].into_iter().enumerate() {
             let p = pool(threads);
             for _ in 0..REPEATS {
-                let (wall, _, cpu) = timed(|| replay(&accel, &rays, &p));
-                raw_best[i] = raw_best[i].min(wall);
+                raw_best[i] = raw_best[i].min(replay(&accel, &rays, &p));
                 let s = settings(threads);
-                let (out, _, cpu_r) =
-                    timed(|| render(&desc, &[], &s, &NoProgress).expect("render"));
+                let out = render(&desc, &[], &s, &NoProgress).expect("render");
                 render_best[i] = render_best[i].min(out.stats.render_s);
-                if threads == 1 {
-                    raw_cpu = raw_cpu.min(cpu);
-                    // The render's CPU time includes the BVH build; take it out.
-                    render_cpu = render_cpu.min(cpu_r - build_cpu);
-                }
             }
             println!(
                 "{label}: {threads} thread(s): raw Embree {:.2} Mrays/s, path tracer {:.2} Mrays/s ({:.3} s render pass)",
@@ -57,19 +47,13 @@ fn main() {
                 render_best[i]
             );
         }
-        println!(
-            "{label}: 1 thread, per CPU second: raw Embree {:.2} Mrays/s, path tracer {:.2} Mrays/s",
-            mrays(n, raw_cpu),
-            mrays(n, render_cpu)
-        );
-        summary.push((label, raw_best, render_best, raw_cpu / render_cpu));
+        summary.push((label, raw_best, render_best));
     }
-    for (label, raw, ren, cpu_ratio) in summary {
+    for (label, raw, ren) in summary {
         println!(
-            "{label}: path tracer / raw Embree ceiling: 2 threads {:.3} (target >= 0.8), 1 thread {:.3} (by CPU time {:.3}); 2-vs-1-thread speed-up: path tracer {:.2}x (target >= 1.8), raw Embree {:.2}x",
+            "{label}: path tracer / raw Embree ceiling: 2 threads {:.3} (target >= 0.8), 1 thread {:.3}; 2-vs-1-thread speed-up: path tracer {:.2}x (target >= 1.8), raw Embree {:.2}x",
             raw[1] / ren[1],
             raw[0] / ren[0],
-            cpu_ratio,
             ren[0] / ren[1],
             raw[0] / raw[1]
         );

@@ -13,7 +13,7 @@ use tonemeter::render::RenderSettings;
 use tonemeter::scene::{self, SceneDesc};
 
 /// Repetitions per measurement (the fastest counts).
-pub const REPEATS: usize = 3;
+pub const REPEATS: usize = 5;
 
 /// (label, path relative to the crate root).
 pub const SCENES: [(&str, &str); 2] = [
@@ -31,11 +31,13 @@ pub fn load(rel: &str) -> SceneDesc {
 }
 
 /// The render settings of the ray-throughput benches: the defaults (depth, RR, the scene's
-/// own diffusors at the default budget) at a smaller image so a render takes about a second.
+/// own diffusors at the default budget) at a smaller image, so a 1-thread render pass takes
+/// about a second (at 160×120 the 2-thread pass took 0.14 s, short enough for other
+/// tenants' bursts on this shared VM to move single figures by 30 %).
 pub fn settings(threads: usize) -> RenderSettings {
     RenderSettings {
-        width: 160,
-        height: 120,
+        width: 320,
+        height: 240,
         spp: 8,
         threads,
         ..RenderSettings::default()
