@@ -40,7 +40,8 @@ fn schlick(f0: Vec3A, cos: f32) -> Vec3A {
     f0 + (Vec3A::ONE - f0) * m5
 }
 
-#[inline]
+/// GGX D in its textbook form; `BsdfAt` folds it into one division (the test's reference).
+#[cfg(test)]
 fn ggx_d(a2: f32, cos_h: f32) -> f32 {
     let d = cos_h * cos_h * (a2 - 1.0) + 1.0;
     a2 / (PI * d * d)
@@ -124,8 +125,6 @@ impl Bsdf {
         let fresnel_o = schlick(self.f0, cos_o);
         let ps = self.specular_probability(fresnel_o);
         let smith_o = smith_root(a2, cos_o);
-        // Visible-normal sampling pdf is G1(wo)·D(h)/(4·cos_o), G1 = 2·cos_o/(cos_o + S_o).
-        let g1_o = 2.0 * cos_o / (cos_o + smith_o);
         BsdfAt {
             wo,
             valid,
@@ -136,7 +135,9 @@ impl Bsdf {
             a2,
             ps,
             smith_o,
-            specular_pdf_scale: ps * g1_o / (4.0 * cos_o),
+            // Visible-normal sampling pdf G1(wo)·D(h)/(4·cos_o) with G1 = 2·cos_o/(cos_o + S_o):
+            // cos_o cancels.
+            specular_pdf_scale: ps / (2.0 * (cos_o + smith_o)),
         }
     }
 
@@ -196,14 +197,20 @@ impl BsdfAt {
         let mut f = self.diffuse_f;
         let mut pdf = (1.0 - self.ps) * cosine_hemisphere_pdf(wi.z);
         if self.ps > 0.0 {
+            // With s = wo + wi (unit wo, wi; h = s/|s|): cos(wo, h) = |s|/2, and
+            // D = α²/(π·(1 + (α² − 1)·h_z²)²) = α²·|s|⁴/(π·N²), N = |s|² + (α² − 1)·s_z²;
+            // G2/(4·cos_o·cos_i) = 1/(2·q), q = cos_i·S_o + cos_o·S_i. One division for D
+            // and D·G2/(4·cos_o·cos_i) together, instead of a normalisation and three.
             let (cos_o, cos_i) = (self.wo.z, wi.z);
-            let h = (self.wo + wi).normalize();
-            let fres = schlick(self.f0, self.wo.dot(h).max(0.0));
-            let d = ggx_d(self.a2, h.z);
-            let smith_i = smith_root(self.a2, cos_i);
-            let g2_over_4cc = 0.5 / (cos_i * self.smith_o + cos_o * smith_i);
-            f += fres * (d * g2_over_4cc);
-            pdf += self.specular_pdf_scale * d;
+            let s = self.wo + wi;
+            let s2 = s.length_squared();
+            let n = s2 + (self.a2 - 1.0) * s.z * s.z;
+            let q = cos_i * self.smith_o + cos_o * smith_root(self.a2, cos_i);
+            let a2_s4 = self.a2 * s2 * s2;
+            let inv = 1.0 / (PI * n * n * q);
+            let fres = schlick(self.f0, (0.5 * s2.sqrt()).min(1.0));
+            f += fres * (0.5 * a2_s4 * inv);
+            pdf += self.specular_pdf_scale * (a2_s4 * q * inv);
         }
         (f, pdf)
     }
@@ -241,7 +248,7 @@ fn sample_ggx_vndf(wo: Vec3A, alpha: f32, u1: f32, u2: f32) -> Vec3A {
     let vh = Vec3A::new(alpha * wo.x, alpha * wo.y, wo.z).normalize();
     let lensq = vh.x * vh.x + vh.y * vh.y;
     let t1 = if lensq > 0.0 {
-        Vec3A::new(-vh.y, vh.x, 0.0) / lensq.sqrt()
+        Vec3A::new(-vh.y, vh.x, 0.0) * lensq.sqrt().recip()
     } else {
         Vec3A::X
     };
@@ -302,27 +309,39 @@ mod tests {
         assert!((albedo_by_sampling(&r, wo) - PI as f64).abs() < 1e-3);
     }
 
-    /// The textbook form, with Smith's Λ via tan²θ and the VNDF pdf G1·D/(4 cos_o), as a
-    /// reference for the per-vertex form in `BsdfAt`.
-    fn reference_eval(b: &Bsdf, wo: Vec3A, wi: Vec3A) -> (Vec3A, f32) {
-        let lambda = |c: f32| {
-            let c2 = c * c;
-            0.5 * (-1.0 + (1.0 + b.alpha * b.alpha * (1.0 - c2) / c2).sqrt())
+    /// The textbook form in f64, with Smith's Λ via tan²θ, a normalised half vector and
+    /// the VNDF pdf G1·D/(4 cos_o): the reference for the per-vertex form in `BsdfAt`.
+    fn reference_eval(b: &Bsdf, wo: Vec3A, wi: Vec3A) -> ([f64; 3], f64) {
+        let v = |x: Vec3A| [x.x as f64, x.y as f64, x.z as f64];
+        let (o, i) = (v(wo), v(wi));
+        let (f0, kd) = (v(b.f0), v(b.diffuse));
+        let a2 = (b.alpha as f64).powi(2);
+        let lum = |c: [f64; 3]| {
+            use crate::color::{LUMA_B, LUMA_G, LUMA_R};
+            LUMA_R as f64 * c[0] + LUMA_G as f64 * c[1] + LUMA_B as f64 * c[2]
         };
-        let fo = schlick(b.f0, wo.z);
-        let ws = luminance(fo);
-        let wd = luminance(b.diffuse) * (1.0 - ws);
+        let schlick = |c: f64| f0.map(|f| f + (1.0 - f) * (1.0 - c).clamp(0.0, 1.0).powi(5));
+        let lambda = |c: f64| 0.5 * (-1.0 + (1.0 + a2 * (1.0 - c * c) / (c * c)).sqrt());
+        let fo = schlick(o[2]);
+        let ws = lum(fo);
+        let wd = lum(kd) * (1.0 - ws);
         let ps = if wd > 0.0 {
             (ws / (ws + wd)).clamp(0.1, 0.9)
         } else {
             1.0
         };
-        let h = (wo + wi).normalize();
-        let d = ggx_d(b.alpha * b.alpha, h.z);
-        let g2 = 1.0 / (1.0 + lambda(wo.z) + lambda(wi.z));
-        let f = b.diffuse / PI * (Vec3A::ONE - fo)
-            + schlick(b.f0, wo.dot(h)) * (d * g2 / (4.0 * wo.z * wi.z));
-        let pdf = (1.0 - ps) * wi.z / PI + ps * d / (1.0 + lambda(wo.z)) / (4.0 * wo.z);
+        let s = [o[0] + i[0], o[1] + i[1], o[2] + i[2]];
+        let len = (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt();
+        let h = s.map(|x| x / len);
+        let dd = h[2] * h[2] * (a2 - 1.0) + 1.0;
+        let d = a2 / (std::f64::consts::PI * dd * dd);
+        let g2 = 1.0 / (1.0 + lambda(o[2]) + lambda(i[2]));
+        let fh = schlick(o[0] * h[0] + o[1] * h[1] + o[2] * h[2]);
+        let f = [0, 1, 2].map(|c| {
+            kd[c] / std::f64::consts::PI * (1.0 - fo[c]) + fh[c] * d * g2 / (4.0 * o[2] * i[2])
+        });
+        let pdf =
+            (1.0 - ps) * i[2] / std::f64::consts::PI + ps * d / (1.0 + lambda(o[2])) / (4.0 * o[2]);
         (f, pdf)
     }
 
@@ -341,10 +360,13 @@ mod tests {
                 }
                 let (f, pdf) = b.eval(wo, wi);
                 let (fr, pdfr) = reference_eval(&b, wo, wi);
-                let rel = |a: f32, r: f32| (a - r).abs() / r.abs().max(1e-6);
+                // f32 evaluation of D near the specular peak loses ~ε/α² (1 − h_z² cancels),
+                // the same for any form: allow that on top of 1e-4.
+                let tol = 1e-4 + 1e-7 / (b.alpha as f64).powi(2);
+                let rel = |a: f32, r: f64| (a as f64 - r).abs() / r.abs().max(1e-6);
                 assert!(
-                    (0..3).all(|c| rel(f[c], fr[c]) < 1e-4) && rel(pdf, pdfr) < 1e-4,
-                    "rough {rough} metal {metal} wo {wo} wi {wi}: {f} {pdf} vs {fr} {pdfr}"
+                    (0..3).all(|c| rel(f[c], fr[c]) < tol) && rel(pdf, pdfr) < tol,
+                    "rough {rough} metal {metal} wo {wo} wi {wi}: {f} {pdf} vs {fr:?} {pdfr}"
                 );
             }
         }

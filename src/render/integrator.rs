@@ -248,7 +248,7 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
                 if q <= 0.0 || sampler.next_f32() >= q {
                     return;
                 }
-                beta /= q;
+                beta *= q.recip();
             }
             v = self.vertex(&sp, -wi, sampler);
         }
