@@ -40,13 +40,6 @@ fn schlick(f0: Vec3A, cos: f32) -> Vec3A {
     f0 + (Vec3A::ONE - f0) * m5
 }
 
-/// GGX D in its textbook form; `BsdfAt` folds it into one division (the test's reference).
-#[cfg(test)]
-fn ggx_d(a2: f32, cos_h: f32) -> f32 {
-    let d = cos_h * cos_h * (a2 - 1.0) + 1.0;
-    a2 / (PI * d * d)
-}
-
 #[inline]
 fn luminance(v: Vec3A) -> f32 {
     crate::color::luminance(v.to_array())
