@@ -347,13 +347,17 @@ pub struct DiffusorCheck {
     pub name: String,
     /// Test E, lux.
     pub test_lux: f64,
-    /// Standard error of the test E, lux.
+    /// Standard error of the test E, lux (the reading's own).
     pub test_std_error_lux: f64,
+    /// Standard error of the test E used in z, lux: the larger of the reading's own and the
+    /// reference's scaled to the test's sample count (see [`compare_diffusors`]).
+    pub test_std_error_used_lux: f64,
     /// Reference E, lux.
     pub ref_lux: f64,
     /// Standard error of the reference E, lux.
     pub ref_std_error_lux: f64,
-    /// (E_t − E_r) / sqrt(se_t² + se_r²); ±inf for a zero-error mismatch, NaN for NaN input.
+    /// (E_t − E_r) / sqrt(se_t² + se_r²) with se_t the one used; ±inf for a zero-error
+    /// mismatch, NaN for NaN input.
     pub z: f64,
     /// |z| above the threshold (or NaN).
     pub failed: bool,
@@ -380,6 +384,14 @@ pub struct DiffusorReport {
 
 /// z-test every diffusor reading of `test` against `reference` (matched by name), with a
 /// Šidák correction at level `alpha` over the readings.
+///
+/// The test's standard error is the larger of its own and the reference's scaled by
+/// √(reference samples / test samples). A reading whose samples are heavy-tailed (light
+/// reaching the probe only by rare paths, such as the default scene's floor_centre seeing
+/// the ceiling light in the glossy metal sphere) underestimates its own error at the test's
+/// budget: there the reference's error, from 32× the samples of the same estimator, scaled
+/// to 8192 samples was 6.7 lux where the reading's own said 3.0, and one seed stream gave a
+/// false alarm at z = −3.75 while 262,144 samples agreed with the reference.
 pub fn compare_diffusors(
     test: &[DiffusorReading],
     reference: &[DiffusorReading],
@@ -404,7 +416,13 @@ pub fn compare_diffusors(
         .filter_map(|r| find(test, &r.name).map(|i| (&test[i], r)))
         .map(|(t, r)| {
             let d = t.illuminance_lux - r.illuminance_lux;
-            let se = t.std_error_lux.hypot(r.std_error_lux);
+            let scaled_ref = if t.samples > 0 && r.samples > 0 {
+                r.std_error_lux * (r.samples as f64 / t.samples as f64).sqrt()
+            } else {
+                0.0
+            };
+            let se_test = t.std_error_lux.max(scaled_ref);
+            let se = se_test.hypot(r.std_error_lux);
             let z = if se > 0.0 {
                 d / se
             } else if d.abs() <= 1e-9 * t.illuminance_lux.abs().max(r.illuminance_lux.abs()) {
@@ -416,6 +434,7 @@ pub fn compare_diffusors(
                 name: r.name.clone(),
                 test_lux: t.illuminance_lux,
                 test_std_error_lux: t.std_error_lux,
+                test_std_error_used_lux: se_test,
                 ref_lux: r.illuminance_lux,
                 ref_std_error_lux: r.std_error_lux,
                 z,
@@ -884,6 +903,24 @@ mod tests {
         let r = compare_diffusors(&[reading("x", 1.0, 1.0)], &[reading("a", 1.0, 1.0)], 0.01);
         assert!(!r.passed);
         assert_eq!((r.missing.len(), r.extra.len()), (1, 1));
+    }
+
+    #[test]
+    fn test_error_is_at_least_the_scaled_reference_error() {
+        // The reference took 16× the samples: its error 1.0 predicts 4.0 at the test's
+        // budget, larger than the test's own 1.5 (a heavy tail the test did not sample).
+        let mut reference = reading("a", 100.0, 1.0);
+        reference.samples = 1600;
+        let r = compare_diffusors(&[reading("a", 110.0, 1.5)], &[reference.clone()], 0.01);
+        assert_eq!(r.checks[0].test_std_error_used_lux, 4.0);
+        assert!((r.checks[0].z - 10.0 / 17f64.sqrt()).abs() < 1e-12);
+        assert!(
+            r.passed,
+            "z = 2.43 passes; with the test's own error it was 5.55"
+        );
+        // A test whose own error is larger keeps it.
+        let r = compare_diffusors(&[reading("a", 110.0, 9.0)], &[reference], 0.01);
+        assert_eq!(r.checks[0].test_std_error_used_lux, 9.0);
     }
 
     #[test]
