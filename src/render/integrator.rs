@@ -91,22 +91,6 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
         }
     }
 
-    fn emission_at(&self, mesh: u32, triangle: u32, b1: f32, b2: f32, wi: Vec3A) -> Vec3A {
-        let ng = self.shading.triangle(mesh, triangle).normal;
-        let uv = self.shading.uv_at(mesh, triangle, b1, b2);
-        // Only the material, normal and uv of the point matter for emission.
-        let sp = SurfacePoint {
-            p: Vec3A::ZERO,
-            ng,
-            ns: ng,
-            uv,
-            material: self.shading.desc.meshes[mesh as usize].material as u32,
-            mesh,
-            triangle,
-        };
-        self.shading.emission(&sp, wi)
-    }
-
     /// One camera sample along `org + t·dir` (dir unit length).
     pub fn camera_sample(&self, org: Vec3A, dir: Vec3A, sampler: &mut Sampler) -> PathSample {
         let mut rays = 1;
@@ -179,7 +163,7 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
                 let sample =
                     self.lights
                         .sample(li, prob, origin, v.frame.n, u_pos, |m, t, b1, b2, wi| {
-                            self.emission_at(m, t, b1, b2, wi)
+                            self.shading.emission_at(m, t, b1, b2, wi)
                         });
                 if let Some(ls) = sample {
                     if ls.wi.dot(v.ng) > 0.0 {

@@ -496,10 +496,11 @@ fn render_tile<Q: RayQuery>(
                 }
                 n += 1;
                 emit += ps.first_hit_emissive as u32;
-                for c in 0..3 {
-                    sum[c] += ps.radiance[c] as f64;
+                let rgb = ps.radiance.to_array();
+                for (acc, &v) in sum.iter_mut().zip(&rgb) {
+                    *acc += v as f64;
                 }
-                let y = crate::color::luminance(ps.radiance.to_array()) as f64;
+                let y = crate::color::luminance(rgb) as f64;
                 sum_y2 += y * y;
             }
             let nf = n.max(1) as f64;
@@ -548,7 +549,7 @@ fn auto_diffusors<Q: RayQuery>(
                 continue;
             };
             let sp = integ.shading.surface(org, dir, &hit);
-            if integ.shading.material(&sp).is_emissive() {
+            if integ.shading.is_emissive(&sp) {
                 continue;
             }
             let ng = if sp.ng.dot(dir) < 0.0 { sp.ng } else { -sp.ng };

@@ -97,13 +97,20 @@ struct MeshInfo {
 #[derive(Debug, Clone, Copy)]
 struct MaterialInfo {
     base_color: Vec3A,
-    base_color_texture: Option<usize>,
-    /// The BSDF of untextured materials.
-    fixed_bsdf: Option<Bsdf>,
+    reflection: Reflection,
     emissive: bool,
     emission_cd_m2: Vec3A,
     emission_texture: Option<usize>,
     double_sided: bool,
+}
+
+/// How a material's BSDF is found at a hit.
+#[derive(Debug, Clone, Copy)]
+enum Reflection {
+    /// Untextured: the same BSDF everywhere.
+    Fixed(Bsdf),
+    /// The base colour factor times this texture (index into `SceneDesc::textures`).
+    Textured(usize),
 }
 
 impl MaterialInfo {
@@ -111,11 +118,10 @@ impl MaterialInfo {
         let base_color = Vec3A::from(m.base_color);
         MaterialInfo {
             base_color,
-            base_color_texture: m.base_color_texture.map(|t| t.texture),
-            fixed_bsdf: m
-                .base_color_texture
-                .is_none()
-                .then(|| material_bsdf(m, base_color)),
+            reflection: match m.base_color_texture {
+                Some(t) => Reflection::Textured(t.texture),
+                None => Reflection::Fixed(material_bsdf(m, base_color)),
+            },
             emissive: m.is_emissive(),
             emission_cd_m2: Vec3A::from(m.emission_cd_m2),
             emission_texture: m.emission_texture.map(|t| t.texture),
@@ -341,19 +347,11 @@ impl<'a> ShadingScene<'a> {
     #[inline]
     pub fn base_color(&self, sp: &SurfacePoint) -> Vec3A {
         let m = &self.materials[sp.material as usize];
-        match m.base_color_texture {
-            Some(t) => m.base_color * self.texture_rgb(&self.desc.textures[t], sp.uv),
-            None => m.base_color,
-        }
-    }
-
-    /// The BSDF at a surface point (textures filtered bilinearly).
-    #[inline]
-    pub fn bsdf(&self, sp: &SurfacePoint) -> Bsdf {
-        let m = &self.materials[sp.material as usize];
-        match m.fixed_bsdf {
-            Some(b) => b,
-            None => material_bsdf(self.material(sp), self.base_color(sp)),
+        match m.reflection {
+            Reflection::Textured(t) => {
+                m.base_color * self.texture_rgb(&self.desc.textures[t], sp.uv)
+            }
+            Reflection::Fixed(_) => m.base_color,
         }
     }
 
@@ -363,14 +361,13 @@ impl<'a> ShadingScene<'a> {
     #[inline]
     pub fn bsdf_sampled(&self, sp: &SurfacePoint, texel_u: impl FnOnce() -> (f32, f32)) -> Bsdf {
         let m = &self.materials[sp.material as usize];
-        match (m.fixed_bsdf, m.base_color_texture) {
-            (Some(b), _) => b,
-            (None, Some(t)) => {
+        match m.reflection {
+            Reflection::Fixed(b) => b,
+            Reflection::Textured(t) => {
                 let tex = &self.desc.textures[t];
                 let base = m.base_color * self.texture_rgb_stochastic(tex, sp.uv, texel_u());
                 material_bsdf(self.material(sp), base)
             }
-            (None, None) => material_bsdf(self.material(sp), m.base_color),
         }
     }
 
@@ -384,12 +381,25 @@ impl<'a> ShadingScene<'a> {
     /// one-sided emitter.
     #[inline]
     pub fn emission(&self, sp: &SurfacePoint, dir: Vec3A) -> Vec3A {
-        let m = &self.materials[sp.material as usize];
-        if !m.emissive || (!m.double_sided && sp.ng.dot(dir) >= 0.0) {
+        self.emission_of(sp.material, sp.ng, sp.uv, dir)
+    }
+
+    /// [`ShadingScene::emission`] at barycentrics (b1, b2) of a triangle (a light sample).
+    #[inline]
+    pub fn emission_at(&self, mesh: u32, triangle: u32, b1: f32, b2: f32, dir: Vec3A) -> Vec3A {
+        let material = self.meshes[mesh as usize].material;
+        let normal = self.triangle(mesh, triangle).normal;
+        self.emission_of(material, normal, self.uv_at(mesh, triangle, b1, b2), dir)
+    }
+
+    #[inline]
+    fn emission_of(&self, material: u32, ng: Vec3A, uv: Vec2, dir: Vec3A) -> Vec3A {
+        let m = &self.materials[material as usize];
+        if !m.emissive || (!m.double_sided && ng.dot(dir) >= 0.0) {
             return Vec3A::ZERO;
         }
         match m.emission_texture {
-            Some(t) => m.emission_cd_m2 * self.texture_rgb(&self.desc.textures[t], sp.uv),
+            Some(t) => m.emission_cd_m2 * self.texture_rgb(&self.desc.textures[t], uv),
             None => m.emission_cd_m2,
         }
     }
