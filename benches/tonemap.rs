@@ -38,13 +38,19 @@ fn synthetic(w: usize, h: usize) -> RadianceImage {
     img
 }
 
-fn stream_floor(src: &[[f32; 3]], dst: &mut [[f32; 3]], w: usize) {
-    dst.par_chunks_mut(w)
-        .zip(src.par_chunks(w))
+/// The floor: read RGB, write RGB (×0.5, so the pass cannot be elided), in the operators'
+/// task size and through the same runtime dispatch (pulp) to the widest vector ISA, so an
+/// operator's ratio measures its own work, not a slower floor.
+fn stream_floor(src: &[[f32; 3]], dst: &mut [[f32; 3]]) {
+    let arch = pulp::Arch::new();
+    dst.par_chunks_mut(16 * 1024)
+        .zip(src.par_chunks(16 * 1024))
         .for_each(|(d, s)| {
-            for (d, s) in d.iter_mut().zip(s) {
-                *d = [s[0] * 0.5, s[1] * 0.5, s[2] * 0.5];
-            }
+            arch.dispatch(|| {
+                for (d, s) in d.as_flattened_mut().iter_mut().zip(s.as_flattened()) {
+                    *d = s * 0.5;
+                }
+            })
         });
 }
 
@@ -71,7 +77,7 @@ fn bench(c: &mut Criterion) {
         .unwrap()
         .with_diffusors(&[100.0, 300.0, 1000.0]);
     let mut dst = vec![[0.0f32; 3]; w * h];
-    let floor_ms = time_ms(|| stream_floor(&img.rgb, &mut dst, w), 9);
+    let floor_ms = time_ms(|| stream_floor(&img.rgb, &mut dst), 9);
     println!(
         "tonemap bench {w}×{h} ({mpix:.2} MP), {} threads",
         rayon::current_num_threads()
@@ -113,7 +119,7 @@ fn bench(c: &mut Criterion) {
         b.iter(|| black_box(ImageStats::from_image(&img).unwrap()))
     });
     g.bench_function("streaming_floor", |b| {
-        b.iter(|| stream_floor(&img.rgb, &mut dst, w))
+        b.iter(|| stream_floor(&img.rgb, &mut dst))
     });
     for name in ALL_OPERATOR_NAMES {
         let p = by_name(name, &Params::default())

@@ -12,8 +12,16 @@
 //! ([`super::Prepared::map_pixel`]), far below 8-bit display resolution (2·10⁻³) and
 //! inside the 1e-5 of OPERATORS.md's vectors (checked by a unit test in `mod.rs`).
 //!
+//! Vector width: every task runs through pulp's runtime dispatch
+//! ([`OnWidestSimd`]), which compiles the same loops for AVX-512 and AVX2 and picks the
+//! widest the CPU has, with the x86-64 baseline (SSE2) as the fallback; the `unsafe` of
+//! calling target-feature code stays inside pulp. On this machine (AVX-512) that took
+//! tumblin-rushmeier93 from 44.5 to ~23 ms at 3840×2160 on 2 threads, and the streaming
+//! floor of `benches/tonemap.rs` goes through the same dispatch.
+//!
 //! Determinism: each output pixel depends on its input pixel only; the clipped count is
-//! an integer sum.
+//! an integer sum. No loop uses a fused multiply-add, so every ISA rounds each operation
+//! alike and the output bits are the same on every CPU (tested against the baseline).
 
 use super::stats::{W_B, W_G, W_R};
 use rayon::prelude::*;
@@ -22,6 +30,8 @@ use rayon::prelude::*;
 const TASK: usize = 16 * 1024;
 /// Pixels per inner block (its scratch arrays live on the stack).
 const BLOCK: usize = 64;
+/// How many blocks ahead [`run_task`] touches the source (2–4 measured alike).
+const AHEAD: usize = 4;
 
 /// `clamp(x, lo, hi)` as two compare-selects (NaN → lo).
 #[inline(always)]
@@ -80,14 +90,61 @@ pub fn f32_at_least(x: f64) -> f32 {
     }
 }
 
-/// Run `kernel(src, out) -> clipped pixels` over fixed tasks in parallel.
-fn par_tasks<K>(out: &mut [[f32; 3]], src: &[[f32; 3]], kernel: K) -> usize
-where
-    K: Fn(&[[f32; 3]], &mut [[f32; 3]]) -> usize + Sync,
-{
+/// A mapping loop over one block of at most [`BLOCK`] pixels: returns the clipped pixel
+/// count. Impls mark `block` `#[inline(always)]`, so it is compiled into
+/// [`OnWidestSimd`]'s dispatch target.
+trait Kernel: Sync {
+    fn block(&self, src: &[[f32; 3]], out: &mut [[f32; 3]]) -> usize;
+}
+
+/// One task: the blocks in order, each after reading one value per 64-byte line of the
+/// block [`AHEAD`] blocks on. Those loads start the next cache misses while this block
+/// computes; the hardware prefetcher alone left the two apart (one thread at 3840×2160:
+/// tumblin-rushmeier93 39.8 ms against 19.0 ms for linear-max; with the touch 2 threads
+/// went 19.3–21.1 → 15.0–16.3 ms). The touched values only feed `black_box`.
+#[inline(always)]
+fn run_task<K: Kernel>(kernel: &K, src: &[[f32; 3]], out: &mut [[f32; 3]]) -> usize {
+    const FLOATS_PER_LINE: usize = 64 / std::mem::size_of::<f32>();
+    let flat = src.as_flattened();
+    let mut touched = 0.0f32;
+    let mut clipped = 0usize;
+    for (i, (sb, ob)) in src.chunks(BLOCK).zip(out.chunks_mut(BLOCK)).enumerate() {
+        let ahead = (i + AHEAD) * 3 * BLOCK;
+        if ahead + 3 * BLOCK <= flat.len() {
+            for line in 0..3 * BLOCK / FLOATS_PER_LINE {
+                touched += flat[ahead + line * FLOATS_PER_LINE];
+            }
+        }
+        clipped += kernel.block(sb, ob);
+    }
+    std::hint::black_box(touched);
+    clipped
+}
+
+/// One task of a kernel, run by pulp's runtime dispatch with the widest vector ISA the
+/// CPU has (AVX-512, AVX2, or the SSE2 baseline). The loops are the same plain Rust for
+/// every ISA and use no fused multiply-add, so each ISA rounds every operation the same
+/// way and the output is bit-identical (tested below).
+struct OnWidestSimd<'a, K> {
+    kernel: &'a K,
+    src: &'a [[f32; 3]],
+    out: &'a mut [[f32; 3]],
+}
+
+impl<K: Kernel> pulp::WithSimd for OnWidestSimd<'_, K> {
+    type Output = usize;
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> usize {
+        run_task(self.kernel, self.src, self.out)
+    }
+}
+
+/// Run `kernel` over fixed tasks in parallel; the sum of clipped pixels.
+fn par_tasks<K: Kernel>(out: &mut [[f32; 3]], src: &[[f32; 3]], kernel: &K) -> usize {
+    let arch = pulp::Arch::new();
     out.par_chunks_mut(TASK)
         .zip(src.par_chunks(TASK))
-        .map(|(o, s)| kernel(s, o))
+        .map(|(out, src)| arch.dispatch(OnWidestSimd { kernel, src, out }))
         .sum()
 }
 
@@ -99,28 +156,36 @@ pub fn channel<F: Fn(f32) -> f32 + Sync>(
     f: F,
     lo: f32,
 ) -> usize {
-    par_tasks(out, src, |s, o| {
-        let mut clipped = 0usize;
-        for (sb, ob) in s.chunks(BLOCK).zip(o.chunks_mut(BLOCK)) {
-            let (sf, of) = (sb.as_flattened(), ob.as_flattened_mut());
-            let mut flag = [0u8; 3 * BLOCK];
-            for ((&x, o), fl) in sf.iter().zip(of.iter_mut()).zip(flag.iter_mut()) {
-                let x = x.pos();
-                let v = f(x);
-                *fl = (v > 1.0) as u8 | (x < lo) as u8;
-                *o = clip01(v);
-            }
-            // The per-pixel OR over three channels is a scalar loop (5 instructions a
-            // pixel); a vectorised sum first skips it for blocks with nothing clipped.
-            if flag.iter().fold(0u8, |a, &f| a | f) != 0 {
-                clipped += flag[..sf.len()]
-                    .chunks_exact(3)
-                    .map(|p| (p[0] | p[1] | p[2]) as usize)
-                    .sum::<usize>();
-            }
+    par_tasks(out, src, &Channel { f, lo })
+}
+
+struct Channel<F> {
+    f: F,
+    lo: f32,
+}
+
+impl<F: Fn(f32) -> f32 + Sync> Kernel for Channel<F> {
+    #[inline(always)]
+    fn block(&self, sb: &[[f32; 3]], ob: &mut [[f32; 3]]) -> usize {
+        let (f, lo) = (&self.f, self.lo);
+        let (sf, of) = (sb.as_flattened(), ob.as_flattened_mut());
+        let mut flag = [0u8; 3 * BLOCK];
+        for ((&x, o), fl) in sf.iter().zip(of.iter_mut()).zip(flag.iter_mut()) {
+            let x = x.pos();
+            let v = f(x);
+            *fl = (v > 1.0) as u8 | (x < lo) as u8;
+            *o = clip01(v);
         }
-        clipped
-    })
+        // The per-pixel OR over three channels is a scalar loop (5 instructions a
+        // pixel); a vectorised sum first skips it for blocks with nothing clipped.
+        if flag.iter().fold(0u8, |a, &f| a | f) == 0 {
+            return 0;
+        }
+        flag[..sf.len()]
+            .chunks_exact(3)
+            .map(|p| (p[0] | p[1] | p[2]) as usize)
+            .sum()
+    }
 }
 
 /// Ratio (chromaticity-preserving): `n_c = C_c·f(Y)/Y`, 0 where Y = 0; a pixel clips
@@ -138,58 +203,74 @@ pub fn ratio<F: Fn(f32) -> f32 + Sync>(
     f: F,
     lo: f32,
 ) -> usize {
-    par_tasks(out, src, |s, o| {
-        let mut clipped = 0usize;
-        for (sb, ob) in s.chunks(BLOCK).zip(o.chunks_mut(BLOCK)) {
-            let mut y = [0.0f32; BLOCK];
-            let mut mx = [0.0f32; BLOCK];
-            for ((c, y), mx) in sb.iter().zip(y.iter_mut()).zip(mx.iter_mut()) {
-                let (r, g, b) = (c[0].pos(), c[1].pos(), c[2].pos());
-                *y = W_R * r + W_G * g + W_B * b;
-                *mx = fmax(fmax(r, g), b);
-            }
-            let mut gain = [0.0f32; BLOCK];
-            let mut flag = [0u32; BLOCK];
-            for i in 0..BLOCK {
-                let y = y[i];
-                let v = f(y);
-                let g = if y > 0.0 { v / y } else { 0.0 };
-                gain[i] = g;
-                // `&`, not `&&`: a short circuit is a branch, and the loop would not vectorise.
-                flag[i] = (mx[i] * g > 1.0) as u32 | ((y > 0.0) & (y < lo)) as u32;
-            }
-            clipped += flag.iter().sum::<u32>() as usize;
-            let mut gain3 = [0.0f32; 3 * BLOCK];
-            for (g3, &g) in gain3.chunks_exact_mut(3).zip(&gain) {
-                g3.copy_from_slice(&[g, g, g]);
-            }
-            let (sf, of) = (sb.as_flattened(), ob.as_flattened_mut());
-            for ((o, &x), &g) in of.iter_mut().zip(sf).zip(&gain3) {
-                *o = clip01(x.pos() * g);
-            }
+    par_tasks(out, src, &Ratio { f, lo })
+}
+
+struct Ratio<F> {
+    f: F,
+    lo: f32,
+}
+
+impl<F: Fn(f32) -> f32 + Sync> Kernel for Ratio<F> {
+    #[inline(always)]
+    fn block(&self, sb: &[[f32; 3]], ob: &mut [[f32; 3]]) -> usize {
+        let (f, lo) = (&self.f, self.lo);
+        let mut y = [0.0f32; BLOCK];
+        let mut mx = [0.0f32; BLOCK];
+        for ((c, y), mx) in sb.iter().zip(y.iter_mut()).zip(mx.iter_mut()) {
+            let (r, g, b) = (c[0].pos(), c[1].pos(), c[2].pos());
+            *y = W_R * r + W_G * g + W_B * b;
+            *mx = fmax(fmax(r, g), b);
         }
-        clipped
-    })
+        let mut gain = [0.0f32; BLOCK];
+        let mut flag = [0u32; BLOCK];
+        for i in 0..BLOCK {
+            let y = y[i];
+            let v = f(y);
+            let g = if y > 0.0 { v / y } else { 0.0 };
+            gain[i] = g;
+            // `&`, not `&&`: a short circuit is a branch, and the loop would not vectorise.
+            flag[i] = (mx[i] * g > 1.0) as u32 | ((y > 0.0) & (y < lo)) as u32;
+        }
+        let mut gain3 = [0.0f32; 3 * BLOCK];
+        for (g3, &g) in gain3.chunks_exact_mut(3).zip(&gain) {
+            g3.copy_from_slice(&[g, g, g]);
+        }
+        let (sf, of) = (sb.as_flattened(), ob.as_flattened_mut());
+        for ((o, &x), &g) in of.iter_mut().zip(sf).zip(&gain3) {
+            *o = clip01(x.pos() * g);
+        }
+        flag.iter().sum::<u32>() as usize
+    }
 }
 
 /// Ferwerda 1996's colour formula `n_c = a·C_c + b·V`, a = mp/Ldmax, b = k·ms/Ldmax,
 /// V the scotopic luminance (OPERATORS.md §10, computed in f32).
 pub fn ferwerda(out: &mut [[f32; 3]], src: &[[f32; 3]], a: f32, b: f32) -> usize {
-    par_tasks(out, src, |s, o| {
+    par_tasks(out, src, &Ferwerda { a, b })
+}
+
+struct Ferwerda {
+    a: f32,
+    b: f32,
+}
+
+impl Kernel for Ferwerda {
+    #[inline(always)]
+    fn block(&self, sb: &[[f32; 3]], ob: &mut [[f32; 3]]) -> usize {
+        let (a, b) = (self.a, self.b);
+        let mut sc = [0.0f32; BLOCK];
+        for (c, sc) in sb.iter().zip(sc.iter_mut()) {
+            *sc = b * scotopic_f32([c[0].pos(), c[1].pos(), c[2].pos()]);
+        }
         let mut clipped = 0usize;
-        for (sb, ob) in s.chunks(BLOCK).zip(o.chunks_mut(BLOCK)) {
-            let mut sc = [0.0f32; BLOCK];
-            for (c, sc) in sb.iter().zip(sc.iter_mut()) {
-                *sc = b * scotopic_f32([c[0].pos(), c[1].pos(), c[2].pos()]);
-            }
-            for ((c, o), &sc) in sb.iter().zip(ob.iter_mut()).zip(&sc) {
-                let v = c.map(|x| a * x.pos() + sc);
-                clipped += (v[0] > 1.0 || v[1] > 1.0 || v[2] > 1.0) as usize;
-                *o = v.map(clip01);
-            }
+        for ((c, o), &sc) in sb.iter().zip(ob.iter_mut()).zip(&sc) {
+            let v = c.map(|x| a * x.pos() + sc);
+            clipped += (v[0] > 1.0 || v[1] > 1.0 || v[2] > 1.0) as usize;
+            *o = v.map(clip01);
         }
         clipped
-    })
+    }
 }
 
 /// Scotopic luminance `V = Y·[1.33·(1 + (Y+Z)/X) − 1.68]` in f32 (0 if X ≤ 0), the f32
@@ -204,5 +285,120 @@ fn scotopic_f32(c: [f32; 3]) -> f32 {
         v.pos()
     } else {
         0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tonemap::fastmath::{exp2_f32, log2_f32};
+    use pulp::Simd;
+
+    /// Radiance values with every edge a kernel must survive (0, negatives, NaN, ∞,
+    /// subnormals, values far outside [Lmin, Lmax]) among log-uniform colours.
+    fn edge_pixels(n: usize) -> Vec<[f32; 3]> {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut u = move || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let edges = [
+            0.0,
+            -1.0,
+            f32::NAN,
+            f32::INFINITY,
+            1e-42,
+            f32::MIN_POSITIVE,
+            1e-30,
+            1e30,
+            f32::MAX,
+        ];
+        (0..n)
+            .map(|i| {
+                let l = 10f32.powf(-4.0 + 9.0 * u());
+                let mut c = [l * (0.2 + u()), l * (0.2 + u()), l * (0.2 + u())];
+                if i % 7 == 3 {
+                    c[i % 3] = edges[(i / 7) % edges.len()];
+                }
+                c
+            })
+            .collect()
+    }
+
+    /// `kernel` through each vector ISA this CPU has must give the bits and clipped count
+    /// of the same loops compiled for the x86-64 baseline (SSE2), which is what the plain
+    /// call below runs.
+    fn same_bits_on_every_isa<K: Kernel>(name: &str, kernel: &K, src: &[[f32; 3]]) {
+        let mut base = vec![[0.0f32; 3]; src.len()];
+        let base_clipped = run_task(kernel, src, &mut base);
+        let mut tried = Vec::new();
+        let mut check = |isa: &str, out: &[[f32; 3]], clipped: usize| {
+            tried.push(isa.to_string());
+            assert_eq!(clipped, base_clipped, "{name} on {isa}: clipped count");
+            for (i, (a, b)) in out.iter().zip(&base).enumerate() {
+                assert_eq!(
+                    a.map(f32::to_bits),
+                    b.map(f32::to_bits),
+                    "{name} on {isa}, pixel {i} {:?}: {a:?} vs baseline {b:?}",
+                    src[i]
+                );
+            }
+        };
+        #[cfg(target_arch = "x86_64")]
+        {
+            let mut out = vec![[0.0f32; 3]; src.len()];
+            if let Some(simd) = pulp::x86::V3::try_new() {
+                let task = OnWidestSimd {
+                    kernel,
+                    src,
+                    out: &mut out,
+                };
+                let c = <pulp::x86::V3 as Simd>::vectorize(simd, task);
+                check("AVX2", &out, c);
+            }
+            if let Some(simd) = pulp::x86::V4::try_new() {
+                let task = OnWidestSimd {
+                    kernel,
+                    src,
+                    out: &mut out,
+                };
+                let c = <pulp::x86::V4 as Simd>::vectorize(simd, task);
+                check("AVX-512", &out, c);
+            }
+        }
+        let mut out = vec![[0.0f32; 3]; src.len()];
+        let c = par_tasks(&mut out, src, kernel);
+        check("dispatched", &out, c);
+        eprintln!("{name}: baseline = {}", tried.join(" = "));
+    }
+
+    #[test]
+    fn every_isa_gives_the_baseline_bits() {
+        // 3 tasks and a short last block.
+        let src = edge_pixels(2 * TASK + 3 * BLOCK + 17);
+        let pow = |c: f32| {
+            let p = exp2_f32(0.61 * log2_f32(c) - 3.2);
+            if c >= f32::MIN_POSITIVE {
+                p
+            } else {
+                0.0
+            }
+        };
+        same_bits_on_every_isa("channel pow", &Channel { f: pow, lo: 0.0 }, &src);
+        let window = |x: f32| 0.01 * clamp_sel(x, 0.5, 300.0) - 0.005;
+        same_bits_on_every_isa("channel window", &Channel { f: window, lo: 0.5 }, &src);
+        same_bits_on_every_isa("ratio pow", &Ratio { f: pow, lo: 0.0 }, &src);
+        let expo = |x: f32| 1.0 - exp2_f32(-0.02 * x);
+        same_bits_on_every_isa("ratio exponential", &Ratio { f: expo, lo: 1e-3 }, &src);
+        same_bits_on_every_isa(
+            "ferwerda",
+            &Ferwerda {
+                a: 0.004,
+                b: 0.0007,
+            },
+            &src,
+        );
     }
 }
