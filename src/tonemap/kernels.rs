@@ -156,15 +156,21 @@ pub fn channel<F: Fn(f32) -> f32 + Sync>(
     f: F,
     lo: f32,
 ) -> usize {
-    par_tasks(out, src, &Channel { f, lo })
+    // Without a window (lo = 0) `x < lo` is false for every x ≥ 0: a const parameter
+    // drops its compare from the loop.
+    if lo > 0.0 {
+        par_tasks(out, src, &Channel::<F, true> { f, lo })
+    } else {
+        par_tasks(out, src, &Channel::<F, false> { f, lo })
+    }
 }
 
-struct Channel<F> {
+struct Channel<F, const WINDOW: bool> {
     f: F,
     lo: f32,
 }
 
-impl<F: Fn(f32) -> f32 + Sync> Kernel for Channel<F> {
+impl<F: Fn(f32) -> f32 + Sync, const WINDOW: bool> Kernel for Channel<F, WINDOW> {
     #[inline(always)]
     fn block(&self, sb: &[[f32; 3]], ob: &mut [[f32; 3]]) -> usize {
         let (f, lo) = (&self.f, self.lo);
@@ -173,7 +179,7 @@ impl<F: Fn(f32) -> f32 + Sync> Kernel for Channel<F> {
         for ((&x, o), fl) in sf.iter().zip(of.iter_mut()).zip(flag.iter_mut()) {
             let x = x.pos();
             let v = f(x);
-            *fl = (v > 1.0) as u8 | (x < lo) as u8;
+            *fl = (v > 1.0) as u8 | (WINDOW & (x < lo)) as u8;
             *o = clip01(v);
         }
         // The per-pixel OR over three channels is a scalar loop (5 instructions a
@@ -386,9 +392,17 @@ mod tests {
                 0.0
             }
         };
-        same_bits_on_every_isa("channel pow", &Channel { f: pow, lo: 0.0 }, &src);
+        same_bits_on_every_isa(
+            "channel pow",
+            &Channel::<_, false> { f: pow, lo: 0.0 },
+            &src,
+        );
         let window = |x: f32| 0.01 * clamp_sel(x, 0.5, 300.0) - 0.005;
-        same_bits_on_every_isa("channel window", &Channel { f: window, lo: 0.5 }, &src);
+        same_bits_on_every_isa(
+            "channel window",
+            &Channel::<_, true> { f: window, lo: 0.5 },
+            &src,
+        );
         same_bits_on_every_isa("ratio pow", &Ratio { f: pow, lo: 0.0 }, &src);
         let expo = |x: f32| 1.0 - exp2_f32(-0.02 * x);
         same_bits_on_every_isa("ratio exponential", &Ratio { f: expo, lo: 1e-3 }, &src);

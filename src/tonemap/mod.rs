@@ -374,22 +374,27 @@ impl Prepared {
                 let (l, h, r, o) = (lo as f32, hi as f32, exponent as f32, offset as f32);
                 // scale·x^r = 2^(r·log2 x + log2 scale): near n ≈ 1 the exponent is ≈ 0, so
                 // its f32 rounding costs nothing there; x ≤ 0 (or subnormal) maps to 0^r = 0.
-                let (ls, sgn) = if scale > 0.0 {
-                    (scale.log2() as f32, 1.0f32)
-                } else {
-                    ((-scale).log2() as f32, -1.0f32)
-                };
+                let ls = (scale.abs().log2()) as f32;
                 let pow = move |c: f32| {
                     let p = fastmath::exp2_f32(r * fastmath::log2_f32(c) + ls);
-                    let p = if c >= f32::MIN_POSITIVE { p } else { 0.0 };
-                    sgn * p + o
+                    if c >= f32::MIN_POSITIVE {
+                        p
+                    } else {
+                        0.0
+                    }
                 };
                 // The kernels pass x ≥ 0, so without a window the clamp is the identity
-                // (both Tumblin–Rushmeier power laws): skip its two compare-selects.
-                if lo == 0.0 && hi == f64::INFINITY {
-                    self.run(out, src, lo, pow)
-                } else {
-                    self.run(out, src, lo, move |x: f32| pow(kernels::clamp_sel(x, l, h)))
+                // (both Tumblin–Rushmeier power laws): skip its two compare-selects. The
+                // sign is a branch outside the loop, not a multiply by ±1 inside it.
+                match (lo == 0.0 && hi == f64::INFINITY, scale > 0.0) {
+                    (true, true) => self.run(out, src, lo, move |x: f32| pow(x) + o),
+                    (true, false) => self.run(out, src, lo, move |x: f32| o - pow(x)),
+                    (false, true) => self.run(out, src, lo, move |x: f32| {
+                        pow(kernels::clamp_sel(x, l, h)) + o
+                    }),
+                    (false, false) => self.run(out, src, lo, move |x: f32| {
+                        o - pow(kernels::clamp_sel(x, l, h))
+                    }),
                 }
             }
             Curve::Exponential { lave } => {
