@@ -314,11 +314,13 @@ impl Drop for Scene {
 impl Scene {
     /// Build a scene of triangle meshes; geometry ids are the indices into `meshes`.
     /// Meshes with no triangles are allowed (they get an id but no geometry is attached);
-    /// `robust` enables Embree's robust traversal (no cracks at shared edges).
+    /// `high_quality` selects `RTC_BUILD_QUALITY_HIGH` over `MEDIUM`, `robust` Embree's
+    /// robust traversal (no cracks at shared edges).
     pub fn build(
         device: &Device,
         meshes: Vec<TriangleBuffers>,
         high_quality: bool,
+        robust: bool,
     ) -> crate::Result<Scene> {
         // SAFETY: valid device; the scene is released in Drop (also on early return, since
         // we construct `Scene` right away).
@@ -342,7 +344,7 @@ impl Scene {
         };
         // SAFETY: valid scene.
         unsafe {
-            rtcSetSceneFlags(raw, SCENE_FLAG_ROBUST);
+            rtcSetSceneFlags(raw, if robust { SCENE_FLAG_ROBUST } else { 0 });
             rtcSetSceneBuildQuality(raw, quality);
         }
         for (i, m) in meshes.iter().enumerate() {
@@ -453,7 +455,7 @@ mod tests {
             [-1.0, 1.0, 0.0],
         ];
         let tris = [[0, 1, 2], [0, 2, 3]];
-        Scene::build(&device, vec![TriangleBuffers::new(&pos, &tris)], true).unwrap()
+        Scene::build(&device, vec![TriangleBuffers::new(&pos, &tris)], true, true).unwrap()
     }
 
     #[test]

@@ -29,9 +29,38 @@ pub struct Accel {
     scene: embree::Scene,
 }
 
+/// Embree build settings. The defaults are what renders use; `benches/levers.rs`
+/// measures the alternatives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BuildOptions {
+    /// `RTC_BUILD_QUALITY_HIGH` (spatial splits) instead of `MEDIUM`.
+    pub high_quality: bool,
+    /// `RTC_SCENE_FLAG_ROBUST`: watertight triangle tests, so no ray slips through a shared
+    /// edge of a closed box (a light meter inside it would read light that is not there).
+    pub robust: bool,
+}
+
+impl Default for BuildOptions {
+    fn default() -> Self {
+        BuildOptions {
+            high_quality: true,
+            robust: true,
+        }
+    }
+}
+
 impl Accel {
     /// Build the BVH for all meshes of `desc`; `threads` limits Embree's build threads.
     pub fn build(desc: &SceneDesc, threads: usize) -> crate::Result<Accel> {
+        Self::build_with(desc, threads, BuildOptions::default())
+    }
+
+    /// [`Self::build`] with explicit Embree build settings.
+    pub fn build_with(
+        desc: &SceneDesc,
+        threads: usize,
+        options: BuildOptions,
+    ) -> crate::Result<Accel> {
         let device = embree::Device::new(threads)?;
         let buffers = desc
             .meshes
@@ -42,7 +71,7 @@ impl Accel {
             })
             .collect();
         Ok(Accel {
-            scene: embree::Scene::build(&device, buffers, true)?,
+            scene: embree::Scene::build(&device, buffers, options.high_quality, options.robust)?,
         })
     }
 
