@@ -3,11 +3,13 @@
 //! 1. Embree build settings (`accel::BuildOptions`): BVH build time and bare-Embree
 //!    throughput on the rays the path tracer records, for build quality medium/high and the
 //!    robust flag off/on, on both bench scenes (2 threads, best of `REPEATS`).
-//! 2. Russian roulette start depth: the default scene without its diffusors, 160×120,
-//!    32 spp, 2 threads. Rays/s alone would flatter early roulette (shorter paths are
-//!    cheaper and noisier), so the figure is the efficiency 1/(relative variance × time):
-//!    the relative variance Σ var_i / Σ Y_i² comes from the render's own per-pixel variance
-//!    channel (the estimator is unbiased at every depth, so its variance is its error).
+//! 2. Russian roulette start depth, both scenes with their diffusors, 160×120, 32 spp,
+//!    2 threads. Rays/s alone would flatter early roulette (shorter paths are cheaper and
+//!    noisier), so the figure is the efficiency 1/(relative variance × time), for the image
+//!    (Σ var_i / Σ Y_i² from the render's own per-pixel variance channel, thread time on
+//!    tiles) and for the diffusors (mean of (SE/E)², thread time on diffusors). The
+//!    estimator is unbiased at every depth, so its variance is its error; variances from
+//!    sample variances understate heavy tails, which early roulette makes heavier.
 //!
 //! 3. What the robust flag buys: rays from inside a closed, finely tessellated sphere that
 //!    find no hit (each one a leak through a shared edge), robust off and on.
@@ -163,9 +165,7 @@ fn embree_build_settings() {
 
 fn russian_roulette_depth() {
     for (label, rel) in SCENES {
-        let mut desc = load(rel);
-        desc.diffusors.clear();
-        roulette_rows(label, &desc);
+        roulette_rows(label, &load(rel));
     }
 }
 
@@ -184,11 +184,13 @@ fn roulette_rows(label: &str, desc: &SceneDesc) {
             rr_depth,
             ..base.clone()
         };
-        let mut best = f64::INFINITY;
+        // Thread time on tiles and on diffusors (the render pass interleaves both).
+        let (mut tiles_s, mut diffusors_s) = (f64::INFINITY, f64::INFINITY);
         let mut out = None;
         for _ in 0..3 {
             let o = render(desc, &[], &s, &NoProgress).expect("render");
-            best = best.min(o.stats.render_s);
+            tiles_s = tiles_s.min(o.stats.tile_thread_s);
+            diffusors_s = diffusors_s.min(o.stats.diffusor_thread_s);
             out = Some(o);
         }
         let out = out.expect("rendered");
@@ -200,25 +202,56 @@ fn roulette_rows(label: &str, desc: &SceneDesc) {
             .iter()
             .map(|&y| (y as f64).powi(2))
             .sum();
-        let rel_var = sum_var / sum_y2;
-        rows.push((rr_depth, best, out.stats.rays, rel_var));
+        let d = &out.diffusors;
+        let diffusor_rel_var = d
+            .iter()
+            .map(|r| (r.std_error_lux / r.illuminance_lux).powi(2))
+            .sum::<f64>()
+            / d.len().max(1) as f64;
+        rows.push(Row {
+            rr_depth,
+            tiles_s,
+            rays: out.stats.rays,
+            rel_var: sum_var / sum_y2,
+            diffusors_s,
+            diffusor_rel_var,
+        });
     }
-    let eff = |&(_, t, _, v): &(u32, f64, u64, f64)| 1.0 / (t * v);
+    let image_eff = |r: &Row| 1.0 / (r.tiles_s * r.rel_var);
+    let meter_eff = |r: &Row| 1.0 / (r.diffusors_s * r.diffusor_rel_var);
     let reference = rows
         .iter()
-        .find(|r| r.0 == base.rr_depth)
-        .map(eff)
+        .find(|r| r.rr_depth == base.rr_depth)
         .expect("default depth measured");
+    let (image_ref, meter_ref) = (image_eff(reference), meter_eff(reference));
     for r in &rows {
         println!(
-            "{label}: roulette from depth {:2}{}: render pass {:.3} s, {:.2} rays/sample, {:.2} Mrays/s, relative variance {:.3e}, efficiency {:.3} of the default",
-            r.0,
-            if r.0 == base.rr_depth { " (default)" } else if r.0 >= base.max_depth { " (none)" } else { "" },
-            r.1,
-            r.2 as f64 / (base.width * base.height * base.spp) as f64,
-            mrays(r.2 as usize, r.1),
-            r.3,
-            eff(r) / reference
+            "{label}: roulette from depth {:2}{}: image {:.3} s thread time, {:.2} rays/sample, relative variance {:.3e}, efficiency {:.3}; {} diffusors {:.3} s thread time, mean relative variance {:.3e}, efficiency {:.3} (both relative to the default)",
+            r.rr_depth,
+            if r.rr_depth == base.rr_depth {
+                " (default)"
+            } else if r.rr_depth >= base.max_depth {
+                " (none)"
+            } else {
+                ""
+            },
+            r.tiles_s,
+            r.rays as f64 / (base.width * base.height * base.spp) as f64,
+            r.rel_var,
+            image_eff(r) / image_ref,
+            desc.diffusors.len(),
+            r.diffusors_s,
+            r.diffusor_rel_var,
+            meter_eff(r) / meter_ref
         );
     }
+}
+
+struct Row {
+    rr_depth: u32,
+    tiles_s: f64,
+    rays: u64,
+    rel_var: f64,
+    diffusors_s: f64,
+    diffusor_rel_var: f64,
 }
