@@ -794,10 +794,7 @@ mod tests {
         let plain = rgb.iter().flatten().fold(0.0f32, |a, &b| a.max(b));
         assert_eq!(max_component_checked(&rgb), Ok(plain as f64));
         assert_eq!(max_component_checked(&[[-1.0, -2.0, -0.0]]), Ok(0.0));
-        let first_bad = |rgb: &[[f32; 3]]| match max_component_checked(rgb) {
-            Err(i) => Some(i),
-            Ok(_) => None,
-        };
+        let first_bad = |rgb: &[[f32; 3]]| max_component_checked(rgb).err();
         for at in [0, 5, CHUNK - 1, CHUNK, n - 2, n - 1] {
             for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
                 for channel in 0..3 {
