@@ -100,8 +100,9 @@ trait Kernel: Sync {
 /// One task: the blocks in order, each after reading one value per 64-byte line of the
 /// block [`AHEAD`] blocks on. Those loads start the next cache misses while this block
 /// computes; the hardware prefetcher alone left the two apart (one thread at 3840×2160:
-/// tumblin-rushmeier93 39.8 ms against 19.0 ms for linear-max; with the touch 2 threads
-/// went 19.3–21.1 → 15.0–16.3 ms). The touched values only feed `black_box`.
+/// tumblin-rushmeier93 39.8 ms against 19.0 ms for linear-max; with the touch, on 2
+/// threads, best of four alternating runs, 19.2–21.8 → 15.4–17.1 ms). The touched values
+/// only feed `black_box`.
 #[inline(always)]
 fn run_task<K: Kernel>(kernel: &K, src: &[[f32; 3]], out: &mut [[f32; 3]]) -> usize {
     const FLOATS_PER_LINE: usize = 64 / std::mem::size_of::<f32>();
