@@ -1,9 +1,10 @@
 //! Tone mapping throughput on a 3840×2160 synthetic HDR image: statistics once, each
 //! operator's mapping, and a plain streaming pass (read RGB, write RGB) as the
 //! memory-bandwidth floor. Prints ms per operator, ms per megapixel and the ratio to the
-//! floor (each the best of several runs). Operators map into one reused output buffer
-//! (`Prepared::apply_into`), as the floor writes into one reused buffer. Run: `cargo bench --bench tonemap -- --quick`
-//! (the table prints first; a filter that matches nothing, e.g. `-- table`, prints only it).
+//! floor; each row's runs alternate with runs of the floor, and both sides are the best
+//! of theirs. Operators map into one reused output buffer (`Prepared::apply_into`), as the
+//! floor writes into one reused buffer. Run: `cargo bench --bench tonemap -- --quick` (the
+//! table prints first; a filter that matches nothing, e.g. `-- table`, prints only it).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use rayon::prelude::*;
@@ -67,49 +68,80 @@ fn time_ms(mut f: impl FnMut(), reps: usize) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
+/// `f` and the floor alternately, `reps` times each: (best ms of `f`, best ms of the
+/// floor). A burst of other tenants' work then slows both sides of a ratio alike; with
+/// the floor measured once up front, one burst moved a ratio by 1.5×.
+fn time_against_floor(mut f: impl FnMut(), mut floor: impl FnMut(), reps: usize) -> (f64, f64) {
+    f();
+    floor();
+    let (mut best_f, mut best_floor) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..reps {
+        best_f = best_f.min(time_ms_once(&mut f));
+        best_floor = best_floor.min(time_ms_once(&mut floor));
+    }
+    (best_f, best_floor)
+}
+
+fn time_ms_once(f: &mut impl FnMut()) -> f64 {
+    let t = Instant::now();
+    f();
+    t.elapsed().as_secs_f64() * 1e3
+}
+
 fn bench(c: &mut Criterion) {
     let (w, h) = (3840, 2160);
     let mpix = (w * h) as f64 / 1e6;
     let img = synthetic(w, h);
     let display = Display::default();
-    let stats_ms = time_ms(|| drop(black_box(ImageStats::from_image(&img).unwrap())), 5);
+    let mut dst = vec![[0.0f32; 3]; w * h];
+    let floor_ms = time_ms(|| stream_floor(&img.rgb, &mut dst), 9);
+    let (stats_ms, stats_floor_ms) = time_against_floor(
+        || drop(black_box(ImageStats::from_image(&img).unwrap())),
+        || stream_floor(&img.rgb, &mut dst),
+        5,
+    );
     let stats = ImageStats::from_image(&img)
         .unwrap()
         .with_diffusors(&[100.0, 300.0, 1000.0]);
-    let mut dst = vec![[0.0f32; 3]; w * h];
-    let floor_ms = time_ms(|| stream_floor(&img.rgb, &mut dst), 9);
     println!(
-        "tonemap bench {w}×{h} ({mpix:.2} MP), {} threads",
+        "tonemap bench {w}×{h} ({mpix:.2} MP), {} threads; each ratio is to the floor measured alternately with that row",
         rayon::current_num_threads()
-    );
-    println!(
-        "  stats (once)            {stats_ms:8.1} ms  {:6.2} ms/MP  ×{:.1} floor",
-        stats_ms / mpix,
-        stats_ms / floor_ms
     );
     println!(
         "  streaming floor         {floor_ms:8.1} ms  {:6.2} ms/MP",
         floor_ms / mpix
     );
+    println!(
+        "  stats (once)            {stats_ms:8.1} ms  {:6.2} ms/MP  ×{:.1} floor ({stats_floor_ms:.1} ms)",
+        stats_ms / mpix,
+        stats_ms / stats_floor_ms
+    );
     let mut total = 0.0;
+    let mut total_floor = 0.0;
     let mut out = Vec::new();
     for name in ALL_OPERATOR_NAMES {
         let p = by_name(name, &Params::default())
             .unwrap()
             .prepare(&stats, &display)
             .unwrap();
-        let ms = time_ms(|| drop(black_box(p.apply_into(&img, &mut out).unwrap())), 7);
+        let (ms, row_floor_ms) = time_against_floor(
+            || drop(black_box(p.apply_into(&img, &mut out).unwrap())),
+            || stream_floor(&img.rgb, &mut dst),
+            7,
+        );
         total += ms;
+        total_floor += row_floor_ms;
         println!(
-            "  {name:24}{ms:8.1} ms  {:6.2} ms/MP  ×{:.1} floor",
+            "  {name:24}{ms:8.1} ms  {:6.2} ms/MP  ×{:.1} floor ({row_floor_ms:.1} ms)",
             ms / mpix,
-            ms / floor_ms
+            ms / row_floor_ms
         );
     }
+    let n_ops = ALL_OPERATOR_NAMES.len() as f64;
     println!(
         "  all operators           {total:8.1} ms  {:6.2} ms/MP  ×{:.1} floor (+ stats {stats_ms:.1} ms = {:.1} ms)",
         total / mpix,
-        total / floor_ms,
+        total / (total_floor / n_ops),
         total + stats_ms
     );
 
