@@ -2,7 +2,10 @@
 //! (`RenderSettings::default()`, 2 threads) with 0 and with 16 diffusors (a 4x4 automatic
 //! grid) at the default budget (`diffusor_spp`), alternately, best of `METER_REPEATS` (a
 //! full default render takes ~9 s on the 2 cores; measured once each, other tenants'
-//! bursts moved the ratio by ±8 %); prints wall and process CPU times and their ratios.
+//! bursts moved the ratio by ±8 %); prints wall and process CPU times and their ratios,
+//! and the diffusors' thread time as a share of the image tiles' inside the metered pass
+//! (the same pass, so noise moves both: wall ratios here ranged −3.5 to +5.5 % in one
+//! session).
 
 mod common;
 use common::*;
@@ -26,6 +29,7 @@ fn main() {
     let (mut t0, mut t16, mut c0, mut c16) =
         (f64::INFINITY, f64::INFINITY, f64::INFINITY, f64::INFINITY);
     let (mut out0, mut out16) = (None, None);
+    let mut shares = Vec::new();
     for _ in 0..METER_REPEATS {
         let (o0, _, cpu0) = timed(|| render(&desc, &[], &base, &NoProgress).expect("render"));
         let (o16, _, cpu16) = timed(|| render(&desc, &[], &metered, &NoProgress).expect("render"));
@@ -33,6 +37,7 @@ fn main() {
         t16 = t16.min(o16.stats.render_s);
         c0 = c0.min(cpu0);
         c16 = c16.min(cpu16);
+        shares.push(o16.stats.diffusor_thread_s / o16.stats.tile_thread_s);
         (out0, out16) = (Some(o0), Some(o16));
     }
     let (out0, out16) = (out0.expect("ran"), out16.expect("ran"));
@@ -47,6 +52,17 @@ fn main() {
         (t16 / t0 - 1.0) * 100.0,
         c16 / c0,
         (c16 / c0 - 1.0) * 100.0
+    );
+    // Inside one pass the diffusor and tile work items interleave, so a burst of other
+    // tenants' work slows both alike: the steadiest measure of the time metering adds.
+    let (lo, hi) = shares
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), &s| (a.min(s), b.max(s)));
+    println!(
+        "metering 16 diffusors: diffusor thread time / image tile thread time in the metered pass {:+.1} % to {:+.1} % over {} runs",
+        lo * 100.0,
+        hi * 100.0,
+        shares.len()
     );
     // Rays are deterministic: the noise-free measure of the work metering adds.
     let (r0, r16) = (out0.stats.rays as f64, out16.stats.rays as f64);
