@@ -4,7 +4,7 @@
 //! full default render takes ~9 s on the 2 cores; measured once each, other tenants'
 //! bursts moved the ratio by ±8 %); prints wall and process CPU times and their ratios,
 //! and the diffusors' thread time as a share of the image tiles' inside the metered pass
-//! (the same pass, so noise moves both: wall ratios here ranged −3.5 to +5.5 % in one
+//! (the same pass, so noise moves both: wall ratios here ranged −3.5 to +6.1 % in one
 //! session).
 
 mod common;
