@@ -46,13 +46,30 @@ fn stream_floor(src: &[[f32; 3]], dst: &mut [[f32; 3]]) {
     let arch = pulp::Arch::new();
     dst.par_chunks_mut(16 * 1024)
         .zip(src.par_chunks(16 * 1024))
-        .for_each(|(d, s)| {
-            arch.dispatch(|| {
-                for (d, s) in d.as_flattened_mut().iter_mut().zip(s.as_flattened()) {
-                    *d = s * 0.5;
-                }
-            })
-        });
+        .for_each(|(dst, src)| arch.dispatch(HalveTask { src, dst }));
+}
+
+/// One task of the floor. A named `WithSimd` with an `#[inline(always)]` body, as the
+/// kernels use: a closure handed to `dispatch` can stay out of line and then runs at the
+/// baseline ISA.
+struct HalveTask<'a> {
+    src: &'a [[f32; 3]],
+    dst: &'a mut [[f32; 3]],
+}
+
+impl pulp::WithSimd for HalveTask<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        for (d, s) in self
+            .dst
+            .as_flattened_mut()
+            .iter_mut()
+            .zip(self.src.as_flattened())
+        {
+            *d = s * 0.5;
+        }
+    }
 }
 
 /// Best of `reps` timed runs after one warm-up: the machine is shared, and the minimum
@@ -60,17 +77,13 @@ fn stream_floor(src: &[[f32; 3]], dst: &mut [[f32; 3]]) {
 fn time_ms(mut f: impl FnMut(), reps: usize) -> f64 {
     f();
     (0..reps)
-        .map(|_| {
-            let t = Instant::now();
-            f();
-            t.elapsed().as_secs_f64() * 1e3
-        })
+        .map(|_| time_ms_once(&mut f))
         .fold(f64::INFINITY, f64::min)
 }
 
 /// `f` and the floor alternately, `reps` times each: (best ms of `f`, best ms of the
 /// floor). A burst of other tenants' work then slows both sides of a ratio alike; with
-/// the floor measured once up front, one burst moved a ratio by 1.5×.
+/// the floor measured once up front, the rows' floors of one run ranged 9.6–13.4 ms.
 fn time_against_floor(mut f: impl FnMut(), mut floor: impl FnMut(), reps: usize) -> (f64, f64) {
     f();
     floor();

@@ -334,6 +334,18 @@ mod tests {
             .collect()
     }
 
+    /// `kernel` over all of `src` as one task compiled for `simd`'s ISA.
+    fn on_isa<S: Simd, K: Kernel>(simd: S, kernel: &K, src: &[[f32; 3]]) -> (Vec<[f32; 3]>, usize) {
+        let mut out = vec![[0.0f32; 3]; src.len()];
+        let task = OnWidestSimd {
+            kernel,
+            src,
+            out: &mut out,
+        };
+        let clipped = simd.vectorize(task);
+        (out, clipped)
+    }
+
     /// `kernel` through each vector ISA this CPU has must give the bits and clipped count
     /// of the same loops compiled for the x86-64 baseline (SSE2), which is what the plain
     /// call below runs.
@@ -355,23 +367,12 @@ mod tests {
         };
         #[cfg(target_arch = "x86_64")]
         {
-            let mut out = vec![[0.0f32; 3]; src.len()];
             if let Some(simd) = pulp::x86::V3::try_new() {
-                let task = OnWidestSimd {
-                    kernel,
-                    src,
-                    out: &mut out,
-                };
-                let c = <pulp::x86::V3 as Simd>::vectorize(simd, task);
+                let (out, c) = on_isa(simd, kernel, src);
                 check("AVX2", &out, c);
             }
             if let Some(simd) = pulp::x86::V4::try_new() {
-                let task = OnWidestSimd {
-                    kernel,
-                    src,
-                    out: &mut out,
-                };
-                let c = <pulp::x86::V4 as Simd>::vectorize(simd, task);
+                let (out, c) = on_isa(simd, kernel, src);
                 check("AVX-512", &out, c);
             }
         }
