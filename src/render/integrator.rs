@@ -6,7 +6,7 @@
 use glam::Vec3A;
 use std::f32::consts::PI;
 
-use super::bsdf::{Bsdf, BsdfAt};
+use super::bsdf::{Bsdf, BsdfAt, BsdfSample};
 use super::light::LightSet;
 use super::sampler::Sampler;
 use super::sampling::{power_heuristic, power_heuristic_over_pdf, Frame};
@@ -46,13 +46,50 @@ pub struct PathSample {
     pub rays: u32,
 }
 
-struct Vertex {
+/// A path vertex ready to be extended.
+pub(super) struct Vertex {
     p: Vec3A,
     /// Geometric normal on the side the path arrived from.
     ng: Vec3A,
     frame: Frame,
     /// The BSDF with the outgoing direction (towards the previous vertex) fixed.
     bsdf: BsdfAt,
+}
+
+/// Where the next rays of a path start: off the surface on the side it was reached from.
+#[inline(always)]
+pub(super) fn spawn_origin(v: &Vertex) -> Vec3A {
+    v.p + v.ng * ray_epsilon(v.p)
+}
+
+/// The continuation for a BSDF sample at `v` (None if it points below the geometric
+/// surface); updates `beta` when a direction is returned.
+#[inline(always)]
+fn bounce_from(v: &Vertex, bs: BsdfSample, beta: &mut Vec3A) -> Option<Bounce> {
+    let dir = v.frame.to_world(bs.wi);
+    if dir.dot(v.ng) <= 0.0 {
+        return None;
+    }
+    *beta *= bs.f * (bs.wi.z / bs.pdf);
+    Some(Bounce { dir, pdf: bs.pdf })
+}
+
+/// A next-event shadow ray and what it delivers if nothing blocks it.
+pub(super) struct ShadowRay {
+    /// Unit direction towards the light.
+    pub dir: Vec3A,
+    /// Farthest distance to test (≤ 0: counted, but nothing to trace).
+    pub tfar: f32,
+    /// Contribution to the path's radiance if unblocked.
+    pub contrib: Vec3A,
+}
+
+/// A BSDF-sampled continuation.
+pub(super) struct Bounce {
+    /// Unit world direction.
+    pub dir: Vec3A,
+    /// Its solid-angle pdf.
+    pub pdf: f32,
 }
 
 /// The path tracer over one scene, generic over its ray queries (statically dispatched:
@@ -74,7 +111,13 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
     // Inlined: returned by value, the vertex was otherwise copied with memcpy (2 % of the
     // render pass's instructions).
     #[inline(always)]
-    fn vertex(&self, sp: &SurfacePoint, wo: Vec3A, sampler: &mut Sampler) -> Vertex {
+    pub(super) fn vertex(&self, sp: &SurfacePoint, wo: Vec3A, sampler: &mut Sampler) -> Vertex {
+        self.vertex_with(sp, wo, self.shading.bsdf_sampled(sp, || sampler.next_2d()))
+    }
+
+    /// [`Self::vertex`] with the surface's BSDF already looked up.
+    #[inline(always)]
+    pub(super) fn vertex_with(&self, sp: &SurfacePoint, wo: Vec3A, bsdf: Bsdf) -> Vertex {
         let ng = if sp.ng.dot(wo) >= 0.0 { sp.ng } else { -sp.ng };
         let ns = if sp.ns.dot(ng) >= 0.0 { sp.ns } else { -sp.ns };
         // Where interpolated normals disagree with the view, shade with the true normal.
@@ -84,10 +127,7 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
             p: sp.p,
             ng,
             frame,
-            bsdf: self
-                .shading
-                .bsdf_sampled(sp, || sampler.next_2d())
-                .at(frame.to_local(wo)),
+            bsdf: bsdf.at(frame.to_local(wo)),
         }
     }
 
@@ -139,6 +179,8 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
 
     /// Extend a path from vertex `v`; `beta_scale` is the throughput that counts as "full"
     /// for Russian roulette (survival probability min(max(beta) / beta_scale, 0.95)).
+    /// The stages are the helpers below, which the batched film integrator
+    /// ([`super::wavefront`]) calls in the same order, so both give the same bits.
     #[allow(clippy::too_many_arguments)]
     fn continue_path(
         &self,
@@ -154,88 +196,151 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
             if depth >= self.max_depth {
                 return;
             }
-            let origin = v.p + v.ng * ray_epsilon(v.p);
-
-            // Next-event estimation.
-            let u_light = sampler.next_f32();
-            let u_pos = sampler.next_2d();
-            if let Some((li, prob)) = self.lights.choose(u_light) {
-                let sample =
-                    self.lights
-                        .sample(li, prob, origin, v.frame.n, u_pos, |m, t, b1, b2, wi| {
-                            self.shading.emission_at(m, t, b1, b2, wi)
-                        });
-                if let Some(ls) = sample {
-                    if ls.wi.dot(v.ng) > 0.0 {
-                        let wi_local = v.frame.to_local(ls.wi);
-                        let (f, pdf_bsdf) = v.bsdf.eval(wi_local);
-                        let weight = if ls.is_delta {
-                            1.0
-                        } else {
-                            power_heuristic_over_pdf(ls.pdf, pdf_bsdf)
-                        };
-                        let contrib = beta * f * (wi_local.z * weight) * ls.value;
-                        if contrib.max_element() > 0.0 {
-                            let tfar = if ls.distance.is_finite() {
-                                ls.distance - 2.0 * ray_epsilon(ls.point)
-                            } else {
-                                f32::INFINITY
-                            };
-                            *rays += 1;
-                            if tfar > 0.0 && !self.accel.blocked(origin, ls.wi, 0.0, tfar) {
-                                *l += contrib;
-                            }
-                        }
-                    }
+            let origin = spawn_origin(&v);
+            if let Some(shadow) = self.light_sample(&v, origin, beta, sampler) {
+                *rays += 1;
+                if shadow.tfar > 0.0 && !self.accel.blocked(origin, shadow.dir, 0.0, shadow.tfar) {
+                    *l += shadow.contrib;
                 }
             }
-
-            // BSDF sampling for the next segment.
-            let u_lobe = sampler.next_f32();
-            let (u1, u2) = sampler.next_2d();
-            let Some(bs) = v.bsdf.sample(u_lobe, u1, u2) else {
+            let Some(bounce) = self.bsdf_bounce(&v, &mut beta, sampler) else {
                 return;
             };
-            let wi = v.frame.to_world(bs.wi);
-            if wi.dot(v.ng) <= 0.0 {
-                return;
-            }
-            beta *= bs.f * (bs.wi.z / bs.pdf);
             *rays += 1;
-            let Some(hit) = self
-                .accel
-                .trace(origin, wi, 0.0, f32::INFINITY, RayKind::Bounce)
+            let Some(hit) =
+                self.accel
+                    .trace(origin, bounce.dir, 0.0, f32::INFINITY, RayKind::Bounce)
             else {
-                if let Some(sky) = self.lights.sky() {
-                    let pdf_light = self.lights.sky_probability() * wi.dot(v.frame.n).max(0.0) / PI;
-                    *l += beta * sky * power_heuristic(bs.pdf, pdf_light);
+                if let Some(c) = self.escaped(&v, &bounce, beta) {
+                    *l += c;
                 }
                 return;
             };
-            let sp = self.shading.surface(origin, wi, &hit);
-            let le = self.shading.emission(&sp, wi);
-            if le.max_element() > 0.0 {
-                let prob = self.lights.triangle_probability(sp.mesh, sp.triangle);
-                let area = self.shading.triangle(sp.mesh, sp.triangle).area;
-                let dist2 = (sp.p - origin).length_squared();
-                let cos_l = sp.ng.dot(wi).abs().max(1e-8);
-                let pdf_light = if area > 0.0 {
-                    prob * dist2 / (area * cos_l)
-                } else {
-                    0.0
-                };
-                *l += beta * le * power_heuristic(bs.pdf, pdf_light);
+            let sp = self.shading.surface(origin, bounce.dir, &hit);
+            if let Some(c) = self.landed(&sp, origin, &bounce, beta) {
+                *l += c;
             }
             depth += 1;
-            if depth >= self.rr_depth {
-                let q = (beta.max_element() / beta_scale).min(0.95);
-                if q <= 0.0 || sampler.next_f32() >= q {
-                    return;
-                }
-                beta *= q.recip();
+            if !self.roulette(depth, &mut beta, beta_scale, sampler) {
+                return;
             }
-            v = self.vertex(&sp, -wi, sampler);
+            v = self.vertex(&sp, -bounce.dir, sampler);
         }
+    }
+
+    /// Next-event estimation at `v`: one light sample, or None when it carries nothing.
+    /// A returned shadow ray counts as traced; it is traced only when `tfar > 0`.
+    #[inline(always)]
+    pub(super) fn light_sample(
+        &self,
+        v: &Vertex,
+        origin: Vec3A,
+        beta: Vec3A,
+        sampler: &mut Sampler,
+    ) -> Option<ShadowRay> {
+        let u_light = sampler.next_f32();
+        let u_pos = sampler.next_2d();
+        let (li, prob) = self.lights.choose(u_light)?;
+        let ls = self
+            .lights
+            .sample(li, prob, origin, v.frame.n, u_pos, |m, t, b1, b2, wi| {
+                self.shading.emission_at(m, t, b1, b2, wi)
+            })?;
+        // Each test is a `> 0` that NaN fails, as in the loop these helpers came from.
+        let above = ls.wi.dot(v.ng) > 0.0;
+        if !above {
+            return None;
+        }
+        let wi_local = v.frame.to_local(ls.wi);
+        let (f, pdf_bsdf) = v.bsdf.eval(wi_local);
+        let weight = if ls.is_delta {
+            1.0
+        } else {
+            power_heuristic_over_pdf(ls.pdf, pdf_bsdf)
+        };
+        let contrib = beta * f * (wi_local.z * weight) * ls.value;
+        let carries = contrib.max_element() > 0.0;
+        if !carries {
+            return None;
+        }
+        let tfar = if ls.distance.is_finite() {
+            ls.distance - 2.0 * ray_epsilon(ls.point)
+        } else {
+            f32::INFINITY
+        };
+        Some(ShadowRay {
+            dir: ls.wi,
+            tfar,
+            contrib,
+        })
+    }
+
+    /// BSDF sampling for the next segment; updates `beta` when a direction is returned.
+    #[inline(always)]
+    pub(super) fn bsdf_bounce(
+        &self,
+        v: &Vertex,
+        beta: &mut Vec3A,
+        sampler: &mut Sampler,
+    ) -> Option<Bounce> {
+        let u_lobe = sampler.next_f32();
+        let (u1, u2) = sampler.next_2d();
+        bounce_from(v, v.bsdf.sample(u_lobe, u1, u2)?, beta)
+    }
+
+    /// What a bounce ray that left the scene brings back (the sky, MIS-weighted).
+    #[inline(always)]
+    pub(super) fn escaped(&self, v: &Vertex, bounce: &Bounce, beta: Vec3A) -> Option<Vec3A> {
+        let sky = self.lights.sky()?;
+        let pdf_light = self.lights.sky_probability() * bounce.dir.dot(v.frame.n).max(0.0) / PI;
+        Some(beta * sky * power_heuristic(bounce.pdf, pdf_light))
+    }
+
+    /// Emission found by a bounce ray that hit `sp` (MIS-weighted against the light sample).
+    #[inline(always)]
+    pub(super) fn landed(
+        &self,
+        sp: &SurfacePoint,
+        origin: Vec3A,
+        bounce: &Bounce,
+        beta: Vec3A,
+    ) -> Option<Vec3A> {
+        let le = self.shading.emission(sp, bounce.dir);
+        let emits = le.max_element() > 0.0;
+        if !emits {
+            return None;
+        }
+        let prob = self.lights.triangle_probability(sp.mesh, sp.triangle);
+        let area = self.shading.triangle(sp.mesh, sp.triangle).area;
+        let dist2 = (sp.p - origin).length_squared();
+        let cos_l = sp.ng.dot(bounce.dir).abs().max(1e-8);
+        let pdf_light = if area > 0.0 {
+            prob * dist2 / (area * cos_l)
+        } else {
+            0.0
+        };
+        Some(beta * le * power_heuristic(bounce.pdf, pdf_light))
+    }
+
+    /// Russian roulette after `depth` segments: whether the path survives (`beta` is
+    /// reweighted if so).
+    #[inline(always)]
+    pub(super) fn roulette(
+        &self,
+        depth: u32,
+        beta: &mut Vec3A,
+        beta_scale: f32,
+        sampler: &mut Sampler,
+    ) -> bool {
+        if depth < self.rr_depth {
+            return true;
+        }
+        let q = (beta.max_element() / beta_scale).min(0.95);
+        if q <= 0.0 || sampler.next_f32() >= q {
+            return false;
+        }
+        *beta *= q.recip();
+        true
     }
 
     /// Debug estimators: albedo shaded by |cos θ| or the shading normal.

@@ -10,6 +10,7 @@ pub mod light;
 pub mod sampler;
 pub mod sampling;
 pub mod shading;
+pub mod wavefront;
 
 use glam::Vec3A;
 use rayon::prelude::*;
@@ -21,8 +22,9 @@ use crate::meter::{self, IrradianceEstimator, MeterBudget};
 use crate::scene::{Diffusor, DiffusorSource, SceneDesc};
 use camera::PinholeCamera;
 pub use integrator::IntegratorKind;
-use integrator::PathIntegrator;
+use integrator::{PathIntegrator, PathSample};
 use sampler::{Sampler, Stream};
+use wavefront::{BatchBuffers, BATCH};
 
 /// Tile edge in pixels: small enough to balance 2 threads on small images, large enough
 /// that per-tile overhead vanishes.
@@ -477,47 +479,49 @@ fn render_tile<Q: RayQuery>(
     let mut pixels = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
     let (mut rays, mut nonfinite) = (0u64, 0u64);
     let origin = cam.origin();
-    for y in y0..y1 {
-        for x in x0..x1 {
-            let pixel_index = y as u64 * s.width as u64 + x as u64;
-            let (mut sum, mut sum_y2, mut n, mut emit) = ([0.0f64; 3], 0.0f64, 0u32, 0u32);
-            for k in 0..s.spp {
-                let mut sampler = Sampler::new(s.seed, Stream::Pixel(pixel_index), k as u64);
-                let (jx, jy) = sampler.next_2d();
-                let dir = cam.direction(x as f32 + jx, y as f32 + jy);
-                let ps = match s.integrator {
-                    IntegratorKind::Path => integ.camera_sample(origin, dir, &mut sampler),
-                    kind => integ.debug_sample(kind, origin, dir),
-                };
-                rays += ps.rays as u64;
-                if !ps.radiance.is_finite() {
-                    nonfinite += 1;
-                    continue;
-                }
-                n += 1;
-                emit += ps.first_hit_emissive as u32;
-                let rgb = ps.radiance.to_array();
-                for (acc, &v) in sum.iter_mut().zip(&rgb) {
-                    *acc += v as f64;
-                }
-                let y = crate::color::luminance(rgb) as f64;
-                sum_y2 += y * y;
+    let spp = s.spp as u64;
+    let tile_w = (x1 - x0) as u64;
+    let n_samples = tile_w * (y1 - y0) as u64 * spp;
+    let pixel_of = |j: u64| {
+        let (x, y) = (
+            x0 + (j / spp % tile_w) as u32,
+            y0 + (j / spp / tile_w) as u32,
+        );
+        (x, y, y as u64 * s.width as u64 + x as u64)
+    };
+    let camera_start = |j: u64| {
+        let (x, y, pixel_index) = pixel_of(j);
+        let mut sampler = Sampler::new(s.seed, Stream::Pixel(pixel_index), j % spp);
+        let (jx, jy) = sampler.next_2d();
+        (cam.direction(x as f32 + jx, y as f32 + jy), sampler)
+    };
+    // Samples in (pixel, sample index) order; a pixel's accumulators are finished when its
+    // last sample has been added, whatever batch it came in.
+    let mut acc = PixelAccumulator::default();
+    let mut add = |ps: &PathSample, j: u64| {
+        rays += ps.rays as u64;
+        if !acc.add(ps) {
+            nonfinite += 1;
+        }
+        if j % spp == spp - 1 {
+            pixels.push(std::mem::take(&mut acc).finish(s.spp));
+        }
+    };
+    if s.integrator == IntegratorKind::Path {
+        let (mut starts, mut out) = (Vec::with_capacity(BATCH), Vec::with_capacity(BATCH));
+        let mut buf = BatchBuffers::default();
+        for first in (0..n_samples).step_by(BATCH) {
+            let last = (first + BATCH as u64).min(n_samples);
+            starts.extend((first..last).map(camera_start));
+            integ.camera_batch(origin, &mut starts, &mut out, &mut buf);
+            for (ps, j) in out.iter().zip(first..last) {
+                add(ps, j);
             }
-            let nf = n.max(1) as f64;
-            let mean = [sum[0] / nf, sum[1] / nf, sum[2] / nf];
-            let my =
-                crate::color::luminance([mean[0] as f32, mean[1] as f32, mean[2] as f32]) as f64;
-            // Variance of the pixel mean: sample variance / n.
-            let var = if n > 1 {
-                ((sum_y2 / nf - my * my) * nf / (nf - 1.0)).max(0.0) / nf
-            } else {
-                0.0
-            };
-            pixels.push(PixelOut {
-                rgb: [mean[0] as f32, mean[1] as f32, mean[2] as f32],
-                variance: var as f32,
-                emitter: emit as f32 / s.spp as f32,
-            });
+        }
+    } else {
+        for j in 0..n_samples {
+            let (dir, _) = camera_start(j);
+            add(&integ.debug_sample(s.integrator, origin, dir), j);
         }
     }
     WorkOut::Tile {
@@ -525,6 +529,51 @@ fn render_tile<Q: RayQuery>(
         rays,
         nonfinite,
         seconds: 0.0,
+    }
+}
+
+/// One pixel's running sums over its samples.
+#[derive(Default)]
+struct PixelAccumulator {
+    sum: [f64; 3],
+    sum_y2: f64,
+    n: u32,
+    emit: u32,
+}
+
+impl PixelAccumulator {
+    /// Add a sample; false (and nothing added) if its radiance is not finite.
+    fn add(&mut self, ps: &PathSample) -> bool {
+        if !ps.radiance.is_finite() {
+            return false;
+        }
+        self.n += 1;
+        self.emit += ps.first_hit_emissive as u32;
+        let rgb = ps.radiance.to_array();
+        for (acc, &v) in self.sum.iter_mut().zip(&rgb) {
+            *acc += v as f64;
+        }
+        let y = crate::color::luminance(rgb) as f64;
+        self.sum_y2 += y * y;
+        true
+    }
+
+    /// Mean, variance of the mean and emitter fraction over `spp` samples.
+    fn finish(self, spp: u32) -> PixelOut {
+        let nf = self.n.max(1) as f64;
+        let mean = [self.sum[0] / nf, self.sum[1] / nf, self.sum[2] / nf];
+        let my = crate::color::luminance([mean[0] as f32, mean[1] as f32, mean[2] as f32]) as f64;
+        // Variance of the pixel mean: sample variance / n.
+        let var = if self.n > 1 {
+            ((self.sum_y2 / nf - my * my) * nf / (nf - 1.0)).max(0.0) / nf
+        } else {
+            0.0
+        };
+        PixelOut {
+            rgb: [mean[0] as f32, mean[1] as f32, mean[2] as f32],
+            variance: var as f32,
+            emitter: self.emit as f32 / spp as f32,
+        }
     }
 }
 
