@@ -7,7 +7,7 @@ use glam::Vec3A;
 use std::f32::consts::PI;
 
 use super::bsdf::{Bsdf, BsdfAt, BsdfSample};
-use super::light::LightSet;
+use super::light::{LightSample, LightSet};
 use super::sampler::Sampler;
 use super::sampling::{power_heuristic, power_heuristic_over_pdf, Frame};
 use super::shading::{ShadingScene, SurfacePoint};
@@ -238,6 +238,19 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
         beta: Vec3A,
         sampler: &mut Sampler,
     ) -> Option<ShadowRay> {
+        let ls = self.light_point(v, origin, sampler)?;
+        self.light_contribution(v, beta, &ls)
+    }
+
+    /// The first half of [`Self::light_sample`]: a point on a light seen from above `v`'s
+    /// geometric surface.
+    #[inline(always)]
+    pub(super) fn light_point(
+        &self,
+        v: &Vertex,
+        origin: Vec3A,
+        sampler: &mut Sampler,
+    ) -> Option<LightSample> {
         let u_light = sampler.next_f32();
         let u_pos = sampler.next_2d();
         let (li, prob) = self.lights.choose(u_light)?;
@@ -248,9 +261,18 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
             })?;
         // Each test is a `> 0` that NaN fails, as in the loop these helpers came from.
         let above = ls.wi.dot(v.ng) > 0.0;
-        if !above {
-            return None;
-        }
+        above.then_some(ls)
+    }
+
+    /// The second half of [`Self::light_sample`]: the BSDF, the MIS weight and the shadow
+    /// ray, or None when the light sample carries nothing.
+    #[inline(always)]
+    pub(super) fn light_contribution(
+        &self,
+        v: &Vertex,
+        beta: Vec3A,
+        ls: &LightSample,
+    ) -> Option<ShadowRay> {
         let wi_local = v.frame.to_local(ls.wi);
         let (f, pdf_bsdf) = v.bsdf.eval(wi_local);
         let weight = if ls.is_delta {

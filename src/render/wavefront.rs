@@ -15,6 +15,7 @@ use glam::Vec3A;
 
 use super::bsdf::Bsdf;
 use super::integrator::{spawn_origin, Bounce, PathIntegrator, PathSample, Vertex};
+use super::light::LightSample;
 use super::sampler::Sampler;
 use super::shading::SurfacePoint;
 use crate::accel::{Hit, RayKind, RayQuery};
@@ -54,6 +55,7 @@ struct Shadow {
 #[derive(Default)]
 pub struct BatchBuffers {
     paths: Vec<Path>,
+    lights: Vec<(u32, LightSample)>,
     shadows: Vec<Shadow>,
     hits: Vec<Option<Hit>>,
     surfaces: Vec<(u32, SurfacePoint)>,
@@ -111,7 +113,7 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
         }
         while !buf.paths.is_empty() {
             buf.shadows.clear();
-            self.sample_stage(&mut buf.paths, &mut buf.shadows);
+            self.sample_stage(&mut buf.paths, &mut buf.lights, &mut buf.shadows);
             self.shadow_stage(&mut buf.paths, &buf.shadows);
             buf.hits.clear();
             self.bounce_stage(&buf.paths, &mut buf.hits);
@@ -127,21 +129,34 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
         }
     }
 
-    /// Every path's light sample, then every path's BSDF sample: two short loops rather
-    /// than one long one, so that the core's reorder window spans several paths.
+    /// Every path's light point, then their BSDF values and MIS weights, then every path's
+    /// BSDF sample: short loops rather than one long one, so that the core's reorder window
+    /// spans several paths.
     #[inline(never)]
-    fn sample_stage(&self, paths: &mut [Path], shadows: &mut Vec<Shadow>) {
+    fn sample_stage(
+        &self,
+        paths: &mut [Path],
+        lights: &mut Vec<(u32, LightSample)>,
+        shadows: &mut Vec<Shadow>,
+    ) {
+        lights.clear();
         for (i, p) in paths.iter_mut().enumerate() {
             p.bounce = None;
             if p.depth >= self.max_depth {
                 continue;
             }
             p.origin = spawn_origin(&p.v);
-            if let Some(s) = self.light_sample(&p.v, p.origin, p.beta, &mut p.sampler) {
+            if let Some(ls) = self.light_point(&p.v, p.origin, &mut p.sampler) {
+                lights.push((i as u32, ls));
+            }
+        }
+        for (i, ls) in lights.iter() {
+            let p = &mut paths[*i as usize];
+            if let Some(s) = self.light_contribution(&p.v, p.beta, ls) {
                 p.rays += 1;
                 if s.tfar > 0.0 {
                     shadows.push(Shadow {
-                        path: i as u32,
+                        path: *i,
                         origin: p.origin,
                         dir: s.dir,
                         tfar: s.tfar,
