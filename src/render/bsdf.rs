@@ -211,6 +211,12 @@ impl BsdfAt {
     /// Sample an incident direction from three uniform numbers.
     #[inline]
     pub fn sample(&self, u_lobe: f32, u: f32, v: f32) -> Option<BsdfSample> {
+        self.evaluate_sampled(self.sample_direction(u_lobe, u, v)?)
+    }
+
+    /// The first half of [`Self::sample`]: the direction alone (None below the surface).
+    #[inline]
+    pub fn sample_direction(&self, u_lobe: f32, u: f32, v: f32) -> Option<Vec3A> {
         if !self.valid {
             return None;
         }
@@ -222,6 +228,13 @@ impl BsdfAt {
         if wi.z <= 0.0 {
             return None;
         }
+        Some(wi)
+    }
+
+    /// The second half of [`Self::sample`]: value and pdf of a direction from
+    /// [`Self::sample_direction`].
+    #[inline]
+    pub fn evaluate_sampled(&self, wi: Vec3A) -> Option<BsdfSample> {
         let (f, pdf) = self.eval_above(wi);
         if pdf <= 0.0 {
             return None;

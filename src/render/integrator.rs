@@ -56,6 +56,14 @@ pub(super) struct Vertex {
     bsdf: BsdfAt,
 }
 
+impl Vertex {
+    /// The BSDF with the outgoing direction fixed.
+    #[inline(always)]
+    pub(super) fn bsdf(&self) -> &BsdfAt {
+        &self.bsdf
+    }
+}
+
 /// Where the next rays of a path start: off the surface on the side it was reached from.
 #[inline(always)]
 pub(super) fn spawn_origin(v: &Vertex) -> Vec3A {
@@ -65,7 +73,7 @@ pub(super) fn spawn_origin(v: &Vertex) -> Vec3A {
 /// The continuation for a BSDF sample at `v` (None if it points below the geometric
 /// surface); updates `beta` when a direction is returned.
 #[inline(always)]
-fn bounce_from(v: &Vertex, bs: BsdfSample, beta: &mut Vec3A) -> Option<Bounce> {
+pub(super) fn bounce_from(v: &Vertex, bs: BsdfSample, beta: &mut Vec3A) -> Option<Bounce> {
     let dir = v.frame.to_world(bs.wi);
     if dir.dot(v.ng) <= 0.0 {
         return None;

@@ -14,7 +14,7 @@
 use glam::Vec3A;
 
 use super::bsdf::Bsdf;
-use super::integrator::{spawn_origin, Bounce, PathIntegrator, PathSample, Vertex};
+use super::integrator::{bounce_from, spawn_origin, Bounce, PathIntegrator, PathSample, Vertex};
 use super::light::LightSample;
 use super::sampler::Sampler;
 use super::shading::SurfacePoint;
@@ -56,6 +56,7 @@ struct Shadow {
 pub struct BatchBuffers {
     paths: Vec<Path>,
     lights: Vec<(u32, LightSample)>,
+    directions: Vec<(u32, Vec3A)>,
     shadows: Vec<Shadow>,
     hits: Vec<Option<Hit>>,
     surfaces: Vec<(u32, SurfacePoint)>,
@@ -113,7 +114,12 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
         }
         while !buf.paths.is_empty() {
             buf.shadows.clear();
-            self.sample_stage(&mut buf.paths, &mut buf.lights, &mut buf.shadows);
+            self.sample_stage(
+                &mut buf.paths,
+                &mut buf.lights,
+                &mut buf.shadows,
+                &mut buf.directions,
+            );
             self.shadow_stage(&mut buf.paths, &buf.shadows);
             buf.hits.clear();
             self.bounce_stage(&buf.paths, &mut buf.hits);
@@ -138,6 +144,7 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
         paths: &mut [Path],
         lights: &mut Vec<(u32, LightSample)>,
         shadows: &mut Vec<Shadow>,
+        directions: &mut Vec<(u32, Vec3A)>,
     ) {
         lights.clear();
         for (i, p) in paths.iter_mut().enumerate() {
@@ -165,11 +172,25 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
                 }
             }
         }
-        for p in paths.iter_mut() {
+        // `PathIntegrator::bsdf_bounce` in two passes: the directions, then their values.
+        directions.clear();
+        for (i, p) in paths.iter_mut().enumerate() {
             if p.depth >= self.max_depth {
                 continue;
             }
-            p.bounce = self.bsdf_bounce(&p.v, &mut p.beta, &mut p.sampler);
+            let u_lobe = p.sampler.next_f32();
+            let (u1, u2) = p.sampler.next_2d();
+            if let Some(wi) = p.v.bsdf().sample_direction(u_lobe, u1, u2) {
+                directions.push((i as u32, wi));
+            }
+        }
+        for (i, wi) in directions.iter() {
+            let p = &mut paths[*i as usize];
+            p.bounce = p
+                .v
+                .bsdf()
+                .evaluate_sampled(*wi)
+                .and_then(|bs| bounce_from(&p.v, bs, &mut p.beta));
             p.rays += p.bounce.is_some() as u32;
         }
     }
