@@ -186,11 +186,10 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
         }
         for (i, wi) in directions.iter() {
             let p = &mut paths[*i as usize];
-            p.bounce = p
-                .v
-                .bsdf()
-                .evaluate_sampled(*wi)
-                .and_then(|bs| bounce_from(&p.v, bs, &mut p.beta));
+            p.bounce =
+                p.v.bsdf()
+                    .evaluate_sampled(*wi)
+                    .and_then(|bs| bounce_from(&p.v, bs, &mut p.beta));
             p.rays += p.bounce.is_some() as u32;
         }
     }
