@@ -6,7 +6,7 @@
 use glam::Vec3A;
 use std::f32::consts::PI;
 
-use super::bsdf::{Bsdf, BsdfAt, BsdfSample};
+use super::bsdf::{Bsdf, BsdfAt};
 use super::light::{LightSample, LightSet};
 use super::sampler::Sampler;
 use super::sampling::{power_heuristic, power_heuristic_over_pdf, Frame};
@@ -56,24 +56,27 @@ pub(super) struct Vertex {
     bsdf: BsdfAt,
 }
 
-impl Vertex {
-    /// The BSDF with the outgoing direction fixed.
-    #[inline(always)]
-    pub(super) fn bsdf(&self) -> &BsdfAt {
-        &self.bsdf
-    }
-}
-
 /// Where the next rays of a path start: off the surface on the side it was reached from.
 #[inline(always)]
 pub(super) fn spawn_origin(v: &Vertex) -> Vec3A {
     v.p + v.ng * ray_epsilon(v.p)
 }
 
-/// The continuation for a BSDF sample at `v` (None if it points below the geometric
-/// surface); updates `beta` when a direction is returned.
+/// The first half of [`PathIntegrator::bsdf_bounce`]: draw the three uniform numbers and
+/// sample a local direction (None below the shading surface).
 #[inline(always)]
-pub(super) fn bounce_from(v: &Vertex, bs: BsdfSample, beta: &mut Vec3A) -> Option<Bounce> {
+pub(super) fn bsdf_direction(v: &Vertex, sampler: &mut Sampler) -> Option<Vec3A> {
+    let u_lobe = sampler.next_f32();
+    let (u1, u2) = sampler.next_2d();
+    v.bsdf.sample_direction(u_lobe, u1, u2)
+}
+
+/// The second half of [`PathIntegrator::bsdf_bounce`]: the BSDF value and pdf of the
+/// sampled local direction `wi` and the world continuation (None if it points below the
+/// geometric surface); updates `beta` when a direction is returned.
+#[inline(always)]
+pub(super) fn bounce_along(v: &Vertex, wi: Vec3A, beta: &mut Vec3A) -> Option<Bounce> {
+    let bs = v.bsdf.evaluate_sampled(wi)?;
     let dir = v.frame.to_world(bs.wi);
     if dir.dot(v.ng) <= 0.0 {
         return None;
@@ -120,10 +123,17 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
     // render pass's instructions).
     #[inline(always)]
     pub(super) fn vertex(&self, sp: &SurfacePoint, wo: Vec3A, sampler: &mut Sampler) -> Vertex {
-        self.vertex_with(sp, wo, self.shading.bsdf_sampled(sp, || sampler.next_2d()))
+        self.vertex_with(sp, wo, self.surface_bsdf(sp, sampler))
     }
 
-    /// [`Self::vertex`] with the surface's BSDF already looked up.
+    /// The first half of [`Self::vertex`]: the BSDF at `sp` (a textured one draws the two
+    /// numbers of its stochastic texel lookup).
+    #[inline(always)]
+    pub(super) fn surface_bsdf(&self, sp: &SurfacePoint, sampler: &mut Sampler) -> Bsdf {
+        self.shading.bsdf_sampled(sp, || sampler.next_2d())
+    }
+
+    /// The second half of [`Self::vertex`], with the surface's BSDF already looked up.
     #[inline(always)]
     pub(super) fn vertex_with(&self, sp: &SurfacePoint, wo: Vec3A, bsdf: Bsdf) -> Vertex {
         let ng = if sp.ng.dot(wo) >= 0.0 { sp.ng } else { -sp.ng };
@@ -139,7 +149,9 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
         }
     }
 
-    /// One camera sample along `org + t·dir` (dir unit length).
+    /// One camera sample along `org + t·dir` (dir unit length), one path at a time. The
+    /// film runs its samples in batches ([`super::wavefront`]); this is their reference,
+    /// which they match bit for bit.
     pub fn camera_sample(&self, org: Vec3A, dir: Vec3A, sampler: &mut Sampler) -> PathSample {
         let mut rays = 1;
         let Some(hit) = self
@@ -313,9 +325,7 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
         beta: &mut Vec3A,
         sampler: &mut Sampler,
     ) -> Option<Bounce> {
-        let u_lobe = sampler.next_f32();
-        let (u1, u2) = sampler.next_2d();
-        bounce_from(v, v.bsdf.sample(u_lobe, u1, u2)?, beta)
+        bounce_along(v, bsdf_direction(v, sampler)?, beta)
     }
 
     /// What a bounce ray that left the scene brings back (the sky, MIS-weighted).

@@ -14,7 +14,9 @@
 use glam::Vec3A;
 
 use super::bsdf::Bsdf;
-use super::integrator::{bounce_from, spawn_origin, Bounce, PathIntegrator, PathSample, Vertex};
+use super::integrator::{
+    bounce_along, bsdf_direction, spawn_origin, Bounce, PathIntegrator, PathSample, Vertex,
+};
 use super::light::LightSample;
 use super::sampler::Sampler;
 use super::shading::SurfacePoint;
@@ -178,18 +180,13 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
             if p.depth >= self.max_depth {
                 continue;
             }
-            let u_lobe = p.sampler.next_f32();
-            let (u1, u2) = p.sampler.next_2d();
-            if let Some(wi) = p.v.bsdf().sample_direction(u_lobe, u1, u2) {
+            if let Some(wi) = bsdf_direction(&p.v, &mut p.sampler) {
                 directions.push((i as u32, wi));
             }
         }
         for (i, wi) in directions.iter() {
             let p = &mut paths[*i as usize];
-            p.bounce =
-                p.v.bsdf()
-                    .evaluate_sampled(*wi)
-                    .and_then(|bs| bounce_from(&p.v, bs, &mut p.beta));
+            p.bounce = bounce_along(&p.v, *wi, &mut p.beta);
             p.rays += p.bounce.is_some() as u32;
         }
     }
@@ -263,14 +260,18 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
             survives
         });
         bsdfs.clear();
-        bsdfs.extend(surfaces.iter().map(|(i, sp)| {
-            let sampler = &mut paths[*i as usize].sampler;
-            self.shading.bsdf_sampled(sp, || sampler.next_2d())
-        }));
+        bsdfs.extend(
+            surfaces
+                .iter()
+                .map(|(i, sp)| self.surface_bsdf(sp, &mut paths[*i as usize].sampler)),
+        );
         for ((i, sp), bsdf) in surfaces.iter().zip(bsdfs.iter()) {
             let p = &mut paths[*i as usize];
-            let wi = p.bounce.as_ref().map_or(Vec3A::Z, |b| b.dir);
-            p.v = self.vertex_with(sp, -wi, *bsdf);
+            // (Always Some: the roulette pass kept only paths with a bounce.)
+            let Some(bounce) = &p.bounce else {
+                continue;
+            };
+            p.v = self.vertex_with(sp, -bounce.dir, *bsdf);
         }
     }
 }
