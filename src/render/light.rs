@@ -260,7 +260,7 @@ impl LightSet {
     /// Sample light `index` (chosen with probability `prob`) as seen from point `p` with
     /// shading normal `n` (used for cosine-distributed sky samples); `emission` gives a
     /// triangle light's emitted luminance towards a direction at a point.
-    #[inline]
+    #[inline(always)]
     pub fn sample(
         &self,
         index: usize,

@@ -7,6 +7,7 @@ pub mod bsdf;
 pub mod camera;
 pub mod integrator;
 pub mod light;
+mod prefetch;
 pub mod sampler;
 pub mod sampling;
 pub mod shading;

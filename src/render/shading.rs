@@ -4,6 +4,7 @@
 use glam::{Vec2, Vec3A};
 
 use super::bsdf::Bsdf;
+use super::prefetch::prefetch;
 use crate::accel::Hit;
 use crate::scene::{Material, SceneDesc, Texture};
 
@@ -155,15 +156,26 @@ impl TexelFootprint {
         let x = uv.x * w as f32 - 0.5;
         let y = uv.y * h as f32 - 0.5;
         let (fx, fy) = (x - x.floor(), y - y.floor());
-        // Wrap once per axis (two divisions instead of eight); the +1 neighbour wraps to 0.
-        let x0 = (x.floor() as i64).rem_euclid(w as i64) as usize;
-        let y0 = (y.floor() as i64).rem_euclid(h as i64) as usize;
+        // Wrap once per axis; the +1 neighbour wraps to 0.
+        let x0 = wrap(x.floor() as i64, w);
+        let y0 = wrap(y.floor() as i64, h);
         Some(TexelFootprint {
             xs: [x0, if x0 + 1 == w { 0 } else { x0 + 1 }],
             ys: [y0, if y0 + 1 == h { 0 } else { y0 + 1 }],
             fx,
             fy,
         })
+    }
+}
+
+/// `i` repeat-wrapped into `0..n`: a texel index inside the texture (the common case)
+/// needs no integer division.
+#[inline]
+fn wrap(i: i64, n: usize) -> usize {
+    if (0..n as i64).contains(&i) {
+        i as usize
+    } else {
+        i.rem_euclid(n as i64) as usize
     }
 }
 
@@ -258,8 +270,48 @@ impl<'a> ShadingScene<'a> {
         a.uv0 + a.duv1 * b1 + a.duv2 * b2
     }
 
+    /// Start loading what [`Self::surface`] will read for `hit`. The batched integrator
+    /// calls this as each bounce ray returns, so the triangle records of a batch's hits
+    /// (cache misses in a large scene) load while the next rays are traced.
+    #[inline(always)]
+    pub fn prefetch_surface(&self, hit: &Hit) {
+        let mi = &self.meshes[hit.mesh as usize];
+        if let Some(g) = self.geom.get(mi.first as usize + hit.triangle as usize) {
+            prefetch(g);
+        }
+        if mi.attr_first != u32::MAX {
+            if let Some(a) = self
+                .attrs
+                .get(mi.attr_first as usize + hit.triangle as usize)
+            {
+                prefetch(a);
+            }
+        }
+    }
+
+    /// Start loading the texels that [`Self::bsdf_sampled`] may pick at `sp` (all four
+    /// candidates: which one it takes depends on random numbers drawn later). The texel
+    /// fetch was the staircase's largest single stall.
+    #[inline(always)]
+    pub fn prefetch_texels(&self, sp: &SurfacePoint) {
+        let m = &self.materials[sp.material as usize];
+        if let Reflection::Textured(t) = m.reflection {
+            let tex = &self.desc.textures[t];
+            if let Some(f) = TexelFootprint::new(tex, sp.uv) {
+                let w = tex.width as usize;
+                for y in f.ys {
+                    for x in f.xs {
+                        if let Some(c) = tex.rgba8.get(y * w + x) {
+                            prefetch(c);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
     /// The surface point of a hit on the ray `org + t·dir`.
-    #[inline]
+    #[inline(always)]
     pub fn surface(&self, org: Vec3A, dir: Vec3A, hit: &Hit) -> SurfacePoint {
         let mi = &self.meshes[hit.mesh as usize];
         let g = &self.geom[mi.first as usize + hit.triangle as usize];

@@ -80,11 +80,26 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
         buf.paths.clear();
         buf.hits.clear();
         buf.hits.extend(starts.iter().map(|(dir, _)| {
-            self.accel
-                .trace(org, *dir, 0.0, f32::INFINITY, RayKind::Camera)
+            let hit = self
+                .accel
+                .trace(org, *dir, 0.0, f32::INFINITY, RayKind::Camera);
+            if let Some(h) = &hit {
+                self.shading.prefetch_surface(h);
+            }
+            hit
         }));
-        for (slot, ((dir, mut sampler), hit)) in starts.drain(..).zip(&buf.hits).enumerate() {
-            let Some(hit) = hit else {
+        // The surfaces first, then the vertices: their texel loads overlap.
+        buf.surfaces.clear();
+        for (slot, ((dir, _), hit)) in starts.iter().zip(&buf.hits).enumerate() {
+            if let Some(hit) = hit {
+                let sp = self.shading.surface(org, *dir, hit);
+                self.shading.prefetch_texels(&sp);
+                buf.surfaces.push((slot as u32, sp));
+            }
+        }
+        let mut surfaces = buf.surfaces.iter().peekable();
+        for (slot, (dir, mut sampler)) in starts.drain(..).enumerate() {
+            let Some((_, sp)) = surfaces.next_if(|(s, _)| *s as usize == slot) else {
                 out.push(PathSample {
                     radiance: self.lights.sky().unwrap_or(Vec3A::ZERO),
                     first_hit_emissive: false,
@@ -92,15 +107,14 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
                 });
                 continue;
             };
-            let sp = self.shading.surface(org, dir, hit);
-            let le = self.shading.emission(&sp, dir);
+            let le = self.shading.emission(sp, dir);
             out.push(PathSample {
                 radiance: le,
                 first_hit_emissive: le.max_element() > 0.0,
                 rays: 1,
             });
             if self.max_depth > 1 {
-                let v = self.vertex(&sp, -dir, &mut sampler);
+                let v = self.vertex(sp, -dir, &mut sampler);
                 buf.paths.push(Path {
                     v,
                     beta: Vec3A::ONE,
@@ -205,10 +219,14 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
     #[inline(never)]
     fn bounce_stage(&self, paths: &[Path], hits: &mut Vec<Option<Hit>>) {
         hits.extend(paths.iter().map(|p| {
-            p.bounce.as_ref().and_then(|b| {
+            let hit = p.bounce.as_ref().and_then(|b| {
                 self.accel
                     .trace(p.origin, b.dir, 0.0, f32::INFINITY, RayKind::Bounce)
-            })
+            });
+            if let Some(h) = &hit {
+                self.shading.prefetch_surface(h);
+            }
+            hit
         }));
     }
 
@@ -231,7 +249,9 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
             };
             match hit {
                 Some(hit) => {
-                    surfaces.push((i as u32, self.shading.surface(p.origin, bounce.dir, hit)))
+                    let sp = self.shading.surface(p.origin, bounce.dir, hit);
+                    self.shading.prefetch_texels(&sp);
+                    surfaces.push((i as u32, sp))
                 }
                 None => {
                     if let Some(c) = self.escaped(&p.v, bounce, p.beta) {
