@@ -24,4 +24,5 @@ if ! command -v cargo >/dev/null 2>&1; then
 fi
 
 bash scripts/provision-embree.sh
+source scripts/cpu-flags.sh
 cargo build --release --quiet
