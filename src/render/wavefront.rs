@@ -79,15 +79,11 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
         out.clear();
         buf.paths.clear();
         buf.hits.clear();
-        buf.hits.extend(starts.iter().map(|(dir, _)| {
-            let hit = self
-                .accel
-                .trace(org, *dir, 0.0, f32::INFINITY, RayKind::Camera);
-            if let Some(h) = &hit {
-                self.shading.prefetch_surface(h);
-            }
-            hit
-        }));
+        buf.hits.extend(
+            starts
+                .iter()
+                .map(|(dir, _)| self.trace_prefetched(org, *dir, RayKind::Camera)),
+        );
         // The surfaces first, then the vertices: their texel loads overlap.
         buf.surfaces.clear();
         for (slot, ((dir, _), hit)) in starts.iter().zip(&buf.hits).enumerate() {
@@ -205,6 +201,17 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
         }
     }
 
+    /// A closest-hit ray whose hit's triangle records start loading at once, so that
+    /// they are in cache when the hit is shaded after the rest of the batch's rays.
+    #[inline(always)]
+    fn trace_prefetched(&self, org: Vec3A, dir: Vec3A, kind: RayKind) -> Option<Hit> {
+        let hit = self.accel.trace(org, dir, 0.0, f32::INFINITY, kind);
+        if let Some(h) = &hit {
+            self.shading.prefetch_surface(h);
+        }
+        hit
+    }
+
     /// The shadow rays; unblocked ones deliver their light.
     #[inline(never)]
     fn shadow_stage(&self, paths: &mut [Path], shadows: &[Shadow]) {
@@ -219,14 +226,9 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
     #[inline(never)]
     fn bounce_stage(&self, paths: &[Path], hits: &mut Vec<Option<Hit>>) {
         hits.extend(paths.iter().map(|p| {
-            let hit = p.bounce.as_ref().and_then(|b| {
-                self.accel
-                    .trace(p.origin, b.dir, 0.0, f32::INFINITY, RayKind::Bounce)
-            });
-            if let Some(h) = &hit {
-                self.shading.prefetch_surface(h);
-            }
-            hit
+            p.bounce
+                .as_ref()
+                .and_then(|b| self.trace_prefetched(p.origin, b.dir, RayKind::Bounce))
         }));
     }
 
