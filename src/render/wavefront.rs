@@ -1,11 +1,13 @@
 //! Batched path tracing for the film: a batch of camera samples advances together, one
 //! stage at a time (every path's light samples, every path's BSDF samples, all shadow rays,
-//! all bounce rays, then the hits in three passes), instead of one path running to its end
+//! all bounce rays, then the hits in short passes), instead of one path running to its end
 //! before the next starts. A path vertex is one long dependent chain (hit → surface →
 //! frame → square roots and divisions → next ray); within a stage, consecutive iterations
-//! belong to different paths, so the core can overlap their chains and cache misses. This
-//! is also the layout a SIMD integrator needs (`benches/render` measured the batches at
-//! 2–5 % more of the Embree ceiling than one path at a time; see the README).
+//! belong to different paths, so the core can overlap their chains and cache misses, and
+//! each hit's triangle records and candidate texels are prefetched a pass before they are
+//! read. This is also the layout a SIMD integrator needs (`benches/render` measured the
+//! batches at 2–5 % more of the Embree ceiling than one path at a time, the prefetches
+//! 1–5 % more; see the README).
 //!
 //! Per path, the arithmetic and the order of its random numbers are exactly those of
 //! [`PathIntegrator::camera_sample`] (both call the same stage helpers), so the pixels are
