@@ -291,7 +291,9 @@ impl<'a> ShadingScene<'a> {
 
     /// Start loading the texels that [`Self::bsdf_sampled`] may pick at `sp` (all four
     /// candidates: which one it takes depends on random numbers drawn later). The texel
-    /// fetch was the staircase's largest single stall.
+    /// fetch was the staircase's largest single stall. The lookup recomputes the footprint
+    /// (a few operations, no division for coordinates inside the texture) rather than the
+    /// batch carrying it from this pass to the BSDF pass.
     #[inline(always)]
     pub fn prefetch_texels(&self, sp: &SurfacePoint) {
         let m = &self.materials[sp.material as usize];
