@@ -5,7 +5,10 @@
 use glam::Vec3A;
 use std::f32::consts::{FRAC_1_PI, PI};
 
-use super::sampling::{cosine_hemisphere, cosine_hemisphere_pdf, sin_cos_turns};
+use super::sampling::{
+    concentric_disk_select, cosine_hemisphere, cosine_hemisphere_pdf, sin_cos_turns,
+    sin_cos_turns_select,
+};
 
 /// Smallest GGX alpha: a perfect mirror (roughness 0) becomes a very sharp lobe, which keeps
 /// every path a finite-pdf path (no delta special cases in MIS).
@@ -268,10 +271,322 @@ fn sample_ggx_vndf(wo: Vec3A, alpha: f32, u1: f32, u2: f32) -> Vec3A {
     Vec3A::new(alpha * nh.x, alpha * nh.y, nh.z.max(0.0)).normalize()
 }
 
+/// Paths per set of lanes ([`super::wavefront::BATCH`]).
+pub(crate) const LANES: usize = super::wavefront::BATCH;
+
+/// [`BsdfAt`] for a batch of paths in structure-of-arrays form, so that evaluation and
+/// sampling run over all of them in a loop the compiler turns into SIMD instructions. Each
+/// lane computes exactly what the scalar methods compute, with branches turned into
+/// selects (tested bit for bit).
+#[derive(Clone)]
+pub(crate) struct BsdfLanes {
+    wo: [[f32; LANES]; 3],
+    valid: [bool; LANES],
+    diffuse_f: [[f32; LANES]; 3],
+    f0: [[f32; LANES]; 3],
+    alpha: [f32; LANES],
+    a2: [f32; LANES],
+    ps: [f32; LANES],
+    smith_o: [f32; LANES],
+    specular_pdf_scale: [f32; LANES],
+}
+
+impl Default for BsdfLanes {
+    fn default() -> Self {
+        let z = [0.0; LANES];
+        BsdfLanes {
+            wo: [z; 3],
+            valid: [false; LANES],
+            diffuse_f: [z; 3],
+            f0: [z; 3],
+            alpha: z,
+            a2: z,
+            ps: z,
+            smith_o: z,
+            specular_pdf_scale: z,
+        }
+    }
+}
+
+/// A lane's (f, pdf) from [`BsdfLanes::eval_above`].
+#[inline(always)]
+fn eval_above_lane(b: &BsdfLanes, i: usize, wi: [f32; 3]) -> ([f32; 3], f32) {
+    // The same operations in the same order as `BsdfAt::eval_above` (glam's dot is
+    // (x·x' + y·y') + z·z'), with the glossy `if` as a select.
+    let (cos_o, cos_i) = (b.wo[2][i], wi[2]);
+    let a2 = b.a2[i];
+    let pdf_d = (1.0 - b.ps[i]) * cosine_hemisphere_pdf(cos_i);
+    let s = [b.wo[0][i] + wi[0], b.wo[1][i] + wi[1], cos_o + cos_i];
+    let s2 = s[0] * s[0] + s[1] * s[1] + s[2] * s[2];
+    let n = s2 + (a2 - 1.0) * s[2] * s[2];
+    let q = cos_i * b.smith_o[i] + cos_o * smith_root(a2, cos_i);
+    let a2_s4 = a2 * s2 * s2;
+    let inv = 1.0 / (PI * n * n * q);
+    let m = (1.0 - (0.5 * s2.sqrt()).min(1.0)).clamp(0.0, 1.0);
+    let m5 = m * m * m * m * m;
+    let k = 0.5 * a2_s4 * inv;
+    let glossy = b.ps[i] > 0.0;
+    let fres = [
+        b.f0[0][i] + (1.0 - b.f0[0][i]) * m5,
+        b.f0[1][i] + (1.0 - b.f0[1][i]) * m5,
+        b.f0[2][i] + (1.0 - b.f0[2][i]) * m5,
+    ];
+    let d = [b.diffuse_f[0][i], b.diffuse_f[1][i], b.diffuse_f[2][i]];
+    let f = [
+        if glossy { d[0] + fres[0] * k } else { d[0] },
+        if glossy { d[1] + fres[1] * k } else { d[1] },
+        if glossy { d[2] + fres[2] * k } else { d[2] },
+    ];
+    let pdf = if glossy {
+        pdf_d + b.specular_pdf_scale[i] * (a2_s4 * q * inv)
+    } else {
+        pdf_d
+    };
+    (f, pdf)
+}
+
+impl BsdfLanes {
+    /// Every field of lane `i`, as bits.
+    #[cfg(test)]
+    fn bits(&self, i: usize) -> Vec<u32> {
+        let mut v: Vec<u32> = (0..3)
+            .flat_map(|c| [self.wo[c][i], self.diffuse_f[c][i], self.f0[c][i]])
+            .map(f32::to_bits)
+            .collect();
+        v.extend(
+            [
+                self.alpha[i],
+                self.a2[i],
+                self.ps[i],
+                self.smith_o[i],
+                self.specular_pdf_scale[i],
+            ]
+            .map(f32::to_bits),
+        );
+        v.push(self.valid[i] as u32);
+        v
+    }
+
+    /// Lane `i` takes `b`.
+    #[cfg(test)]
+    fn set(&mut self, i: usize, b: &BsdfAt) {
+        for c in 0..3 {
+            self.wo[c][i] = b.wo[c];
+            self.diffuse_f[c][i] = b.diffuse_f[c];
+            self.f0[c][i] = b.f0[c];
+        }
+        self.valid[i] = b.valid;
+        self.alpha[i] = b.alpha;
+        self.a2[i] = b.a2;
+        self.ps[i] = b.ps;
+        self.smith_o[i] = b.smith_o;
+        self.specular_pdf_scale[i] = b.specular_pdf_scale;
+    }
+
+    /// Lane `i` takes [`Bsdf::at`] of the BSDF (`diffuse`, `f0`, `alpha`) at `wo` (local
+    /// frame): both of its cases computed, one selected.
+    #[inline(always)]
+    pub(crate) fn set_at(
+        &mut self,
+        i: usize,
+        diffuse: [f32; 3],
+        f0: [f32; 3],
+        alpha: f32,
+        wo: [f32; 3],
+    ) {
+        use crate::color::{LUMA_B, LUMA_G, LUMA_R};
+        let cos_o = wo[2];
+        let valid = cos_o > 0.0;
+        let a2 = alpha * alpha;
+        let has_specular = maxps(maxps(f0[0], f0[1]), f0[2]) > 0.0;
+        let m = (1.0 - cos_o).clamp(0.0, 1.0);
+        let m5 = m * m * m * m * m;
+        let fresnel = [
+            f0[0] + (1.0 - f0[0]) * m5,
+            f0[1] + (1.0 - f0[1]) * m5,
+            f0[2] + (1.0 - f0[2]) * m5,
+        ];
+        // `Bsdf::specular_probability`
+        let ws = LUMA_R * fresnel[0] + LUMA_G * fresnel[1] + LUMA_B * fresnel[2];
+        let wd =
+            (LUMA_R * diffuse[0] + LUMA_G * diffuse[1] + LUMA_B * diffuse[2]) * (1.0 - ws).max(0.0);
+        let ratio = (ws / (ws + wd)).clamp(0.1, 0.9);
+        let ps = if wd <= 0.0 { 1.0 } else { ratio };
+        let smith_o = smith_root(a2, cos_o);
+        let specular_pdf_scale = ps / (2.0 * (cos_o + smith_o));
+        let glossy = has_specular & valid;
+        for c in 0..3 {
+            self.wo[c][i] = wo[c];
+            self.f0[c][i] = f0[c];
+            let d = diffuse[c] * FRAC_1_PI;
+            self.diffuse_f[c][i] = if glossy { d * (1.0 - fresnel[c]) } else { d };
+        }
+        self.valid[i] = valid;
+        self.alpha[i] = alpha;
+        self.a2[i] = a2;
+        self.ps[i] = if glossy { ps } else { 0.0 };
+        self.smith_o[i] = if glossy { smith_o } else { 0.0 };
+        self.specular_pdf_scale[i] = if glossy { specular_pdf_scale } else { 0.0 };
+    }
+
+    /// [`BsdfAt::eval`] of lane `i` at `wi` (local frame).
+    #[inline(always)]
+    pub(crate) fn eval(&self, i: usize, wi: [f32; 3]) -> ([f32; 3], f32) {
+        let (f, pdf) = eval_above_lane(self, i, wi);
+        let zero = !self.valid[i] | (wi[2] <= 0.0);
+        let keep = |v: f32| if zero { 0.0 } else { v };
+        ([keep(f[0]), keep(f[1]), keep(f[2])], keep(pdf))
+    }
+
+    /// [`BsdfAt::eval_above`] of lane `i` (for directions from [`Self::sample_direction`]).
+    #[inline(always)]
+    pub(crate) fn eval_above(&self, i: usize, wi: [f32; 3]) -> ([f32; 3], f32) {
+        eval_above_lane(self, i, wi)
+    }
+
+    /// [`BsdfAt::sample_direction`] of lane `i`: the direction, and whether there is one.
+    /// Both lobes are sampled and one is selected.
+    #[inline(always)]
+    #[allow(clippy::neg_cmp_op_on_partial_ord)] // the scalar `wi.z <= 0.0` test, NaN included
+    pub(crate) fn sample_direction(
+        &self,
+        i: usize,
+        u_lobe: f32,
+        u: f32,
+        v: f32,
+    ) -> ([f32; 3], bool) {
+        let wo = [self.wo[0][i], self.wo[1][i], self.wo[2][i]];
+        let h = sample_ggx_vndf_lane(wo, self.alpha[i], u, v);
+        // reflect: 2·(wo·h)·h − wo
+        let d2 = 2.0 * (wo[0] * h[0] + wo[1] * h[1] + wo[2] * h[2]);
+        let glossy = [d2 * h[0] - wo[0], d2 * h[1] - wo[1], d2 * h[2] - wo[2]];
+        let diffuse = cosine_hemisphere_lane(u, v);
+        let pick = u_lobe < self.ps[i];
+        let wi = [
+            if pick { glossy[0] } else { diffuse[0] },
+            if pick { glossy[1] } else { diffuse[1] },
+            if pick { glossy[2] } else { diffuse[2] },
+        ];
+        let ok = self.valid[i] & !(wi[2] <= 0.0);
+        (wi, ok)
+    }
+}
+
+/// The x86 `maxps` rule that glam's `max_element` uses: `b` unless `a > b`.
+#[inline(always)]
+pub(crate) fn maxps(a: f32, b: f32) -> f32 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
+/// [`sample_ggx_vndf`] on plain floats, glam's operation order kept (normalize divides by
+/// the root of the dot product; cross is (a.y·b.z − b.y·a.z, a.z·b.x − b.z·a.x,
+/// a.x·b.y − b.x·a.y)).
+#[inline(always)]
+fn sample_ggx_vndf_lane(wo: [f32; 3], alpha: f32, u1: f32, u2: f32) -> [f32; 3] {
+    let v = [alpha * wo[0], alpha * wo[1], wo[2]];
+    let len = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    let vh = [v[0] / len, v[1] / len, v[2] / len];
+    let lensq = vh[0] * vh[0] + vh[1] * vh[1];
+    let r_inv = lensq.sqrt().recip();
+    let some = lensq > 0.0;
+    let t1 = [
+        if some { -vh[1] * r_inv } else { 1.0 },
+        if some { vh[0] * r_inv } else { 0.0 },
+        if some { 0.0 * r_inv } else { 0.0 },
+    ];
+    let t2 = [
+        vh[1] * t1[2] - t1[1] * vh[2],
+        vh[2] * t1[0] - t1[2] * vh[0],
+        vh[0] * t1[1] - t1[0] * vh[1],
+    ];
+    let r = u1.sqrt();
+    let (sin_phi, cos_phi) = sin_cos_turns_select(u2);
+    let p1 = r * cos_phi;
+    let s = 0.5 * (1.0 + vh[2]);
+    let p2 = (1.0 - s) * (1.0 - p1 * p1).max(0.0).sqrt() + s * r * sin_phi;
+    let w = (1.0 - p1 * p1 - p2 * p2).max(0.0).sqrt();
+    let nh = [
+        p1 * t1[0] + p2 * t2[0] + w * vh[0],
+        p1 * t1[1] + p2 * t2[1] + w * vh[1],
+        p1 * t1[2] + p2 * t2[2] + w * vh[2],
+    ];
+    let m = [alpha * nh[0], alpha * nh[1], nh[2].max(0.0)];
+    let len = (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt();
+    [m[0] / len, m[1] / len, m[2] / len]
+}
+
+/// [`cosine_hemisphere`] on plain floats.
+#[inline(always)]
+fn cosine_hemisphere_lane(u: f32, v: f32) -> [f32; 3] {
+    let (dx, dy) = concentric_disk_select(u, v);
+    [dx, dy, (1.0 - dx * dx - dy * dy).max(0.0).sqrt()]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::render::sampler::{Sampler, Stream};
+
+    /// Every lane of [`BsdfLanes`] gives the bits of the scalar [`BsdfAt`] methods, for
+    /// random materials (dielectric, metal, untextured Lambert, the diffusor's receiver),
+    /// views above and below the surface, and directions on and off the hemisphere.
+    #[test]
+    fn lanes_match_scalar_bit_for_bit() {
+        let mut s = Sampler::new(5, Stream::Pixel(0), 0);
+        let bits3 = |v: [f32; 3]| v.map(f32::to_bits);
+        let (mut glossy_picked, mut sampled) = (0, 0);
+        for round in 0..400 {
+            let mut lanes = BsdfLanes::default();
+            let mut scalar = Vec::new();
+            for i in 0..LANES {
+                let base = Vec3A::new(s.next_f32(), s.next_f32(), s.next_f32());
+                let b = match (round + i) % 4 {
+                    0 => Bsdf::metallic_roughness(base, 0.0, s.next_f32()),
+                    1 => Bsdf::metallic_roughness(base, 1.0, s.next_f32() * 0.3),
+                    2 => Bsdf::diffuse_specular(base, Vec3A::ZERO, 1.0),
+                    _ => Bsdf::cosine_receiver(),
+                };
+                let (x, y) = s.next_2d();
+                let wo = Vec3A::new(x - 0.5, y - 0.5, s.next_f32() - 0.15).normalize();
+                let at = b.at(wo);
+                lanes.set(i, &at);
+                let mut direct = BsdfLanes::default();
+                let wo_l = wo.to_array();
+                direct.set_at(i, b.diffuse.to_array(), b.f0.to_array(), b.alpha, wo_l);
+                assert_eq!(direct.bits(i), lanes.bits(i), "set_at, lane {i}");
+                scalar.push(at);
+            }
+            for (i, at) in scalar.iter().enumerate() {
+                let (x, y) = s.next_2d();
+                let wi = Vec3A::new(x - 0.5, y - 0.5, s.next_f32() - 0.2).normalize();
+                let (f, pdf) = at.eval(wi);
+                let (lf, lpdf) = lanes.eval(i, wi.to_array());
+                assert_eq!(bits3(lf), bits3(f.to_array()), "eval f, lane {i}");
+                assert_eq!(lpdf.to_bits(), pdf.to_bits(), "eval pdf, lane {i}");
+                let (u_lobe, (u, v)) = (s.next_f32(), s.next_2d());
+                let want = at.sample_direction(u_lobe, u, v);
+                let (wi_l, ok) = lanes.sample_direction(i, u_lobe, u, v);
+                assert_eq!(ok, want.is_some(), "sample, lane {i}");
+                if let Some(w) = want {
+                    assert_eq!(bits3(wi_l), bits3(w.to_array()), "sample wi, lane {i}");
+                    let (f, pdf) = at.eval_above(w);
+                    let (lf, lpdf) = lanes.eval_above(i, wi_l);
+                    assert_eq!(bits3(lf), bits3(f.to_array()), "eval_above f, lane {i}");
+                    assert_eq!(lpdf.to_bits(), pdf.to_bits(), "eval_above pdf, lane {i}");
+                    sampled += 1;
+                    glossy_picked += (u_lobe < at.ps) as u32;
+                }
+            }
+        }
+        assert!(
+            sampled > 10_000 && glossy_picked > 2_000,
+            "{sampled} sampled, {glossy_picked} glossy"
+        );
+    }
 
     /// The estimator mean of f·cos/pdf is the directional albedo; it must match a
     /// brute-force quadrature of the same f, which checks sample() against eval()'s pdf.

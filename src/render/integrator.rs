@@ -271,17 +271,39 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
         origin: Vec3A,
         sampler: &mut Sampler,
     ) -> Option<LightSample> {
+        self.light_point_from(v.frame.n, v.ng, origin, sampler)
+    }
+
+    /// [`Self::light_point`] from a vertex's shading normal `n` and geometric normal `ng`.
+    #[inline(always)]
+    pub(super) fn light_point_from(
+        &self,
+        n: Vec3A,
+        ng: Vec3A,
+        origin: Vec3A,
+        sampler: &mut Sampler,
+    ) -> Option<LightSample> {
         let u_light = sampler.next_f32();
         let u_pos = sampler.next_2d();
         let (li, prob) = self.lights.choose(u_light)?;
         let ls = self
             .lights
-            .sample(li, prob, origin, v.frame.n, u_pos, |m, t, b1, b2, wi| {
+            .sample(li, prob, origin, n, u_pos, |m, t, b1, b2, wi| {
                 self.shading.emission_at(m, t, b1, b2, wi)
             })?;
         // Each test is a `> 0` that NaN fails, as in the loop these helpers came from.
-        let above = ls.wi.dot(v.ng) > 0.0;
+        let above = ls.wi.dot(ng) > 0.0;
         above.then_some(ls)
+    }
+
+    /// The end of the shadow ray to `ls` (it stops short of the light's surface).
+    #[inline(always)]
+    pub(super) fn shadow_tfar(ls: &LightSample) -> f32 {
+        if ls.distance.is_finite() {
+            ls.distance - 2.0 * ray_epsilon(ls.point)
+        } else {
+            f32::INFINITY
+        }
     }
 
     /// The second half of [`Self::light_sample`]: the BSDF, the MIS weight and the shadow
@@ -305,14 +327,9 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
         if !carries {
             return None;
         }
-        let tfar = if ls.distance.is_finite() {
-            ls.distance - 2.0 * ray_epsilon(ls.point)
-        } else {
-            f32::INFINITY
-        };
         Some(ShadowRay {
             dir: ls.wi,
-            tfar,
+            tfar: Self::shadow_tfar(ls),
             contrib,
         })
     }
@@ -331,8 +348,14 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
     /// What a bounce ray that left the scene brings back (the sky, MIS-weighted).
     #[inline(always)]
     pub(super) fn escaped(&self, v: &Vertex, bounce: &Bounce, beta: Vec3A) -> Option<Vec3A> {
+        self.escaped_from(v.frame.n, bounce, beta)
+    }
+
+    /// [`Self::escaped`] from the shading normal `n` of the vertex the bounce left.
+    #[inline(always)]
+    pub(super) fn escaped_from(&self, n: Vec3A, bounce: &Bounce, beta: Vec3A) -> Option<Vec3A> {
         let sky = self.lights.sky()?;
-        let pdf_light = self.lights.sky_probability() * bounce.dir.dot(v.frame.n).max(0.0) / PI;
+        let pdf_light = self.lights.sky_probability() * bounce.dir.dot(n).max(0.0) / PI;
         Some(beta * sky * power_heuristic(bounce.pdf, pdf_light))
     }
 

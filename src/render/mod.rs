@@ -6,6 +6,7 @@
 pub mod bsdf;
 pub mod camera;
 pub mod integrator;
+mod lanes;
 pub mod light;
 mod prefetch;
 pub mod sampler;

@@ -98,6 +98,53 @@ pub fn concentric_disk(u: f32, v: f32) -> (f32, f32) {
     }
 }
 
+/// [`sin_cos_turns`] with the quadrant chosen by selects instead of a `match`, for SIMD
+/// lanes (the same bits; tested).
+#[inline(always)]
+pub fn sin_cos_turns_select(u: f32) -> (f32, f32) {
+    let t = 4.0 * u;
+    let q = (t + 0.5).floor();
+    let (s, c) = sin_cos_eighth((t - q) * (PI / 2.0));
+    // q is a whole number in [0, 4]; its quadrant q mod 4, exactly, in floats (an
+    // integer conversion kept the compiler from vectorising the callers' loops).
+    let q = q - 4.0 * (0.25 * q).floor();
+    let sin = if q == 0.0 {
+        s
+    } else if q == 1.0 {
+        c
+    } else if q == 2.0 {
+        -s
+    } else {
+        -c
+    };
+    let cos = if q == 0.0 {
+        c
+    } else if q == 1.0 {
+        -s
+    } else if q == 2.0 {
+        -c
+    } else {
+        s
+    };
+    (sin, cos)
+}
+
+/// [`concentric_disk`] with both cases as one computation and selects, for SIMD lanes (the
+/// same bits; tested).
+#[inline(always)]
+pub fn concentric_disk_select(u: f32, v: f32) -> (f32, f32) {
+    let a = 2.0 * u - 1.0;
+    let b = 2.0 * v - 1.0;
+    let a_major = a.abs() > b.abs();
+    let (major, minor) = if a_major { (a, b) } else { (b, a) };
+    let (s, c) = sin_cos_eighth((PI / 4.0) * (minor / major));
+    let (along, across) = (major * c, major * s);
+    let centre = (a == 0.0) & (b == 0.0);
+    let x = if a_major { along } else { across };
+    let y = if a_major { across } else { along };
+    (if centre { 0.0 } else { x }, if centre { 0.0 } else { y })
+}
+
 /// Uniform point on a triangle as barycentrics (b1, b2) of vertices 1 and 2.
 #[inline]
 pub fn uniform_triangle(u: f32, v: f32) -> (f32, f32) {
@@ -145,6 +192,37 @@ pub fn power_heuristic_over_pdf(pdf_a: f32, pdf_b: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The select forms give the bits of the branching forms, on a grid that includes the
+    /// quadrant and octant boundaries, the centre and the ends of [0, 1).
+    #[test]
+    fn select_forms_match_branching_forms() {
+        let n = 4096;
+        let mut us: Vec<f32> = (0..=n).map(|i| i as f32 / n as f32).collect();
+        us.extend([
+            0.5,
+            0.125,
+            0.375,
+            0.625,
+            0.875,
+            1.0 - f32::EPSILON / 2.0,
+            1e-9,
+        ]);
+        let bits = |(a, b): (f32, f32)| (a.to_bits(), b.to_bits());
+        for &u in &us {
+            assert_eq!(
+                bits(sin_cos_turns_select(u)),
+                bits(sin_cos_turns(u)),
+                "u {u}"
+            );
+        }
+        for (i, &u) in us.iter().enumerate().step_by(7) {
+            for &v in us.iter().skip(i % 5).step_by(5) {
+                let got = bits(concentric_disk_select(u, v));
+                assert_eq!(got, bits(concentric_disk(u, v)), "({u}, {v})");
+            }
+        }
+    }
     #[test]
     fn frame_is_orthonormal() {
         for n in [

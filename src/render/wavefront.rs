@@ -5,9 +5,10 @@
 //! frame → square roots and divisions → next ray); within a stage, consecutive iterations
 //! belong to different paths, so the core can overlap their chains and cache misses, and
 //! each hit's triangle records and candidate texels are prefetched a pass before they are
-//! read. This is also the layout a SIMD integrator needs (`benches/render` measured the
+//! read. The arithmetic of making vertices, weighing light samples and sampling the BSDF
+//! runs over the batch in SIMD lanes ([`super::lanes`]). (`benches/render` measured the
 //! batches at 2–5 % more of the Embree ceiling than one path at a time, the prefetches
-//! 1–5 % more; see the README).
+//! 1–5 % more, the lanes 5–9 % less time; see the README.)
 //!
 //! Per path, the arithmetic and the order of its random numbers are exactly those of
 //! [`PathIntegrator::camera_sample`] (both call the same stage helpers), so the pixels are
@@ -16,21 +17,20 @@
 use glam::Vec3A;
 
 use super::bsdf::Bsdf;
-use super::integrator::{
-    bounce_along, bsdf_direction, spawn_origin, Bounce, PathIntegrator, PathSample, Vertex,
-};
-use super::light::LightSample;
+use super::integrator::{Bounce, PathIntegrator, PathSample};
+use super::lanes::Lanes;
 use super::sampler::Sampler;
 use super::shading::SurfacePoint;
 use crate::accel::{Hit, RayKind, RayQuery};
 
 /// Camera samples per batch: enough independent paths to fill the core's reorder window
-/// many times over, few enough that the batch's state (≈ 250 B a path) stays in L1/L2.
+/// many times over and the SIMD lanes of [`Lanes`], few enough that the batch's state
+/// (≈ 120 B a path, and 14 KB of lanes) stays in L1/L2.
 pub const BATCH: usize = 64;
 
-/// A live path between stages.
+/// A live path between stages (its vertex's frame and BSDF are in the batch's [`Lanes`],
+/// at the path's position in the batch).
 struct Path {
-    v: Vertex,
     beta: Vec3A,
     /// Radiance gathered so far.
     l: Vec3A,
@@ -40,8 +40,9 @@ struct Path {
     rays: u32,
     /// Index of the camera sample in the batch.
     slot: u32,
-    /// Where this wave's rays start, and the sampled bounce (None: the path ends).
-    origin: Vec3A,
+    /// This wave's shadow ray ends here (when there is one).
+    shadow_tfar: f32,
+    /// The sampled bounce (None: the path ends); its rays start at the lanes' origin.
     bounce: Option<Bounce>,
 }
 
@@ -59,8 +60,7 @@ struct Shadow {
 #[derive(Default)]
 pub struct BatchBuffers {
     paths: Vec<Path>,
-    lights: Vec<(u32, LightSample)>,
-    directions: Vec<(u32, Vec3A)>,
+    lanes: Box<Lanes>,
     shadows: Vec<Shadow>,
     hits: Vec<Option<Hit>>,
     surfaces: Vec<(u32, SurfacePoint)>,
@@ -70,8 +70,31 @@ pub struct BatchBuffers {
 impl<Q: RayQuery> PathIntegrator<'_, Q> {
     /// Camera samples along `org + t·dir` for each `(dir, sampler)` of `starts` (which is
     /// emptied); the result of the `i`-th goes to `out[i]` and equals
-    /// `camera_sample(org, dir, sampler)`.
+    /// `camera_sample(org, dir, sampler)`. More than [`BATCH`] starts run as several
+    /// batches.
     pub fn camera_batch(
+        &self,
+        org: Vec3A,
+        starts: &mut Vec<(Vec3A, Sampler)>,
+        out: &mut Vec<PathSample>,
+        buf: &mut BatchBuffers,
+    ) {
+        if starts.len() <= BATCH {
+            return self.one_batch(org, starts, out, buf);
+        }
+        let mut all = std::mem::take(starts);
+        let mut part = Vec::with_capacity(BATCH);
+        out.clear();
+        while !all.is_empty() {
+            let n = all.len().min(BATCH);
+            starts.extend(all.drain(..n));
+            self.one_batch(org, starts, &mut part, buf);
+            out.extend_from_slice(&part);
+        }
+    }
+
+    /// [`Self::camera_batch`] for at most [`BATCH`] starts (one lane each).
+    fn one_batch(
         &self,
         org: Vec3A,
         starts: &mut Vec<(Vec3A, Sampler)>,
@@ -112,32 +135,35 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
                 rays: 1,
             });
             if self.max_depth > 1 {
-                let v = self.vertex(sp, -dir, &mut sampler);
+                let bsdf = self.surface_bsdf(sp, &mut sampler);
+                buf.lanes
+                    .set_vertex_inputs(buf.paths.len(), sp, -dir, &bsdf, Vec3A::ONE);
                 buf.paths.push(Path {
-                    v,
                     beta: Vec3A::ONE,
                     l: le,
                     sampler,
                     depth: 1,
                     rays: 1,
                     slot: slot as u32,
-                    origin: Vec3A::ZERO,
+                    shadow_tfar: 0.0,
                     bounce: None,
                 });
             }
         }
+        buf.lanes.vertices(buf.paths.len());
         while !buf.paths.is_empty() {
             buf.shadows.clear();
-            self.sample_stage(
-                &mut buf.paths,
-                &mut buf.lights,
-                &mut buf.shadows,
-                &mut buf.directions,
-            );
+            self.sample_stage(&mut buf.paths, &mut buf.lanes, &mut buf.shadows);
             self.shadow_stage(&mut buf.paths, &buf.shadows);
             buf.hits.clear();
-            self.bounce_stage(&buf.paths, &mut buf.hits);
-            self.hit_stage(&mut buf.paths, &buf.hits, &mut buf.surfaces, &mut buf.bsdfs);
+            self.bounce_stage(&buf.paths, &buf.lanes, &mut buf.hits);
+            self.hit_stage(
+                &mut buf.paths,
+                &buf.hits,
+                &mut buf.surfaces,
+                &mut buf.bsdfs,
+                &mut buf.lanes,
+            );
             buf.paths.retain(|p| {
                 if p.bounce.is_none() {
                     let o = &mut out[p.slot as usize];
@@ -149,57 +175,55 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
         }
     }
 
-    /// Every path's light point, then their BSDF values and MIS weights, then every path's
-    /// BSDF sample: short loops rather than one long one, so that the core's reorder window
-    /// spans several paths.
+    /// Every path's light point, then (in lanes) their BSDF values and MIS weights, then
+    /// every path's three numbers for its BSDF sample, then (in lanes) the samples: short
+    /// loops rather than one long one, and the arithmetic in SIMD lanes.
     #[inline(never)]
-    fn sample_stage(
-        &self,
-        paths: &mut [Path],
-        lights: &mut Vec<(u32, LightSample)>,
-        shadows: &mut Vec<Shadow>,
-        directions: &mut Vec<(u32, Vec3A)>,
-    ) {
-        lights.clear();
+    fn sample_stage(&self, paths: &mut [Path], lanes: &mut Lanes, shadows: &mut Vec<Shadow>) {
         for (i, p) in paths.iter_mut().enumerate() {
             p.bounce = None;
-            if p.depth >= self.max_depth {
-                continue;
+            let ls = if p.depth < self.max_depth {
+                let (n, ng, origin) = lanes.normals_and_origin(i);
+                self.light_point_from(n, ng, origin, &mut p.sampler)
+            } else {
+                None
+            };
+            if let Some(ls) = &ls {
+                p.shadow_tfar = Self::shadow_tfar(ls);
             }
-            p.origin = spawn_origin(&p.v);
-            if let Some(ls) = self.light_point(&p.v, p.origin, &mut p.sampler) {
-                lights.push((i as u32, ls));
-            }
+            lanes.set_light(i, ls.as_ref());
         }
-        for (i, ls) in lights.iter() {
-            let p = &mut paths[*i as usize];
-            if let Some(s) = self.light_contribution(&p.v, p.beta, ls) {
+        lanes.light_contributions(paths.len());
+        for (i, p) in paths.iter_mut().enumerate() {
+            if let Some(contrib) = lanes.contribution(i) {
                 p.rays += 1;
-                if s.tfar > 0.0 {
+                if p.shadow_tfar > 0.0 {
                     shadows.push(Shadow {
-                        path: *i,
-                        origin: p.origin,
-                        dir: s.dir,
-                        tfar: s.tfar,
-                        contrib: s.contrib,
+                        path: i as u32,
+                        origin: lanes.origin(i),
+                        dir: lanes.light_direction(i),
+                        tfar: p.shadow_tfar,
+                        contrib,
                     });
                 }
             }
         }
-        // `PathIntegrator::bsdf_bounce` in two passes: the directions, then their values.
-        directions.clear();
+        // `PathIntegrator::bsdf_bounce`: the numbers, then the samples in lanes.
         for (i, p) in paths.iter_mut().enumerate() {
-            if p.depth >= self.max_depth {
-                continue;
-            }
-            if let Some(wi) = bsdf_direction(&p.v, &mut p.sampler) {
-                directions.push((i as u32, wi));
-            }
+            let u = (p.depth < self.max_depth).then(|| {
+                let u_lobe = p.sampler.next_f32();
+                let (u1, u2) = p.sampler.next_2d();
+                (u_lobe, u1, u2)
+            });
+            lanes.set_bounce_numbers(i, u);
         }
-        for (i, wi) in directions.iter() {
-            let p = &mut paths[*i as usize];
-            p.bounce = bounce_along(&p.v, *wi, &mut p.beta);
-            p.rays += p.bounce.is_some() as u32;
+        lanes.bounces(paths.len());
+        for (i, p) in paths.iter_mut().enumerate() {
+            if let Some((dir, pdf, beta)) = lanes.bounce(i) {
+                p.bounce = Some(Bounce { dir, pdf });
+                p.beta = beta;
+                p.rays += 1;
+            }
         }
     }
 
@@ -226,11 +250,11 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
 
     /// The bounce rays.
     #[inline(never)]
-    fn bounce_stage(&self, paths: &[Path], hits: &mut Vec<Option<Hit>>) {
-        hits.extend(paths.iter().map(|p| {
+    fn bounce_stage(&self, paths: &[Path], lanes: &Lanes, hits: &mut Vec<Option<Hit>>) {
+        hits.extend(paths.iter().enumerate().map(|(i, p)| {
             p.bounce
                 .as_ref()
-                .and_then(|b| self.trace_prefetched(p.origin, b.dir, RayKind::Bounce))
+                .and_then(|b| self.trace_prefetched(lanes.origin(i), b.dir, RayKind::Bounce))
         }));
     }
 
@@ -245,6 +269,7 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
         hits: &[Option<Hit>],
         surfaces: &mut Vec<(u32, SurfacePoint)>,
         bsdfs: &mut Vec<Bsdf>,
+        lanes: &mut Lanes,
     ) {
         surfaces.clear();
         for (i, (p, hit)) in paths.iter_mut().zip(hits).enumerate() {
@@ -253,12 +278,13 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
             };
             match hit {
                 Some(hit) => {
-                    let sp = self.shading.surface(p.origin, bounce.dir, hit);
+                    let sp = self.shading.surface(lanes.origin(i), bounce.dir, hit);
                     self.shading.prefetch_texels(&sp);
                     surfaces.push((i as u32, sp))
                 }
                 None => {
-                    if let Some(c) = self.escaped(&p.v, bounce, p.beta) {
+                    let (n, _, _) = lanes.normals_and_origin(i);
+                    if let Some(c) = self.escaped_from(n, bounce, p.beta) {
                         p.l += c;
                     }
                     p.bounce = None;
@@ -273,7 +299,7 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
             let Some(bounce) = &p.bounce else {
                 return false;
             };
-            if let Some(c) = self.landed(sp, p.origin, bounce, p.beta) {
+            if let Some(c) = self.landed(sp, lanes.origin(*i as usize), bounce, p.beta) {
                 p.l += c;
             }
             p.depth += 1;
@@ -289,14 +315,17 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
                 .iter()
                 .map(|(i, sp)| self.surface_bsdf(sp, &mut paths[*i as usize].sampler)),
         );
-        for ((i, sp), bsdf) in surfaces.iter().zip(bsdfs.iter()) {
+        // The survivors are exactly these paths, in this order, so after the batch drops
+        // the others the `k`-th of them is at position `k`: its vertex goes to lane `k`.
+        for (k, ((i, sp), bsdf)) in surfaces.iter().zip(bsdfs.iter()).enumerate() {
             let p = &mut paths[*i as usize];
             // (Always Some: the roulette pass kept only paths with a bounce.)
             let Some(bounce) = &p.bounce else {
                 continue;
             };
-            p.v = self.vertex_with(sp, -bounce.dir, *bsdf);
+            lanes.set_vertex_inputs(k, sp, -bounce.dir, bsdf, p.beta);
         }
+        lanes.vertices(surfaces.len());
     }
 }
 
@@ -377,7 +406,7 @@ mod tests {
     #[test]
     fn batches_equal_one_path_at_a_time() {
         let mut default = scene::load(&manifest("scenes/default.gltf")).expect("default scene");
-        for (depth, batch) in [(1, 64), (2, 5), (8, 1), (8, 7), (8, 64)] {
+        for (depth, batch) in [(1, 64), (2, 5), (8, 1), (8, 7), (8, 64), (8, 100)] {
             assert_batches_match(&default, depth, batch);
         }
         // Every other kind of light: sky (escaped paths), point, spot, directional.

@@ -1,0 +1,344 @@
+//! The path vertices of a batch in structure-of-arrays lanes, and the stage work that runs
+//! over them as loops the compiler vectorises (8 paths per instruction on the x86-64-v3
+//! build): making each vertex (shading frame, the BSDF at the view direction, the ray
+//! origin), each light sample's BSDF value, MIS weight and contribution, and each path's
+//! BSDF-sampled continuation with its value and pdf. Lane `i` is the `i`-th live path of
+//! the batch: [`super::wavefront`] puts a vertex's inputs into the lane of the path's
+//! position after compaction. Every lane computes exactly what the one-path helpers in
+//! [`super::integrator`] compute (glam's order of operations included, branches turned
+//! into selects), so the batch test still requires the same bits.
+// The `!(x <= 0.0)` tests are the scalar code's `x <= 0.0` early returns, NaN included.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+use glam::Vec3A;
+
+use super::bsdf::{maxps, Bsdf, BsdfLanes, LANES};
+use super::integrator::RAY_EPSILON_REL;
+use super::light::LightSample;
+use super::shading::SurfacePoint;
+
+type Lane3 = [[f32; LANES]; 3];
+
+/// Lanes are processed in multiples of this: each kernel is compiled for 16, 32, 48 and 64
+/// lanes (a constant trip count is what lets the compiler vectorise it, and 16 is the
+/// smallest it vectorises), so a wave pays for at most 15 idle lanes.
+const GROUP: usize = 16;
+
+/// Per-lane state of one batch's sampling stage.
+pub(super) struct Lanes {
+    /// Shading frame: tangent, bitangent, normal (each x, y, z by lane).
+    frame: [Lane3; 3],
+    /// Geometric normal on the side the path arrived from.
+    ng: Lane3,
+    bsdf: BsdfLanes,
+    /// Path throughput (the path's own copy is the reference between stages).
+    beta: Lane3,
+    /// Where the vertex's rays start (`spawn_origin`).
+    origin: Lane3,
+    /// Inputs of [`Self::vertices`]: the surface point, the direction back along the
+    /// path, and the surface's BSDF.
+    sp_p: Lane3,
+    sp_ng: Lane3,
+    sp_ns: Lane3,
+    wo: Lane3,
+    diffuse: Lane3,
+    f0: Lane3,
+    alpha: [f32; LANES],
+    /// This lane has a light sample (then `light_*` hold it).
+    light_on: [bool; LANES],
+    light_wi: Lane3,
+    light_value: Lane3,
+    light_pdf: [f32; LANES],
+    light_delta: [bool; LANES],
+    /// Outputs of [`Self::light_contributions`].
+    contrib: Lane3,
+    carries: [bool; LANES],
+    /// This lane samples a continuation from `u` (lobe, u, v).
+    bounce_on: [bool; LANES],
+    u: Lane3,
+    /// Outputs of [`Self::bounces`]: world direction and pdf, and whether there is one.
+    dir: Lane3,
+    pdf: [f32; LANES],
+    bounce_ok: [bool; LANES],
+}
+
+impl Default for Lanes {
+    fn default() -> Self {
+        let z3 = [[0.0; LANES]; 3];
+        let no = [false; LANES];
+        Lanes {
+            frame: [z3; 3],
+            ng: z3,
+            bsdf: BsdfLanes::default(),
+            beta: z3,
+            origin: z3,
+            sp_p: z3,
+            sp_ng: z3,
+            sp_ns: z3,
+            wo: z3,
+            diffuse: z3,
+            f0: z3,
+            alpha: [0.0; LANES],
+            light_on: no,
+            light_wi: z3,
+            light_value: z3,
+            light_pdf: [0.0; LANES],
+            light_delta: no,
+            contrib: z3,
+            carries: no,
+            bounce_on: no,
+            u: z3,
+            dir: z3,
+            pdf: [0.0; LANES],
+            bounce_ok: no,
+        }
+    }
+}
+
+#[inline(always)]
+fn put(lane: &mut Lane3, i: usize, v: Vec3A) {
+    lane[0][i] = v.x;
+    lane[1][i] = v.y;
+    lane[2][i] = v.z;
+}
+
+#[inline(always)]
+fn get(lane: &Lane3, i: usize) -> [f32; 3] {
+    [lane[0][i], lane[1][i], lane[2][i]]
+}
+
+/// glam's `Vec3A::dot` on plain floats: (x·x' + y·y') + z·z'.
+#[inline(always)]
+fn dot(a: [f32; 3], b: [f32; 3]) -> f32 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// `$self.$lane(i)` for `i` in `0..$n` rounded up to a multiple of [`GROUP`], through a
+/// loop with a constant trip count.
+macro_rules! over_lanes {
+    ($self:ident, $n:expr, $lane:ident) => {{
+        #[inline(never)]
+        fn run<const N: usize>(lanes: &mut Lanes) {
+            for i in 0..N {
+                lanes.$lane(i);
+            }
+        }
+        match $n.div_ceil(GROUP) {
+            0 => {}
+            1 => run::<GROUP>($self),
+            2 => run::<{ 2 * GROUP }>($self),
+            3 => run::<{ 3 * GROUP }>($self),
+            _ => run::<LANES>($self),
+        }
+    }};
+}
+
+impl Lanes {
+    /// Lane `i`'s vertex will be `PathIntegrator::vertex_with(sp, wo, bsdf)` with
+    /// throughput `beta`, once [`Self::vertices`] has run.
+    #[inline(always)]
+    pub(super) fn set_vertex_inputs(
+        &mut self,
+        i: usize,
+        sp: &SurfacePoint,
+        wo: Vec3A,
+        bsdf: &Bsdf,
+        beta: Vec3A,
+    ) {
+        put(&mut self.sp_p, i, sp.p);
+        put(&mut self.sp_ng, i, sp.ng);
+        put(&mut self.sp_ns, i, sp.ns);
+        put(&mut self.wo, i, wo);
+        put(&mut self.diffuse, i, bsdf.diffuse);
+        put(&mut self.f0, i, bsdf.f0);
+        self.alpha[i] = bsdf.alpha;
+        put(&mut self.beta, i, beta);
+    }
+
+    /// Lane `i`'s shading normal, geometric normal and ray origin.
+    #[inline(always)]
+    pub(super) fn normals_and_origin(&self, i: usize) -> (Vec3A, Vec3A, Vec3A) {
+        (
+            Vec3A::from(get(&self.frame[2], i)),
+            Vec3A::from(get(&self.ng, i)),
+            Vec3A::from(get(&self.origin, i)),
+        )
+    }
+
+    /// Lane `i`'s ray origin.
+    #[inline(always)]
+    pub(super) fn origin(&self, i: usize) -> Vec3A {
+        Vec3A::from(get(&self.origin, i))
+    }
+
+    /// `PathIntegrator::vertex_with` and `spawn_origin` for lanes `0..n` (and up to 15
+    /// beyond) from the inputs of [`Self::set_vertex_inputs`].
+    pub(super) fn vertices(&mut self, n: usize) {
+        over_lanes!(self, n, vertex);
+    }
+
+    #[inline(always)]
+    fn vertex(&mut self, i: usize) {
+        let (p, sp_ng, sp_ns, wo) = (
+            get(&self.sp_p, i),
+            get(&self.sp_ng, i),
+            get(&self.sp_ns, i),
+            get(&self.wo, i),
+        );
+        let neg = |v: [f32; 3]| [-v[0], -v[1], -v[2]];
+        let pick = |c: bool, a: [f32; 3], b: [f32; 3]| {
+            [
+                if c { a[0] } else { b[0] },
+                if c { a[1] } else { b[1] },
+                if c { a[2] } else { b[2] },
+            ]
+        };
+        let ng = pick(dot(sp_ng, wo) >= 0.0, sp_ng, neg(sp_ng));
+        let ns = pick(dot(sp_ns, ng) >= 0.0, sp_ns, neg(sp_ns));
+        let n = pick(dot(ns, wo) > 0.0, ns, ng);
+        // `Frame::new`
+        let sign = 1.0f32.copysign(n[2]);
+        let a = -1.0 / (sign + n[2]);
+        let b = n[0] * n[1] * a;
+        let fs = [1.0 + sign * n[0] * n[0] * a, sign * b, -sign * n[0]];
+        let ft = [b, sign + n[1] * n[1] * a, -n[1]];
+        for c in 0..3 {
+            self.frame[0][c][i] = fs[c];
+            self.frame[1][c][i] = ft[c];
+            self.frame[2][c][i] = n[c];
+            self.ng[c][i] = ng[c];
+        }
+        let wo_local = [dot(wo, fs), dot(wo, ft), dot(wo, n)];
+        self.bsdf.set_at(
+            i,
+            get(&self.diffuse, i),
+            get(&self.f0, i),
+            self.alpha[i],
+            wo_local,
+        );
+        // `spawn_origin`: p + ng · ray_epsilon(p)
+        let eps = RAY_EPSILON_REL * (1.0 + maxps(maxps(p[0].abs(), p[1].abs()), p[2].abs()));
+        for c in 0..3 {
+            self.origin[c][i] = p[c] + ng[c] * eps;
+        }
+    }
+
+    /// Lane `i` has light sample `ls` (`None`: no light sample this wave).
+    #[inline(always)]
+    pub(super) fn set_light(&mut self, i: usize, ls: Option<&LightSample>) {
+        self.light_on[i] = ls.is_some();
+        if let Some(ls) = ls {
+            put(&mut self.light_wi, i, ls.wi);
+            put(&mut self.light_value, i, ls.value);
+            self.light_pdf[i] = ls.pdf;
+            self.light_delta[i] = ls.is_delta;
+        }
+    }
+
+    /// Lane `i`'s contribution if its light sample is unblocked, or None (as
+    /// `PathIntegrator::light_contribution`), after [`Self::light_contributions`].
+    #[inline(always)]
+    pub(super) fn contribution(&self, i: usize) -> Option<Vec3A> {
+        (self.light_on[i] && self.carries[i]).then(|| Vec3A::from(get(&self.contrib, i)))
+    }
+
+    /// Lane `i`'s light direction (set by [`Self::set_light`]).
+    #[inline(always)]
+    pub(super) fn light_direction(&self, i: usize) -> Vec3A {
+        Vec3A::from(get(&self.light_wi, i))
+    }
+
+    /// Lane `i` samples a continuation from (u_lobe, u, v) (`None`: it does not).
+    #[inline(always)]
+    pub(super) fn set_bounce_numbers(&mut self, i: usize, u: Option<(f32, f32, f32)>) {
+        self.bounce_on[i] = u.is_some();
+        if let Some((u_lobe, u1, u2)) = u {
+            self.u[0][i] = u_lobe;
+            self.u[1][i] = u1;
+            self.u[2][i] = u2;
+        }
+    }
+
+    /// Lane `i`'s continuation (world direction, pdf) and its new throughput, or None, after
+    /// [`Self::bounces`] (as `bsdf_direction` then `bounce_along`).
+    #[inline(always)]
+    pub(super) fn bounce(&self, i: usize) -> Option<(Vec3A, f32, Vec3A)> {
+        self.bounce_ok[i].then(|| {
+            (
+                Vec3A::from(get(&self.dir, i)),
+                self.pdf[i],
+                Vec3A::from(get(&self.beta, i)),
+            )
+        })
+    }
+
+    /// `PathIntegrator::light_contribution` for lanes `0..n` (and up to 15 beyond, whose
+    /// results nobody reads).
+    pub(super) fn light_contributions(&mut self, n: usize) {
+        over_lanes!(self, n, light_contribution);
+    }
+
+    #[inline(always)]
+    fn light_contribution(&mut self, i: usize) {
+        let wi = get(&self.light_wi, i);
+        let local = [
+            dot(wi, get(&self.frame[0], i)),
+            dot(wi, get(&self.frame[1], i)),
+            dot(wi, get(&self.frame[2], i)),
+        ];
+        let (f, pdf_bsdf) = self.bsdf.eval(i, local);
+        // `power_heuristic_over_pdf` with its division outside the select.
+        let (pdf_l, d) = (
+            self.light_pdf[i],
+            self.light_pdf[i] * self.light_pdf[i] + pdf_bsdf * pdf_bsdf,
+        );
+        let over = pdf_l / d;
+        let mis = if (d > 0.0) & d.is_finite() { over } else { 0.0 };
+        let weight = if self.light_delta[i] { 1.0 } else { mis };
+        let k = local[2] * weight;
+        let c0 = self.beta[0][i] * f[0] * k * self.light_value[0][i];
+        let c1 = self.beta[1][i] * f[1] * k * self.light_value[1][i];
+        let c2 = self.beta[2][i] * f[2] * k * self.light_value[2][i];
+        self.contrib[0][i] = c0;
+        self.contrib[1][i] = c1;
+        self.contrib[2][i] = c2;
+        self.carries[i] = maxps(maxps(c0, c1), c2) > 0.0;
+    }
+
+    /// `bsdf_direction` then `bounce_along` for lanes `0..n` (and up to 15 beyond): the
+    /// sampled direction in the world, its pdf and the updated throughput where there is a
+    /// continuation.
+    pub(super) fn bounces(&mut self, n: usize) {
+        over_lanes!(self, n, bounce_lane);
+    }
+
+    #[inline(always)]
+    fn bounce_lane(&mut self, i: usize) {
+        let (wi, sampled) = self
+            .bsdf
+            .sample_direction(i, self.u[0][i], self.u[1][i], self.u[2][i]);
+        let (f, pdf) = self.bsdf.eval_above(i, wi);
+        let (s, t, nn) = (
+            get(&self.frame[0], i),
+            get(&self.frame[1], i),
+            get(&self.frame[2], i),
+        );
+        let dir = [
+            s[0] * wi[0] + t[0] * wi[1] + nn[0] * wi[2],
+            s[1] * wi[0] + t[1] * wi[1] + nn[1] * wi[2],
+            s[2] * wi[0] + t[2] * wi[1] + nn[2] * wi[2],
+        ];
+        let above = !(dot(dir, get(&self.ng, i)) <= 0.0);
+        let ok = self.bounce_on[i] & sampled & !(pdf <= 0.0) & above;
+        let k = wi[2] / pdf;
+        self.dir[0][i] = dir[0];
+        self.dir[1][i] = dir[1];
+        self.dir[2][i] = dir[2];
+        let b = [self.beta[0][i], self.beta[1][i], self.beta[2][i]];
+        self.beta[0][i] = if ok { b[0] * (f[0] * k) } else { b[0] };
+        self.beta[1][i] = if ok { b[1] * (f[1] * k) } else { b[1] };
+        self.beta[2][i] = if ok { b[2] * (f[2] * k) } else { b[2] };
+        self.pdf[i] = pdf;
+        self.bounce_ok[i] = ok;
+    }
+}
