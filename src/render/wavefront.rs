@@ -175,14 +175,15 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
         }
     }
 
-    /// Every path's light point, then (in lanes) their BSDF values and MIS weights, then
-    /// every path's three numbers for its BSDF sample, then (in lanes) the samples: short
-    /// loops rather than one long one, and the arithmetic in SIMD lanes.
+    /// Every path's light point and the three numbers of its BSDF sample (the order in
+    /// which one path draws them), then in lanes the light samples' BSDF values and MIS
+    /// weights and the BSDF samples, then the shadow rays and continuations.
     #[inline(never)]
     fn sample_stage(&self, paths: &mut [Path], lanes: &mut Lanes, shadows: &mut Vec<Shadow>) {
         for (i, p) in paths.iter_mut().enumerate() {
             p.bounce = None;
-            let ls = if p.depth < self.max_depth {
+            let live = p.depth < self.max_depth;
+            let ls = if live {
                 let (n, ng, origin) = lanes.normals_and_origin(i);
                 self.light_point_from(n, ng, origin, &mut p.sampler)
             } else {
@@ -192,8 +193,17 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
                 p.shadow_tfar = Self::shadow_tfar(ls);
             }
             lanes.set_light(i, ls.as_ref());
+            // `PathIntegrator::bsdf_bounce`'s numbers; the samples follow in lanes.
+            let u = live.then(|| {
+                let u_lobe = p.sampler.next_f32();
+                let (u1, u2) = p.sampler.next_2d();
+                (u_lobe, u1, u2)
+            });
+            lanes.set_bounce_numbers(i, u);
         }
+        // The contributions read the throughput before the BSDF samples update it.
         lanes.light_contributions(paths.len());
+        lanes.bounces(paths.len());
         for (i, p) in paths.iter_mut().enumerate() {
             if let Some(contrib) = lanes.contribution(i) {
                 p.rays += 1;
@@ -207,18 +217,6 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
                     });
                 }
             }
-        }
-        // `PathIntegrator::bsdf_bounce`: the numbers, then the samples in lanes.
-        for (i, p) in paths.iter_mut().enumerate() {
-            let u = (p.depth < self.max_depth).then(|| {
-                let u_lobe = p.sampler.next_f32();
-                let (u1, u2) = p.sampler.next_2d();
-                (u_lobe, u1, u2)
-            });
-            lanes.set_bounce_numbers(i, u);
-        }
-        lanes.bounces(paths.len());
-        for (i, p) in paths.iter_mut().enumerate() {
             if let Some((dir, pdf, beta)) = lanes.bounce(i) {
                 p.bounce = Some(Bounce { dir, pdf });
                 p.beta = beta;
