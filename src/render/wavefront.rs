@@ -16,7 +16,6 @@
 
 use glam::Vec3A;
 
-use super::bsdf::Bsdf;
 use super::integrator::{Bounce, PathIntegrator, PathSample};
 use super::lanes::Lanes;
 use super::sampler::Sampler;
@@ -64,7 +63,6 @@ pub struct BatchBuffers {
     shadows: Vec<Shadow>,
     hits: Vec<Option<Hit>>,
     surfaces: Vec<(u32, SurfacePoint)>,
-    bsdfs: Vec<Bsdf>,
 }
 
 impl<Q: RayQuery> PathIntegrator<'_, Q> {
@@ -157,13 +155,7 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
             self.shadow_stage(&mut buf.paths, &buf.shadows);
             buf.hits.clear();
             self.bounce_stage(&buf.paths, &buf.lanes, &mut buf.hits);
-            self.hit_stage(
-                &mut buf.paths,
-                &buf.hits,
-                &mut buf.surfaces,
-                &mut buf.bsdfs,
-                &mut buf.lanes,
-            );
+            self.hit_stage(&mut buf.paths, &buf.hits, &mut buf.surfaces, &mut buf.lanes);
             buf.paths.retain(|p| {
                 if p.bounce.is_none() {
                     let o = &mut out[p.slot as usize];
@@ -266,7 +258,6 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
         paths: &mut [Path],
         hits: &[Option<Hit>],
         surfaces: &mut Vec<(u32, SurfacePoint)>,
-        bsdfs: &mut Vec<Bsdf>,
         lanes: &mut Lanes,
     ) {
         surfaces.clear();
@@ -307,21 +298,17 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
             }
             survives
         });
-        bsdfs.clear();
-        bsdfs.extend(
-            surfaces
-                .iter()
-                .map(|(i, sp)| self.surface_bsdf(sp, &mut paths[*i as usize].sampler)),
-        );
+        // The BSDFs (texel lookups, prefetched in the first pass) and the vertices' inputs.
         // The survivors are exactly these paths, in this order, so after the batch drops
         // the others the `k`-th of them is at position `k`: its vertex goes to lane `k`.
-        for (k, ((i, sp), bsdf)) in surfaces.iter().zip(bsdfs.iter()).enumerate() {
+        for (k, (i, sp)) in surfaces.iter().enumerate() {
             let p = &mut paths[*i as usize];
+            let bsdf = self.surface_bsdf(sp, &mut p.sampler);
             // (Always Some: the roulette pass kept only paths with a bounce.)
             let Some(bounce) = &p.bounce else {
                 continue;
             };
-            lanes.set_vertex_inputs(k, sp, -bounce.dir, bsdf, p.beta);
+            lanes.set_vertex_inputs(k, sp, -bounce.dir, &bsdf, p.beta);
         }
         lanes.vertices(surfaces.len());
     }
