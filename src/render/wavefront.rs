@@ -8,7 +8,7 @@
 //! read. The arithmetic of making vertices, weighing light samples and sampling the BSDF
 //! runs over the batch in SIMD lanes ([`super::lanes`]). (`benches/render` measured the
 //! batches at 2–5 % more of the Embree ceiling than one path at a time, the prefetches
-//! 1–5 % more, the lanes 5–9 % less time; see the README.)
+//! 1–5 % more, the lanes 1–9 % less time; see the README.)
 //!
 //! Per path, the arithmetic and the order of its random numbers are exactly those of
 //! [`PathIntegrator::camera_sample`] (both call the same stage helpers), so the pixels are
@@ -24,7 +24,7 @@ use crate::accel::{Hit, RayKind, RayQuery};
 
 /// Camera samples per batch: enough independent paths to fill the core's reorder window
 /// many times over and the SIMD lanes of [`Lanes`], few enough that the batch's state
-/// (≈ 120 B a path, and 14 KB of lanes) stays in L1/L2.
+/// (≈ 120 B a path, and 18 KB of lanes) stays in L1/L2.
 pub const BATCH: usize = 64;
 
 /// A live path between stages (its vertex's frame and BSDF are in the batch's [`Lanes`],
