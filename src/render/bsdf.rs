@@ -308,6 +308,18 @@ impl Default for BsdfLanes {
     }
 }
 
+/// [`schlick`] on plain floats.
+#[inline(always)]
+fn schlick_lane(f0: [f32; 3], cos: f32) -> [f32; 3] {
+    let m = (1.0 - cos).clamp(0.0, 1.0);
+    let m5 = m * m * m * m * m;
+    [
+        f0[0] + (1.0 - f0[0]) * m5,
+        f0[1] + (1.0 - f0[1]) * m5,
+        f0[2] + (1.0 - f0[2]) * m5,
+    ]
+}
+
 /// A lane's (f, pdf) from [`BsdfLanes::eval_above`].
 #[inline(always)]
 fn eval_above_lane(b: &BsdfLanes, i: usize, wi: [f32; 3]) -> ([f32; 3], f32) {
@@ -322,15 +334,10 @@ fn eval_above_lane(b: &BsdfLanes, i: usize, wi: [f32; 3]) -> ([f32; 3], f32) {
     let q = cos_i * b.smith_o[i] + cos_o * smith_root(a2, cos_i);
     let a2_s4 = a2 * s2 * s2;
     let inv = 1.0 / (PI * n * n * q);
-    let m = (1.0 - (0.5 * s2.sqrt()).min(1.0)).clamp(0.0, 1.0);
-    let m5 = m * m * m * m * m;
     let k = 0.5 * a2_s4 * inv;
     let glossy = b.ps[i] > 0.0;
-    let fres = [
-        b.f0[0][i] + (1.0 - b.f0[0][i]) * m5,
-        b.f0[1][i] + (1.0 - b.f0[1][i]) * m5,
-        b.f0[2][i] + (1.0 - b.f0[2][i]) * m5,
-    ];
+    let f0 = [b.f0[0][i], b.f0[1][i], b.f0[2][i]];
+    let fres = schlick_lane(f0, (0.5 * s2.sqrt()).min(1.0));
     let d = [b.diffuse_f[0][i], b.diffuse_f[1][i], b.diffuse_f[2][i]];
     let f = [
         if glossy { d[0] + fres[0] * k } else { d[0] },
@@ -399,13 +406,7 @@ impl BsdfLanes {
         let valid = cos_o > 0.0;
         let a2 = alpha * alpha;
         let has_specular = maxps(maxps(f0[0], f0[1]), f0[2]) > 0.0;
-        let m = (1.0 - cos_o).clamp(0.0, 1.0);
-        let m5 = m * m * m * m * m;
-        let fresnel = [
-            f0[0] + (1.0 - f0[0]) * m5,
-            f0[1] + (1.0 - f0[1]) * m5,
-            f0[2] + (1.0 - f0[2]) * m5,
-        ];
+        let fresnel = schlick_lane(f0, cos_o);
         // `Bsdf::specular_probability`
         let ws = LUMA_R * fresnel[0] + LUMA_G * fresnel[1] + LUMA_B * fresnel[2];
         let wd =

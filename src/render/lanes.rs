@@ -20,8 +20,8 @@ use super::shading::SurfacePoint;
 type Lane3 = [[f32; LANES]; 3];
 
 /// Lanes are processed in multiples of this: each kernel is compiled for 16, 32, 48 and 64
-/// lanes (a constant trip count is what lets the compiler vectorise it, and 16 is the
-/// smallest it vectorises), so a wave pays for at most 15 idle lanes.
+/// lanes (a constant trip count is what lets the compiler vectorise it; it vectorised 16
+/// lanes but not 8), so a wave pays for at most 15 idle lanes.
 const GROUP: usize = 16;
 
 /// Per-lane state of one batch's sampling stage.
