@@ -286,6 +286,21 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
         let u_light = sampler.next_f32();
         let u_pos = sampler.next_2d();
         let (li, prob) = self.lights.choose(u_light)?;
+        self.light_point_on(li, prob, u_pos, n, ng, origin)
+    }
+
+    /// [`Self::light_point_from`] once its numbers are drawn and light `li` is chosen
+    /// with probability `prob`.
+    #[inline(always)]
+    pub(super) fn light_point_on(
+        &self,
+        li: usize,
+        prob: f32,
+        u_pos: (f32, f32),
+        n: Vec3A,
+        ng: Vec3A,
+        origin: Vec3A,
+    ) -> Option<LightSample> {
         let ls = self
             .lights
             .sample(li, prob, origin, n, u_pos, |m, t, b1, b2, wi| {

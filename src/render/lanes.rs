@@ -14,7 +14,7 @@ use glam::Vec3A;
 
 use super::bsdf::{maxps, Bsdf, BsdfLanes, LANES};
 use super::integrator::RAY_EPSILON_REL;
-use super::light::LightSample;
+use super::light::{FlatTriangle, LightSample};
 use super::shading::SurfacePoint;
 
 type Lane3 = [[f32; LANES]; 3];
@@ -44,12 +44,26 @@ pub(super) struct Lanes {
     diffuse: Lane3,
     f0: Lane3,
     alpha: [f32; LANES],
-    /// This lane has a light sample (then `light_*` hold it).
+    /// This lane samples a triangle light of constant emission in
+    /// [`Self::light_contributions`] (then `tri_*` hold the triangle, its selection
+    /// probability and the two numbers of the point).
+    tri_on: [bool; LANES],
+    tri_p0: Lane3,
+    tri_e1: Lane3,
+    tri_e2: Lane3,
+    tri_ng: Lane3,
+    tri_emission: Lane3,
+    tri_area: [f32; LANES],
+    tri_one_sided: [bool; LANES],
+    tri_prob: [f32; LANES],
+    tri_u: [[f32; LANES]; 2],
+    /// This lane has a light sample (then `light_*` and `shadow_tfar` hold it).
     light_on: [bool; LANES],
     light_wi: Lane3,
     light_value: Lane3,
     light_pdf: [f32; LANES],
     light_delta: [bool; LANES],
+    shadow_tfar: [f32; LANES],
     /// Outputs of [`Self::light_contributions`].
     contrib: Lane3,
     carries: [bool; LANES],
@@ -79,11 +93,22 @@ impl Default for Lanes {
             diffuse: z3,
             f0: z3,
             alpha: [0.0; LANES],
+            tri_on: no,
+            tri_p0: z3,
+            tri_e1: z3,
+            tri_e2: z3,
+            tri_ng: z3,
+            tri_emission: z3,
+            tri_area: [0.0; LANES],
+            tri_one_sided: no,
+            tri_prob: [0.0; LANES],
+            tri_u: [[0.0; LANES]; 2],
             light_on: no,
             light_wi: z3,
             light_value: z3,
             light_pdf: [0.0; LANES],
             light_delta: no,
+            shadow_tfar: [0.0; LANES],
             contrib: z3,
             carries: no,
             bounce_on: no,
@@ -223,16 +248,53 @@ impl Lanes {
         }
     }
 
-    /// Lane `i` has light sample `ls` (`None`: no light sample this wave).
+    /// Lane `i` has no light sample this wave (until [`Self::set_light`]).
     #[inline(always)]
-    pub(super) fn set_light(&mut self, i: usize, ls: Option<&LightSample>) {
+    pub(super) fn set_no_light(&mut self, i: usize) {
+        self.tri_on[i] = false;
+    }
+
+    /// Lane `i` has light sample `ls`, whose shadow ray ends at `shadow_tfar` (`None`: no
+    /// light sample this wave), once [`Self::triangle_lights`] has run.
+    #[inline(always)]
+    pub(super) fn set_light(&mut self, i: usize, ls: Option<(&LightSample, f32)>) {
         self.light_on[i] = ls.is_some();
-        if let Some(ls) = ls {
+        if let Some((ls, shadow_tfar)) = ls {
             put(&mut self.light_wi, i, ls.wi);
             put(&mut self.light_value, i, ls.value);
             self.light_pdf[i] = ls.pdf;
             self.light_delta[i] = ls.is_delta;
+            self.shadow_tfar[i] = shadow_tfar;
         }
+    }
+
+    /// Lane `i` samples triangle `t`, chosen with probability `prob`, at the point of the
+    /// numbers `u` (as `PathIntegrator::light_point_on`), in [`Self::triangle_lights`].
+    #[inline(always)]
+    pub(super) fn set_triangle_light(
+        &mut self,
+        i: usize,
+        t: &FlatTriangle,
+        prob: f32,
+        u: (f32, f32),
+    ) {
+        self.tri_on[i] = true;
+        put(&mut self.tri_p0, i, t.p0);
+        put(&mut self.tri_e1, i, t.e1);
+        put(&mut self.tri_e2, i, t.e2);
+        put(&mut self.tri_ng, i, t.normal);
+        put(&mut self.tri_emission, i, t.emission_cd_m2);
+        self.tri_area[i] = t.area;
+        self.tri_one_sided[i] = !t.double_sided;
+        self.tri_prob[i] = prob;
+        self.tri_u[0][i] = u.0;
+        self.tri_u[1][i] = u.1;
+    }
+
+    /// Where lane `i`'s shadow ray ends (when [`Self::contribution`] has one).
+    #[inline(always)]
+    pub(super) fn shadow_tfar(&self, i: usize) -> f32 {
+        self.shadow_tfar[i]
     }
 
     /// Lane `i`'s contribution if its light sample is unblocked, or None (as
@@ -272,10 +334,75 @@ impl Lanes {
         })
     }
 
+    /// The light samples of lanes `0..n` set by [`Self::set_triangle_light`] (and up to 15
+    /// beyond); the others then have none until [`Self::set_light`].
+    pub(super) fn triangle_lights(&mut self, n: usize) {
+        over_lanes!(self, n, triangle_light);
+    }
+
     /// `PathIntegrator::light_contribution` for lanes `0..n` (and up to 15 beyond, whose
     /// results nobody reads).
     pub(super) fn light_contributions(&mut self, n: usize) {
         over_lanes!(self, n, light_contribution);
+    }
+
+    /// `LightSet::sample` for a triangle of constant emission, the test of
+    /// `PathIntegrator::light_point_on` and `PathIntegrator::shadow_tfar`, with the early
+    /// returns as one "no sample" flag.
+    #[inline(always)]
+    fn triangle_light(&mut self, i: usize) {
+        let su = self.tri_u[0][i].sqrt();
+        let v = self.tri_u[1][i];
+        let (b1, b2) = (su * (1.0 - v), su * v);
+        let (p0, e1, e2) = (
+            get(&self.tri_p0, i),
+            get(&self.tri_e1, i),
+            get(&self.tri_e2, i),
+        );
+        let o = get(&self.origin, i);
+        let mut q = [0.0; 3];
+        let mut d = [0.0; 3];
+        for c in 0..3 {
+            q[c] = p0[c] + e1[c] * b1 + e2[c] * b2;
+            d[c] = q[c] - o[c];
+        }
+        let dist2 = dot(d, d);
+        let inv_dist = 1.0 / dist2.sqrt();
+        let wi = [d[0] * inv_dist, d[1] * inv_dist, d[2] * inv_dist];
+        let dist = dist2 * inv_dist;
+        let ng = get(&self.tri_ng, i);
+        let cos_l = dot(ng, [-wi[0], -wi[1], -wi[2]]);
+        let back = self.tri_one_sided[i] & (dot(ng, wi) >= 0.0);
+        let e = get(&self.tri_emission, i);
+        let value = [
+            if back { 0.0 } else { e[0] },
+            if back { 0.0 } else { e[1] },
+            if back { 0.0 } else { e[2] },
+        ];
+        let zero = (value[0] == 0.0) & (value[1] == 0.0) & (value[2] == 0.0);
+        // `f32::max(|cos|, 1e-8)`, NaN giving 1e-8.
+        let c = cos_l.abs();
+        let cos_floor = if c >= 1e-8 { c } else { 1e-8 };
+        let area = self.tri_area[i];
+        let pdf = self.tri_prob[i] * dist2 / (area * cos_floor);
+        let above = dot(wi, get(&self.ng, i)) > 0.0;
+        let ok = !(dist2 <= 0.0) & !(area <= 0.0) & !zero & above;
+        let eps = RAY_EPSILON_REL * (1.0 + maxps(maxps(q[0].abs(), q[1].abs()), q[2].abs()));
+        let tfar = if dist.is_finite() {
+            dist - 2.0 * eps
+        } else {
+            f32::INFINITY
+        };
+        // (A select keeping the other lanes' values kept the loop scalar: those lanes are
+        // written after this kernel.)
+        self.light_on[i] = self.tri_on[i] & ok;
+        for c in 0..3 {
+            self.light_wi[c][i] = wi[c];
+            self.light_value[c][i] = value[c];
+        }
+        self.light_pdf[i] = pdf;
+        self.light_delta[i] = false;
+        self.shadow_tfar[i] = tfar;
     }
 
     #[inline(always)]

@@ -85,6 +85,25 @@ pub struct LightSample {
     pub is_delta: bool,
 }
 
+/// The fields of a [`Light::Triangle`] of constant emission (see [`LightSet::flat_triangle`]).
+#[derive(Debug, Clone, Copy)]
+pub struct FlatTriangle {
+    /// Vertex 0.
+    pub p0: Vec3A,
+    /// p1 − p0.
+    pub e1: Vec3A,
+    /// p2 − p0.
+    pub e2: Vec3A,
+    /// Unit geometric normal (front face), zero if degenerate.
+    pub normal: Vec3A,
+    /// Emitted luminance per channel, cd/m².
+    pub emission_cd_m2: Vec3A,
+    /// Area, m².
+    pub area: f32,
+    /// Emits from both faces.
+    pub double_sided: bool,
+}
+
 /// All lights plus a power-proportional selection distribution.
 pub struct LightSet {
     /// The lights.
@@ -255,6 +274,34 @@ impl LightSet {
             .partition_point(|&c| c <= u)
             .min(self.cdf.len() - 1);
         Some((i, self.probability[i]))
+    }
+
+    /// Light `index` if it is a triangle of constant emission: the one kind whose samples
+    /// need no lookup, so they can be taken in SIMD lanes (`render::lanes`), exactly as
+    /// [`Self::sample`] takes them.
+    #[inline(always)]
+    pub fn flat_triangle(&self, index: usize) -> Option<FlatTriangle> {
+        match self.lights[index] {
+            Light::Triangle {
+                area,
+                normal,
+                p0,
+                e1,
+                e2,
+                emission_cd_m2: Some(emission_cd_m2),
+                double_sided,
+                ..
+            } => Some(FlatTriangle {
+                p0,
+                e1,
+                e2,
+                normal,
+                emission_cd_m2,
+                area,
+                double_sided,
+            }),
+            _ => None,
+        }
     }
 
     /// Sample light `index` (chosen with probability `prob`) as seen from point `p` with

@@ -39,8 +39,6 @@ struct Path {
     rays: u32,
     /// Index of the camera sample in the batch.
     slot: u32,
-    /// This wave's shadow ray ends here (when there is one).
-    shadow_tfar: f32,
     /// The sampled bounce (None: the path ends); its rays start at the lanes' origin.
     bounce: Option<Bounce>,
 }
@@ -60,6 +58,9 @@ struct Shadow {
 pub struct BatchBuffers {
     paths: Vec<Path>,
     lanes: Box<Lanes>,
+    /// This wave's light samples of other lights than triangles of constant emission:
+    /// lane, light, selection probability, the point's two numbers.
+    other_lights: Vec<(u32, u32, f32, (f32, f32))>,
     shadows: Vec<Shadow>,
     hits: Vec<Option<Hit>>,
     surfaces: Vec<(u32, SurfacePoint)>,
@@ -143,7 +144,6 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
                     depth: 1,
                     rays: 1,
                     slot: slot as u32,
-                    shadow_tfar: 0.0,
                     bounce: None,
                 });
             }
@@ -151,7 +151,12 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
         buf.lanes.vertices(buf.paths.len());
         while !buf.paths.is_empty() {
             buf.shadows.clear();
-            self.sample_stage(&mut buf.paths, &mut buf.lanes, &mut buf.shadows);
+            self.sample_stage(
+                &mut buf.paths,
+                &mut buf.lanes,
+                &mut buf.other_lights,
+                &mut buf.shadows,
+            );
             self.shadow_stage(&mut buf.paths, &buf.shadows);
             buf.hits.clear();
             self.bounce_stage(&buf.paths, &buf.lanes, &mut buf.hits);
@@ -171,20 +176,38 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
     /// which one path draws them), then in lanes the light samples' BSDF values and MIS
     /// weights and the BSDF samples, then the shadow rays and continuations.
     #[inline(never)]
-    fn sample_stage(&self, paths: &mut [Path], lanes: &mut Lanes, shadows: &mut Vec<Shadow>) {
+    fn sample_stage(
+        &self,
+        paths: &mut [Path],
+        lanes: &mut Lanes,
+        others: &mut Vec<(u32, u32, f32, (f32, f32))>,
+        shadows: &mut Vec<Shadow>,
+    ) {
+        others.clear();
         for (i, p) in paths.iter_mut().enumerate() {
             p.bounce = None;
             let live = p.depth < self.max_depth;
-            let ls = if live {
-                let (n, ng, origin) = lanes.normals_and_origin(i);
-                self.light_point_from(n, ng, origin, &mut p.sampler)
-            } else {
-                None
-            };
-            if let Some(ls) = &ls {
-                p.shadow_tfar = Self::shadow_tfar(ls);
+            // `PathIntegrator::light_point_from`; the points on triangles of constant
+            // emission (nearly all samples of most scenes) follow in lanes.
+            let chosen = live
+                .then(|| {
+                    let u_light = p.sampler.next_f32();
+                    let u_pos = p.sampler.next_2d();
+                    self.lights
+                        .choose(u_light)
+                        .map(|(li, prob)| (li, prob, u_pos))
+                })
+                .flatten();
+            match chosen {
+                Some((li, prob, u_pos)) => match self.lights.flat_triangle(li) {
+                    Some(t) => lanes.set_triangle_light(i, &t, prob, u_pos),
+                    None => {
+                        lanes.set_no_light(i);
+                        others.push((i as u32, li as u32, prob, u_pos));
+                    }
+                },
+                None => lanes.set_no_light(i),
             }
-            lanes.set_light(i, ls.as_ref());
             // `PathIntegrator::bsdf_bounce`'s numbers; the samples follow in lanes.
             let u = live.then(|| {
                 let u_lobe = p.sampler.next_f32();
@@ -193,18 +216,28 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
             });
             lanes.set_bounce_numbers(i, u);
         }
+        lanes.triangle_lights(paths.len());
+        for &(i, li, prob, u_pos) in others.iter() {
+            let (n, ng, origin) = lanes.normals_and_origin(i as usize);
+            let ls = self.light_point_on(li as usize, prob, u_pos, n, ng, origin);
+            lanes.set_light(
+                i as usize,
+                ls.as_ref().map(|ls| (ls, Self::shadow_tfar(ls))),
+            );
+        }
         // The contributions read the throughput before the BSDF samples update it.
         lanes.light_contributions(paths.len());
         lanes.bounces(paths.len());
         for (i, p) in paths.iter_mut().enumerate() {
             if let Some(contrib) = lanes.contribution(i) {
                 p.rays += 1;
-                if p.shadow_tfar > 0.0 {
+                let tfar = lanes.shadow_tfar(i);
+                if tfar > 0.0 {
                     shadows.push(Shadow {
                         path: i as u32,
                         origin: lanes.origin(i),
                         dir: lanes.light_direction(i),
-                        tfar: p.shadow_tfar,
+                        tfar,
                         contrib,
                     });
                 }
