@@ -19,10 +19,11 @@ use super::shading::SurfacePoint;
 
 type Lane3 = [[f32; LANES]; 3];
 
-/// Lanes are processed in multiples of this: each kernel is compiled for 16, 32, 48 and 64
-/// lanes (a constant trip count is what lets the compiler vectorise it; it vectorised 16
-/// lanes but not 8), so a wave pays for at most 15 idle lanes.
-const GROUP: usize = 16;
+/// Lanes are processed in multiples of this: each kernel is compiled for 8, 16, …, 64 lanes
+/// (a constant trip count is what lets the compiler vectorise it), so a wave pays for at
+/// most 7 idle lanes. (Groups of 16 left 27 % of the lanes idle on the default scene; 8
+/// measured 0.2–1.2 % faster. The first kernels did not vectorise at 8; these do.)
+const GROUP: usize = 8;
 
 /// Per-lane state of one batch's sampling stage.
 pub(super) struct Lanes {
@@ -153,6 +154,10 @@ macro_rules! over_lanes {
             1 => run::<GROUP>($self),
             2 => run::<{ 2 * GROUP }>($self),
             3 => run::<{ 3 * GROUP }>($self),
+            4 => run::<{ 4 * GROUP }>($self),
+            5 => run::<{ 5 * GROUP }>($self),
+            6 => run::<{ 6 * GROUP }>($self),
+            7 => run::<{ 7 * GROUP }>($self),
             _ => run::<LANES>($self),
         }
     }};
@@ -196,7 +201,7 @@ impl Lanes {
         Vec3A::from(get(&self.origin, i))
     }
 
-    /// `PathIntegrator::vertex_with` and `spawn_origin` for lanes `0..n` (and up to 15
+    /// `PathIntegrator::vertex_with` and `spawn_origin` for lanes `0..n` (and up to 7
     /// beyond) from the inputs of [`Self::set_vertex_inputs`].
     pub(super) fn vertices(&mut self, n: usize) {
         over_lanes!(self, n, vertex);
@@ -334,13 +339,13 @@ impl Lanes {
         })
     }
 
-    /// The light samples of lanes `0..n` set by [`Self::set_triangle_light`] (and up to 15
+    /// The light samples of lanes `0..n` set by [`Self::set_triangle_light`] (and up to 7
     /// beyond); the others then have none until [`Self::set_light`].
     pub(super) fn triangle_lights(&mut self, n: usize) {
         over_lanes!(self, n, triangle_light);
     }
 
-    /// `PathIntegrator::light_contribution` for lanes `0..n` (and up to 15 beyond, whose
+    /// `PathIntegrator::light_contribution` for lanes `0..n` (and up to 7 beyond, whose
     /// results nobody reads).
     pub(super) fn light_contributions(&mut self, n: usize) {
         over_lanes!(self, n, light_contribution);
@@ -432,7 +437,7 @@ impl Lanes {
         self.carries[i] = maxps(maxps(c0, c1), c2) > 0.0;
     }
 
-    /// `bsdf_direction` then `bounce_along` for lanes `0..n` (and up to 15 beyond): the
+    /// `bsdf_direction` then `bounce_along` for lanes `0..n` (and up to 7 beyond): the
     /// sampled direction in the world, its pdf and the updated throughput where there is a
     /// continuation.
     pub(super) fn bounces(&mut self, n: usize) {

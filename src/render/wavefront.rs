@@ -24,7 +24,7 @@ use crate::accel::{Hit, RayKind, RayQuery};
 
 /// Camera samples per batch: enough independent paths to fill the core's reorder window
 /// many times over and the SIMD lanes of [`Lanes`], few enough that the batch's state
-/// (≈ 120 B a path, and 18 KB of lanes) stays in L1/L2.
+/// (≈ 120 B a path, and 23 KB of lanes) stays in L1/L2.
 pub const BATCH: usize = 64;
 
 /// A live path between stages (its vertex's frame and BSDF are in the batch's [`Lanes`],
