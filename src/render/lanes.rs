@@ -1,7 +1,8 @@
 //! The path vertices of a batch in structure-of-arrays lanes, and the stage work that runs
 //! over them as loops the compiler vectorises (8 paths per instruction on the x86-64-v3
 //! build): making each vertex (shading frame, the BSDF at the view direction, the ray
-//! origin), each light sample's BSDF value, MIS weight and contribution, and each path's
+//! origin), each light point on a triangle of constant emission (the light samples of most
+//! scenes), each light sample's BSDF value, MIS weight and contribution, and each path's
 //! BSDF-sampled continuation with its value and pdf. Lane `i` is the `i`-th live path of
 //! the batch: [`super::wavefront`] puts a vertex's inputs into the lane of the path's
 //! position after compaction. Every lane computes exactly what the one-path helpers in

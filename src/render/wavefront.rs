@@ -5,8 +5,9 @@
 //! frame → square roots and divisions → next ray); within a stage, consecutive iterations
 //! belong to different paths, so the core can overlap their chains and cache misses, and
 //! each hit's triangle records and candidate texels are prefetched a pass before they are
-//! read. The arithmetic of making vertices, weighing light samples and sampling the BSDF
-//! runs over the batch in SIMD lanes ([`super::lanes`]). (`benches/render` measured the
+//! read. The arithmetic of making vertices, taking points on triangle lights, weighing
+//! light samples and sampling the BSDF runs over the batch in SIMD lanes
+//! ([`super::lanes`]). (`benches/render` measured the
 //! batches at 2–5 % more of the Embree ceiling than one path at a time, the prefetches
 //! 1–5 % more, the lanes 1–9 % less time; see the README.)
 //!
