@@ -44,15 +44,6 @@ struct Path {
     bounce: Option<Bounce>,
 }
 
-/// One pending shadow ray.
-struct Shadow {
-    path: u32,
-    origin: Vec3A,
-    dir: Vec3A,
-    tfar: f32,
-    contrib: Vec3A,
-}
-
 /// Reusable buffers of one batch (kept by the caller across batches: no allocation per
 /// batch once they have grown).
 #[derive(Default)]
@@ -62,7 +53,6 @@ pub struct BatchBuffers {
     /// This wave's light samples of other lights than triangles of constant emission:
     /// lane, light, selection probability, the point's two numbers.
     other_lights: Vec<(u32, u32, f32, (f32, f32))>,
-    shadows: Vec<Shadow>,
     hits: Vec<Option<Hit>>,
     surfaces: Vec<(u32, SurfacePoint)>,
 }
@@ -151,14 +141,11 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
         }
         buf.lanes.vertices(buf.paths.len());
         while !buf.paths.is_empty() {
-            buf.shadows.clear();
             self.sample_stage(
                 &mut buf.paths,
                 &mut buf.lanes,
                 &mut buf.other_lights,
-                &mut buf.shadows,
             );
-            self.shadow_stage(&mut buf.paths, &buf.shadows);
             buf.hits.clear();
             self.bounce_stage(&buf.paths, &buf.lanes, &mut buf.hits);
             self.hit_stage(&mut buf.paths, &buf.hits, &mut buf.surfaces, &mut buf.lanes);
@@ -182,7 +169,6 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
         paths: &mut [Path],
         lanes: &mut Lanes,
         others: &mut Vec<(u32, u32, f32, (f32, f32))>,
-        shadows: &mut Vec<Shadow>,
     ) {
         others.clear();
         for (i, p) in paths.iter_mut().enumerate() {
@@ -233,14 +219,14 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
             if let Some(contrib) = lanes.contribution(i) {
                 p.rays += 1;
                 let tfar = lanes.shadow_tfar(i);
-                if tfar > 0.0 {
-                    shadows.push(Shadow {
-                        path: i as u32,
-                        origin: lanes.origin(i),
-                        dir: lanes.light_direction(i),
-                        tfar,
-                        contrib,
-                    });
+                // The shadow ray at once: the batch's shadow rays still reach Embree
+                // in path order, all before its bounce rays.
+                if tfar > 0.0
+                    && !self
+                        .accel
+                        .blocked(lanes.origin(i), lanes.light_direction(i), 0.0, tfar)
+                {
+                    p.l += contrib;
                 }
             }
             if let Some((dir, pdf, beta)) = lanes.bounce(i) {
@@ -260,16 +246,6 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
             self.shading.prefetch_surface(h);
         }
         hit
-    }
-
-    /// The shadow rays; unblocked ones deliver their light.
-    #[inline(never)]
-    fn shadow_stage(&self, paths: &mut [Path], shadows: &[Shadow]) {
-        for s in shadows {
-            if !self.accel.blocked(s.origin, s.dir, 0.0, s.tfar) {
-                paths[s.path as usize].l += s.contrib;
-            }
-        }
     }
 
     /// The bounce rays.
