@@ -141,13 +141,13 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
         }
         buf.lanes.vertices(buf.paths.len());
         while !buf.paths.is_empty() {
+            buf.hits.clear();
             self.sample_stage(
                 &mut buf.paths,
                 &mut buf.lanes,
                 &mut buf.other_lights,
+                &mut buf.hits,
             );
-            buf.hits.clear();
-            self.bounce_stage(&buf.paths, &buf.lanes, &mut buf.hits);
             self.hit_stage(&mut buf.paths, &buf.hits, &mut buf.surfaces, &mut buf.lanes);
             buf.paths.retain(|p| {
                 if p.bounce.is_none() {
@@ -169,6 +169,7 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
         paths: &mut [Path],
         lanes: &mut Lanes,
         others: &mut Vec<(u32, u32, f32, (f32, f32))>,
+        hits: &mut Vec<Option<Hit>>,
     ) {
         others.clear();
         for (i, p) in paths.iter_mut().enumerate() {
@@ -219,8 +220,8 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
             if let Some(contrib) = lanes.contribution(i) {
                 p.rays += 1;
                 let tfar = lanes.shadow_tfar(i);
-                // The shadow ray at once: the batch's shadow rays still reach Embree
-                // in path order, all before its bounce rays.
+                // The rays at once, each path's shadow ray then its bounce ray: Embree's
+                // traversal then overlaps with the next path's work here.
                 if tfar > 0.0
                     && !self
                         .accel
@@ -229,11 +230,13 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
                     p.l += contrib;
                 }
             }
-            if let Some((dir, pdf, beta)) = lanes.bounce(i) {
+            let hit = lanes.bounce(i).and_then(|(dir, pdf, beta)| {
                 p.bounce = Some(Bounce { dir, pdf });
                 p.beta = beta;
                 p.rays += 1;
-            }
+                self.trace_prefetched(lanes.origin(i), dir, RayKind::Bounce)
+            });
+            hits.push(hit);
         }
     }
 
@@ -246,16 +249,6 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
             self.shading.prefetch_surface(h);
         }
         hit
-    }
-
-    /// The bounce rays.
-    #[inline(never)]
-    fn bounce_stage(&self, paths: &[Path], lanes: &Lanes, hits: &mut Vec<Option<Hit>>) {
-        hits.extend(paths.iter().enumerate().map(|(i, p)| {
-            p.bounce
-                .as_ref()
-                .and_then(|b| self.trace_prefetched(lanes.origin(i), b.dir, RayKind::Bounce))
-        }));
     }
 
     /// At each bounce hit: the emission found, roulette, the next vertex. A path that ends
