@@ -91,19 +91,19 @@ impl RTCRay {
     /// A ray from `org` along `dir` over `[tnear, tfar]`.
     #[inline]
     pub fn new(org: [f32; 3], dir: [f32; 3], tnear: f32, tfar: f32) -> Self {
-        RTCRay {
-            org_x: org[0],
-            org_y: org[1],
-            org_z: org[2],
-            tnear,
-            dir_x: dir[0],
-            dir_y: dir[1],
-            dir_z: dir[2],
-            time: 0.0,
-            tfar,
-            mask: u32::MAX,
-            id: 0,
-            flags: 0,
+        // Built as three 16-byte vectors, so that it is written with three 16-byte stores:
+        // Embree reads (origin, tnear) and (direction, time) with 16-byte loads, which
+        // cannot be forwarded from four separate 4-byte stores and would wait for them to
+        // reach the cache at the start of every query.
+        use std::arch::x86_64::{_mm_castsi128_ps, _mm_set_epi32, _mm_setr_ps};
+        // SAFETY: SSE2 is part of x86-64; `RTCRay` is `repr(C)`, 48 bytes, 16-byte aligned,
+        // and these are its fields in order (`mask` all ones, `id` and `flags` zero).
+        unsafe {
+            std::mem::transmute([
+                _mm_setr_ps(org[0], org[1], org[2], tnear),
+                _mm_setr_ps(dir[0], dir[1], dir[2], 0.0),
+                _mm_castsi128_ps(_mm_set_epi32(0, 0, -1, tfar.to_bits() as i32)),
+            ])
         }
     }
 }
@@ -506,6 +506,20 @@ mod tests {
         assert_eq!(miss.hit.geom_id, INVALID_GEOMETRY_ID);
         let mut short = RTCRay::new([0.2, 0.3, 5.0], [0.0, 0.0, -1.0], 0.0, 4.0);
         assert!(!scene.occluded(&mut short));
+    }
+
+    /// The vector-built ray has every field where Embree reads it.
+    #[test]
+    fn ray_fields_land_in_place() {
+        let r = RTCRay::new([1.5, -2.0, 3.25], [0.0, 0.6, -0.8], 1e-4, 7.5);
+        assert_eq!(
+            (r.org_x, r.org_y, r.org_z, r.tnear),
+            (1.5, -2.0, 3.25, 1e-4)
+        );
+        assert_eq!((r.dir_x, r.dir_y, r.dir_z, r.time), (0.0, 0.6, -0.8, 0.0));
+        assert_eq!((r.tfar, r.mask, r.id, r.flags), (7.5, u32::MAX, 0, 0));
+        let inf = RTCRay::new([0.0; 3], [1.0, 0.0, 0.0], 0.0, f32::INFINITY);
+        assert_eq!(inf.tfar, f32::INFINITY);
     }
 
     #[test]
