@@ -47,7 +47,7 @@ pub(super) struct Lanes {
     f0: Lane3,
     alpha: [f32; LANES],
     /// This lane samples a triangle light of constant emission in
-    /// [`Self::light_contributions`] (then `tri_*` hold the triangle, its selection
+    /// [`Self::triangle_lights`] (then `tri_*` hold the triangle, its selection
     /// probability and the two numbers of the point).
     tri_on: [bool; LANES],
     tri_p0: Lane3,
