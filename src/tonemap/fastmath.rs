@@ -113,6 +113,10 @@ pub fn log2_f32(x: f32) -> f32 {
 ///
 /// y = n + f, |f| ≤ ½, 2^f by a degree-5 Chebyshev fit (mpmath `chebyfit`, absolute fit
 /// error < 8·10⁻⁸ on [−½, ½], i.e. < 1.2·10⁻⁷ relative) plus f32 rounding. Branch-free.
+/// The polynomial goes in Estrin's form (three independent linear terms, then two steps
+/// in f²), not Horner's: half the dependent chain, which is what limits these loops on a
+/// CPU with a small scheduler (tumblin-rushmeier93 36.4 → 34.7 ms on 2 Zen 1 cores). The
+/// last bits differ from Horner's; the bound is the same (tested below).
 #[inline(always)]
 pub fn exp2_f32(y: f32) -> f32 {
     let y = if y > -126.0 { y } else { -126.0 };
@@ -123,13 +127,12 @@ pub fn exp2_f32(y: f32) -> f32 {
     // vector, the top lines of tumblin-rushmeier93's profile).
     let z = y + ROUND_MAGIC_F32;
     let f = y - (z - ROUND_MAGIC_F32);
-    let p = 0.001_339_086_3f32;
-    let p = p * f + 0.009_676_032;
-    let p = p * f + 0.055_503_57;
-    let p = p * f + 0.240_221_07;
+    let f2 = f * f;
     // The fit's 0.693147188 rounds to the same f32 as ln 2.
-    let p = p * f + std::f32::consts::LN_2;
-    let p = p * f + 1.000_000_1;
+    let a = std::f32::consts::LN_2 * f + 1.000_000_1;
+    let b = 0.055_503_57 * f + 0.240_221_07;
+    let c = 0.001_339_086_3f32 * f + 0.009_676_032;
+    let p = (c * f2 + b) * f2 + a;
     f32::from_bits(z.to_bits().wrapping_add(127) << 23) * p
 }
 
