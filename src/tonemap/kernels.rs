@@ -28,8 +28,11 @@ use rayon::prelude::*;
 
 /// Pixels per parallel task.
 const TASK: usize = 16 * 1024;
-/// Pixels per inner block (its scratch arrays live on the stack).
-const BLOCK: usize = 64;
+/// Pixels per inner block (its scratch arrays live on the stack). 32 measured best on a
+/// 2-core AMD EPYC (Zen 1, AVX2; `benches/tonemap.rs`): against the previous 64,
+/// exponential 20.2 → 17.0 ms, ferwerda96 20.0 → 17.6 ms, tumblin-rushmeier99 24.5 →
+/// 20.5 ms; 8, 16 and 128 were slower.
+const BLOCK: usize = 32;
 /// How many blocks ahead [`run_task`] touches the source (2–4 measured alike).
 const AHEAD: usize = 4;
 
@@ -149,14 +152,59 @@ fn par_tasks<K: Kernel>(out: &mut [[f32; 3]], src: &[[f32; 3]], kernel: &K) -> u
         .sum()
 }
 
+/// A tone curve `n = f(x)` as two stages, each run as its own loop over a block:
+/// `inner(x)` first for the whole block, then `outer(x, inner(x))`.
+///
+/// Why two loops: a power law is log2, then exp2, one dependent chain of ~40 operations.
+/// On a CPU with a small floating-point scheduler (AMD Zen 1, whose 256-bit operations
+/// also issue as two halves) the chain of one vector fills the window, so the next vector's
+/// independent work cannot start: measured in C on such a CPU, 66 cycles per 8 values for
+/// the fused loop against 45 for the two loops over a 64-value scratch array; in
+/// `benches/tonemap.rs` there, tumblin-rushmeier93 46.6 → 36.7 ms and tumblin-rushmeier99
+/// 27.8 → 24.5 ms. The split changes no operation, so the bits are the same (tested).
+pub trait Stages: Sync {
+    /// Whether `outer` does work of its own. The channel kernel runs a one-stage curve in
+    /// one loop, since a second loop over the scratch array only costs there (interactive
+    /// 14.9 → 17.5 ms); the ratio kernel always splits, as its gain division is a second
+    /// stage of its own (exponential 21.0 → 20.2 ms).
+    const TWO: bool;
+    fn inner(&self, x: f32) -> f32;
+    fn outer(&self, x: f32, t: f32) -> f32;
+}
+
+/// A one-stage curve: all of `f` in the first loop, the clipping in the second.
+pub struct OneStage<F>(pub F);
+
+impl<F: Fn(f32) -> f32 + Sync> Stages for OneStage<F> {
+    const TWO: bool = false;
+    #[inline(always)]
+    fn inner(&self, x: f32) -> f32 {
+        (self.0)(x)
+    }
+    #[inline(always)]
+    fn outer(&self, _x: f32, t: f32) -> f32 {
+        t
+    }
+}
+
+/// A two-stage curve `outer(x, inner(x))`.
+pub struct TwoStage<A, B>(pub A, pub B);
+
+impl<A: Fn(f32) -> f32 + Sync, B: Fn(f32, f32) -> f32 + Sync> Stages for TwoStage<A, B> {
+    const TWO: bool = true;
+    #[inline(always)]
+    fn inner(&self, x: f32) -> f32 {
+        (self.0)(x)
+    }
+    #[inline(always)]
+    fn outer(&self, x: f32, t: f32) -> f32 {
+        (self.1)(x, t)
+    }
+}
+
 /// Per channel (and scale): `n_c = f(max(C_c, 0))`; a pixel clips when a channel maps
 /// above 1 or lies below the window's `lo` (0: no window).
-pub fn channel<F: Fn(f32) -> f32 + Sync>(
-    out: &mut [[f32; 3]],
-    src: &[[f32; 3]],
-    f: F,
-    lo: f32,
-) -> usize {
+pub fn channel<F: Stages>(out: &mut [[f32; 3]], src: &[[f32; 3]], f: F, lo: f32) -> usize {
     // Without a window (lo = 0) `x < lo` is false for every x ≥ 0: a const parameter
     // drops its compare from the loop.
     if lo > 0.0 {
@@ -171,17 +219,35 @@ struct Channel<F, const WINDOW: bool> {
     lo: f32,
 }
 
-impl<F: Fn(f32) -> f32 + Sync, const WINDOW: bool> Kernel for Channel<F, WINDOW> {
+impl<F: Stages, const WINDOW: bool> Kernel for Channel<F, WINDOW> {
     #[inline(always)]
     fn block(&self, sb: &[[f32; 3]], ob: &mut [[f32; 3]]) -> usize {
         let (f, lo) = (&self.f, self.lo);
         let (sf, of) = (sb.as_flattened(), ob.as_flattened_mut());
         let mut flag = [0u8; 3 * BLOCK];
-        for ((&x, o), fl) in sf.iter().zip(of.iter_mut()).zip(flag.iter_mut()) {
-            let x = x.pos();
-            let v = f(x);
-            *fl = (v > 1.0) as u8 | (WINDOW & (x < lo)) as u8;
-            *o = clip01(v);
+        if F::TWO {
+            let mut inner = [0.0f32; 3 * BLOCK];
+            for (&x, t) in sf.iter().zip(inner.iter_mut()) {
+                *t = f.inner(x.pos());
+            }
+            for (((&x, &t), o), fl) in sf
+                .iter()
+                .zip(&inner)
+                .zip(of.iter_mut())
+                .zip(flag.iter_mut())
+            {
+                let x = x.pos();
+                let v = f.outer(x, t);
+                *fl = (v > 1.0) as u8 | (WINDOW & (x < lo)) as u8;
+                *o = clip01(v);
+            }
+        } else {
+            for ((&x, o), fl) in sf.iter().zip(of.iter_mut()).zip(flag.iter_mut()) {
+                let x = x.pos();
+                let v = f.inner(x);
+                *fl = (v > 1.0) as u8 | (WINDOW & (x < lo)) as u8;
+                *o = clip01(v);
+            }
         }
         // The per-pixel OR over three channels is a scalar loop (5 instructions a
         // pixel); a vectorised sum first skips it for blocks with nothing clipped.
@@ -204,12 +270,7 @@ impl<F: Fn(f32) -> f32 + Sync, const WINDOW: bool> Kernel for Channel<F, WINDOW>
 /// monotone) and no channel exceeds 1 for g < 0. Compared with the previous per-pixel
 /// loop over `[f32; 3]` (scalar on SSE2), exponential and tumblin-rushmeier99 ran about
 /// 40 % fewer instructions.
-pub fn ratio<F: Fn(f32) -> f32 + Sync>(
-    out: &mut [[f32; 3]],
-    src: &[[f32; 3]],
-    f: F,
-    lo: f32,
-) -> usize {
+pub fn ratio<F: Stages>(out: &mut [[f32; 3]], src: &[[f32; 3]], f: F, lo: f32) -> usize {
     par_tasks(out, src, &Ratio { f, lo })
 }
 
@@ -218,7 +279,7 @@ struct Ratio<F> {
     lo: f32,
 }
 
-impl<F: Fn(f32) -> f32 + Sync> Kernel for Ratio<F> {
+impl<F: Stages> Kernel for Ratio<F> {
     #[inline(always)]
     fn block(&self, sb: &[[f32; 3]], ob: &mut [[f32; 3]]) -> usize {
         let (f, lo) = (&self.f, self.lo);
@@ -229,11 +290,15 @@ impl<F: Fn(f32) -> f32 + Sync> Kernel for Ratio<F> {
             *y = W_R * r + W_G * g + W_B * b;
             *mx = fmax(fmax(r, g), b);
         }
+        let mut inner = [0.0f32; BLOCK];
+        for (&y, t) in y.iter().zip(inner.iter_mut()) {
+            *t = f.inner(y);
+        }
         let mut gain = [0.0f32; BLOCK];
         let mut flag = [0u32; BLOCK];
         for i in 0..BLOCK {
             let y = y[i];
-            let v = f(y);
+            let v = f.outer(y, inner[i]);
             let g = if y > 0.0 { v / y } else { 0.0 };
             gain[i] = g;
             // `&`, not `&&`: a short circuit is a branch, and the loop would not vectorise.
@@ -270,13 +335,29 @@ impl Kernel for Ferwerda {
         for (c, sc) in sb.iter().zip(sc.iter_mut()) {
             *sc = b * scotopic_f32([c[0].pos(), c[1].pos(), c[2].pos()]);
         }
-        let mut clipped = 0usize;
-        for ((c, o), &sc) in sb.iter().zip(ob.iter_mut()).zip(&sc) {
-            let v = c.map(|x| a * x.pos() + sc);
-            clipped += (v[0] > 1.0 || v[1] > 1.0 || v[2] > 1.0) as usize;
-            *o = v.map(clip01);
+        // Then, as in the ratio kernel, the scotopic term spread to the three channels and
+        // one flat loop: the per-pixel loop over `[f32; 3]` with its `||` did not
+        // vectorise (ferwerda96 21.3 → 20.0 ms on 2 Zen 1 cores).
+        let mut sc3 = [0.0f32; 3 * BLOCK];
+        for (s3, &s) in sc3.chunks_exact_mut(3).zip(&sc) {
+            s3.copy_from_slice(&[s, s, s]);
         }
-        clipped
+        let (sf, of) = (sb.as_flattened(), ob.as_flattened_mut());
+        let mut flag = [0u8; 3 * BLOCK];
+        for (((&x, o), fl), &s) in sf.iter().zip(of.iter_mut()).zip(flag.iter_mut()).zip(&sc3) {
+            let v = a * x.pos() + s;
+            *fl = (v > 1.0) as u8;
+            *o = clip01(v);
+        }
+        // The per-pixel OR over three channels is a scalar loop (5 instructions a
+        // pixel); a vectorised sum first skips it for blocks with nothing clipped.
+        if flag.iter().fold(0u8, |a, &f| a | f) == 0 {
+            return 0;
+        }
+        flag[..sf.len()]
+            .chunks_exact(3)
+            .map(|p| (p[0] | p[1] | p[2]) as usize)
+            .sum()
     }
 }
 
@@ -396,18 +477,38 @@ mod tests {
         };
         same_bits_on_every_isa(
             "channel pow",
-            &Channel::<_, false> { f: pow, lo: 0.0 },
+            &Channel::<_, false> {
+                f: OneStage(pow),
+                lo: 0.0,
+            },
             &src,
         );
         let window = |x: f32| 0.01 * clamp_sel(x, 0.5, 300.0) - 0.005;
         same_bits_on_every_isa(
             "channel window",
-            &Channel::<_, true> { f: window, lo: 0.5 },
+            &Channel::<_, true> {
+                f: OneStage(window),
+                lo: 0.5,
+            },
             &src,
         );
-        same_bits_on_every_isa("ratio pow", &Ratio { f: pow, lo: 0.0 }, &src);
+        same_bits_on_every_isa(
+            "ratio pow",
+            &Ratio {
+                f: OneStage(pow),
+                lo: 0.0,
+            },
+            &src,
+        );
         let expo = |x: f32| 1.0 - exp2_f32(-0.02 * x);
-        same_bits_on_every_isa("ratio exponential", &Ratio { f: expo, lo: 1e-3 }, &src);
+        same_bits_on_every_isa(
+            "ratio exponential",
+            &Ratio {
+                f: OneStage(expo),
+                lo: 1e-3,
+            },
+            &src,
+        );
         same_bits_on_every_isa(
             "ferwerda",
             &Ferwerda {
@@ -415,6 +516,84 @@ mod tests {
                 b: 0.0007,
             },
             &src,
+        );
+    }
+
+    /// The power law as two stages (what `Prepared` runs): the same bits on every ISA,
+    /// and the same bits and clipped count as the one-loop form, since the split only
+    /// moves operations between loops.
+    #[test]
+    fn two_stages_give_the_one_stage_bits() {
+        let src = edge_pixels(2 * TASK + 3 * BLOCK + 17);
+        let one = |c: f32| {
+            let p = exp2_f32(0.61 * log2_f32(c) - 3.2);
+            if c >= f32::MIN_POSITIVE {
+                p + 0.01
+            } else {
+                0.01
+            }
+        };
+        let inner = |c: f32| 0.61 * log2_f32(c) - 3.2;
+        let outer = |c: f32, t: f32| {
+            let p = exp2_f32(t);
+            if c >= f32::MIN_POSITIVE {
+                p + 0.01
+            } else {
+                0.01
+            }
+        };
+        let same = |name: &str, a: &(Vec<[f32; 3]>, usize), b: &(Vec<[f32; 3]>, usize)| {
+            assert_eq!(a.1, b.1, "{name}: clipped count");
+            for (i, (x, y)) in a.0.iter().zip(&b.0).enumerate() {
+                assert_eq!(
+                    x.map(f32::to_bits),
+                    y.map(f32::to_bits),
+                    "{name}, pixel {i}"
+                );
+            }
+        };
+        let run = |k: &dyn Fn(&mut [[f32; 3]]) -> usize| {
+            let mut out = vec![[0.0f32; 3]; src.len()];
+            let c = k(&mut out);
+            (out, c)
+        };
+        let channel_two = Channel::<_, false> {
+            f: TwoStage(inner, outer),
+            lo: 0.0,
+        };
+        same_bits_on_every_isa("channel pow, two stages", &channel_two, &src);
+        same(
+            "channel",
+            &run(&|o| run_task(&channel_two, &src, o)),
+            &run(&|o| {
+                run_task(
+                    &Channel::<_, false> {
+                        f: OneStage(one),
+                        lo: 0.0,
+                    },
+                    &src,
+                    o,
+                )
+            }),
+        );
+        let ratio_two = Ratio {
+            f: TwoStage(inner, outer),
+            lo: 1e-3,
+        };
+        same_bits_on_every_isa("ratio pow, two stages", &ratio_two, &src);
+        same(
+            "ratio",
+            &run(&|o| run_task(&ratio_two, &src, o)),
+            &run(&|o| {
+                run_task(
+                    &Ratio {
+                        f: OneStage(one),
+                        lo: 1e-3,
+                    },
+                    &src,
+                    o,
+                )
+            }),
         );
     }
 }

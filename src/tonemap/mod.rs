@@ -10,6 +10,7 @@
 
 use crate::image::RadianceImage;
 use crate::{Error, Result};
+use kernels::{OneStage, TwoStage};
 use serde::Serialize;
 
 pub mod display;
@@ -360,9 +361,12 @@ impl Prepared {
                 offset,
             } if exponent == 1.0 => {
                 let (l, h, s, o) = (lo as f32, hi as f32, scale as f32, offset as f32);
-                self.run(out, src, lo, move |x: f32| {
-                    s * kernels::clamp_sel(x, l, h) + o
-                })
+                self.run(
+                    out,
+                    src,
+                    lo,
+                    OneStage(move |x: f32| s * kernels::clamp_sel(x, l, h) + o),
+                )
             }
             Curve::Power {
                 lo,
@@ -375,8 +379,10 @@ impl Prepared {
                 // scale·x^r = 2^(r·log2 x + log2 scale): near n ≈ 1 the exponent is ≈ 0, so
                 // its f32 rounding costs nothing there; x ≤ 0 (or subnormal) maps to 0^r = 0.
                 let ls = (scale.abs().log2()) as f32;
-                let pow = move |c: f32| {
-                    let p = fastmath::exp2_f32(r * fastmath::log2_f32(c) + ls);
+                // log2 in the first loop, exp2 in the second (kernels::Stages: why).
+                let exponent = move |c: f32| r * fastmath::log2_f32(c) + ls;
+                let pow = move |c: f32, t: f32| {
+                    let p = fastmath::exp2_f32(t);
                     if c >= f32::MIN_POSITIVE {
                         p
                     } else {
@@ -386,20 +392,42 @@ impl Prepared {
                 // The kernels pass x ≥ 0, so without a window the clamp is the identity
                 // (both Tumblin–Rushmeier power laws): skip its two compare-selects. The
                 // sign is a branch outside the loop, not a multiply by ±1 inside it.
+                let clamp = move |x: f32| kernels::clamp_sel(x, l, h);
                 match (lo == 0.0 && hi == f64::INFINITY, scale > 0.0) {
-                    (true, true) => self.run(out, src, lo, move |x: f32| pow(x) + o),
-                    (true, false) => self.run(out, src, lo, move |x: f32| o - pow(x)),
-                    (false, true) => self.run(out, src, lo, move |x: f32| {
-                        pow(kernels::clamp_sel(x, l, h)) + o
-                    }),
-                    (false, false) => self.run(out, src, lo, move |x: f32| {
-                        o - pow(kernels::clamp_sel(x, l, h))
-                    }),
+                    (true, true) => {
+                        self.run(out, src, lo, TwoStage(exponent, move |x, t| pow(x, t) + o))
+                    }
+                    (true, false) => {
+                        self.run(out, src, lo, TwoStage(exponent, move |x, t| o - pow(x, t)))
+                    }
+                    (false, true) => self.run(
+                        out,
+                        src,
+                        lo,
+                        TwoStage(
+                            move |x| exponent(clamp(x)),
+                            move |x, t| pow(clamp(x), t) + o,
+                        ),
+                    ),
+                    (false, false) => self.run(
+                        out,
+                        src,
+                        lo,
+                        TwoStage(
+                            move |x| exponent(clamp(x)),
+                            move |x, t| o - pow(clamp(x), t),
+                        ),
+                    ),
                 }
             }
             Curve::Exponential { lave } => {
                 let k = (-std::f64::consts::LOG2_E / lave) as f32;
-                self.run(out, src, 0.0, move |x: f32| 1.0 - fastmath::exp2_f32(k * x))
+                self.run(
+                    out,
+                    src,
+                    0.0,
+                    OneStage(move |x: f32| 1.0 - fastmath::exp2_f32(k * x)),
+                )
             }
             Curve::Schlick {
                 p,
@@ -414,11 +442,16 @@ impl Prepared {
                     (1.0 / geo_mean) as f32
                 };
                 let (p, il, k) = (p as f32, (1.0 / lmax) as f32, k as f32);
-                self.run(out, src, 0.0, move |x: f32| {
-                    let p = p * (1.0 - k + k * x * ig);
-                    let t = x * il;
-                    p * t / ((p - 1.0) * t + 1.0)
-                })
+                self.run(
+                    out,
+                    src,
+                    0.0,
+                    OneStage(move |x: f32| {
+                        let p = p * (1.0 - k + k * x * ig);
+                        let t = x * il;
+                        p * t / ((p - 1.0) * t + 1.0)
+                    }),
+                )
             }
         };
         Ok(self.report(clipped as f64 / rgb.len() as f64))
@@ -426,7 +459,7 @@ impl Prepared {
 
     /// A curve `f` on luminance or per channel, as the colour mode says (`lo` > 0: the
     /// window's lower clip, which counts as clipping).
-    fn run<F: Fn(f32) -> f32 + Sync>(
+    fn run<F: kernels::Stages>(
         &self,
         out: &mut [[f32; 3]],
         src: &[[f32; 3]],
