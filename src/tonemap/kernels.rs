@@ -33,8 +33,10 @@ const TASK: usize = 16 * 1024;
 /// exponential 20.2 → 17.0 ms, ferwerda96 20.0 → 17.6 ms, tumblin-rushmeier99 24.5 →
 /// 20.5 ms; 8, 16 and 128 were slower.
 const BLOCK: usize = 32;
-/// How many blocks ahead [`run_task`] touches the source (2–4 measured alike).
-const AHEAD: usize = 4;
+/// How many blocks ahead [`run_task`] touches the source: 8 blocks of 32 px keep the
+/// 3 KB distance measured on the AVX-512 Xeon with 64-px blocks (2–4 of those alike); on
+/// Zen 1, 2–8 blocks measured alike.
+const AHEAD: usize = 8;
 
 /// `clamp(x, lo, hi)` as two compare-selects (NaN → lo).
 #[inline(always)]
