@@ -13,6 +13,8 @@ use rayon::prelude::*;
 
 /// Pixels per chunk of the deterministic parallel sums.
 pub const CHUNK: usize = 4096;
+/// Pixels whose ln Y [`fused_pass`] computes ahead of the rest of their statistics.
+const LN_BLOCK: usize = 64;
 /// Octaves covered by the base-2 log histogram below the largest component (OPERATORS.md §4).
 pub const HIST_OCTAVES: f64 = 30.0;
 /// A pixel counts as self-emitting when any of its samples' first hits was an emitter. Not
@@ -680,63 +682,80 @@ fn fused_pass(
             static ZEROS: [f32; CHUNK] = [0.0; CHUNK];
             let vars = var.map_or(&ZEROS[..chunk.len()], |v| &v[range.clone()]);
             let emitter = mask.map_or(&ZEROS[..chunk.len()], |m| &m[range]);
-            let pixels = chunk
-                .iter()
-                .zip(keys.iter_mut())
-                .zip(vars.iter().zip(emitter));
-            for ((c, key), (&vi, &em)) in pixels {
-                let c = [clamp0(c[0]), clamp0(c[1]), clamp0(c[2])];
-                let y = luminance64(c);
-                let mc = fmax(fmax(c[0], c[1]), c[2]) as f64;
-                p.max_y = fmax64(p.max_y, y);
-                let vi = clamp0(vi) as f64;
-                p.var_y += vi;
-                if y > 0.0 {
-                    p.min_y = fmin64(p.min_y, y);
-                    if y < hot {
-                        p.sum_hot += y;
-                        p.n_hot += 1;
-                        p.var_hot += vi;
+            // ln Y first, for a block of pixels: one pixel's log2 is a dependent chain of a
+            // division and six multiply-adds, which in the fused loop below left the next
+            // pixel's work waiting on a CPU with a small scheduler (Zen 1: 70 % of the
+            // pass's samples on that chain). Apart, consecutive pixels' chains overlap.
+            // The same function on the same Y, used in the same order: the same sums.
+            let blocks = chunk
+                .chunks(LN_BLOCK)
+                .zip(keys.chunks_mut(LN_BLOCK))
+                .zip(vars.chunks(LN_BLOCK).zip(emitter.chunks(LN_BLOCK)));
+            for ((chunk, keys), (vars, emitter)) in blocks {
+                let mut ln_y = [0.0f64; LN_BLOCK];
+                for (c, l) in chunk.iter().zip(ln_y.iter_mut()) {
+                    let y = luminance64([clamp0(c[0]), clamp0(c[1]), clamp0(c[2])]);
+                    *l = fastmath::log2(y) * std::f64::consts::LN_2;
+                }
+                let pixels = chunk
+                    .iter()
+                    .zip(keys.iter_mut())
+                    .zip(vars.iter().zip(emitter))
+                    .zip(&ln_y);
+                for (((c, key), (&vi, &em)), &ln_y) in pixels {
+                    let c = [clamp0(c[0]), clamp0(c[1]), clamp0(c[2])];
+                    let y = luminance64(c);
+                    let mc = fmax(fmax(c[0], c[1]), c[2]) as f64;
+                    p.max_y = fmax64(p.max_y, y);
+                    let vi = clamp0(vi) as f64;
+                    p.var_y += vi;
+                    if y > 0.0 {
+                        p.min_y = fmin64(p.min_y, y);
+                        if y < hot {
+                            p.sum_hot += y;
+                            p.n_hot += 1;
+                            p.var_hot += vi;
+                        }
                     }
+                    // Compare-selects, not a branch per channel (36 instructions a pixel).
+                    let nz = |v: f32| if v > 0.0 { v } else { f32::INFINITY };
+                    p.min_c = fmin64(p.min_c, fmin(fmin(nz(c[0]), nz(c[1])), nz(c[2])) as f64);
+                    p.sum_y += y;
+                    if y > LOG_AVERAGE_MIN_CD_M2 {
+                        p.sum_ln += ln_y;
+                        p.n_ln += 1;
+                        p.var_ln += vi / (y * y);
+                    }
+                    // V ≤ 7.19·Y for non-negative Rec.709 RGB ((Y+Z)/X is largest, 5.67, for
+                    // pure blue), so a pixel with 8·Y ≤ max V cannot raise the maximum: skip
+                    // its division (the maximum is unchanged; 20 instructions a pixel).
+                    if 8.0 * y > p.max_v {
+                        p.max_v = fmax64(p.max_v, scotopic_luminance(c));
+                    }
+                    if em > EMITTER_FRACTION_THRESHOLD {
+                        p.emit += 1;
+                    } else {
+                        p.n_ne += 1;
+                        p.max_c_ne = fmax64(p.max_c_ne, mc);
+                        p.max_y_ne = fmax64(p.max_y_ne, y);
+                    }
+                    // Written out: `c.map(..)` was an out-of-line call with a Vec-backed
+                    // drop guard (10 % of the pass in callgrind).
+                    let b = [
+                        table.bin(c[0] as f64),
+                        table.bin(c[1] as f64),
+                        table.bin(c[2] as f64),
+                    ];
+                    // One histogram per channel: a grey pixel's three channels share a bin, and
+                    // three increments of one counter wait on each other through memory.
+                    a.hc[b[0]] += 1;
+                    a.hc[k + b[1]] += 1;
+                    a.hc[2 * k + b[2]] += 1;
+                    a.hy[table.bin(y)] += 1;
+                    let klo = b[0].min(b[1]).min(b[2]) as u32;
+                    let khi = b[0].max(b[1]).max(b[2]) as u32;
+                    *key = klo << 16 | khi;
                 }
-                // Compare-selects, not a branch per channel (36 instructions a pixel).
-                let nz = |v: f32| if v > 0.0 { v } else { f32::INFINITY };
-                p.min_c = fmin64(p.min_c, fmin(fmin(nz(c[0]), nz(c[1])), nz(c[2])) as f64);
-                p.sum_y += y;
-                if y > LOG_AVERAGE_MIN_CD_M2 {
-                    p.sum_ln += fastmath::log2(y) * std::f64::consts::LN_2;
-                    p.n_ln += 1;
-                    p.var_ln += vi / (y * y);
-                }
-                // V ≤ 7.19·Y for non-negative Rec.709 RGB ((Y+Z)/X is largest, 5.67, for
-                // pure blue), so a pixel with 8·Y ≤ max V cannot raise the maximum: skip
-                // its division (the maximum is unchanged; 20 instructions a pixel).
-                if 8.0 * y > p.max_v {
-                    p.max_v = fmax64(p.max_v, scotopic_luminance(c));
-                }
-                if em > EMITTER_FRACTION_THRESHOLD {
-                    p.emit += 1;
-                } else {
-                    p.n_ne += 1;
-                    p.max_c_ne = fmax64(p.max_c_ne, mc);
-                    p.max_y_ne = fmax64(p.max_y_ne, y);
-                }
-                // Written out: `c.map(..)` was an out-of-line call with a Vec-backed
-                // drop guard (10 % of the pass in callgrind).
-                let b = [
-                    table.bin(c[0] as f64),
-                    table.bin(c[1] as f64),
-                    table.bin(c[2] as f64),
-                ];
-                // One histogram per channel: a grey pixel's three channels share a bin, and
-                // three increments of one counter wait on each other through memory.
-                a.hc[b[0]] += 1;
-                a.hc[k + b[1]] += 1;
-                a.hc[2 * k + b[2]] += 1;
-                a.hy[table.bin(y)] += 1;
-                let klo = b[0].min(b[1]).min(b[2]) as u32;
-                let khi = b[0].max(b[1]).max(b[2]) as u32;
-                *key = klo << 16 | khi;
             }
             a.partials.push((ci, p));
             a
@@ -884,6 +903,20 @@ mod tests {
         let top = rgb.iter().flatten().fold(0.0f32, |m, &v| m.max(v)) as f64;
         for m in [None, Some(&mask[..])] {
             let (t, h) = fused_pass(&rgb, m, None, DEFAULT_HOT_CD_M2, top);
+            // The log sum in the pass's own order (pixels in a chunk, then chunks), so the
+            // ln Y computed ahead of the rest must give the same bits.
+            let mut sum_ln = 0.0f64;
+            for chunk in rgb.chunks(CHUNK) {
+                let mut s = 0.0f64;
+                for c in chunk {
+                    let y = luminance64(c.map(clamp0));
+                    if y > LOG_AVERAGE_MIN_CD_M2 {
+                        s += fastmath::log2(y) * std::f64::consts::LN_2;
+                    }
+                }
+                sum_ln += s;
+            }
+            assert_eq!(t.sum_ln.to_bits(), sum_ln.to_bits(), "sum of ln Y");
             let (lo, l2) = (h.lo, h.log2_lo);
             let bin = |x: f64| bin_of(x, lo, l2, HIST_BIN_WIDTH, HIST_BINS);
             let (mut hc, mut hy) = (vec![0u64; HIST_BINS], vec![0u64; HIST_BINS]);
