@@ -95,6 +95,33 @@ pub fn f32_at_least(x: f64) -> f32 {
     }
 }
 
+/// A block's per-channel flags (0 or 1), with two bytes of padding for
+/// [`pixels_flagged`]; the bytes past a short block stay 0.
+type Flags = [u8; 3 * BLOCK + 2];
+
+/// 1 at each byte of [`Flags`] that starts a pixel.
+const PIXEL_STARTS: [u8; 3 * BLOCK] = {
+    let mut starts = [0u8; 3 * BLOCK];
+    let mut i = 0;
+    while i < 3 * BLOCK {
+        starts[i] = 1;
+        i += 3;
+    }
+    starts
+};
+
+/// How many pixels of a block have a flagged channel: the OR of each byte with the next
+/// two, kept where a pixel starts, summed. Unlike the per-pixel OR over triples (a scalar
+/// loop, 5 instructions a pixel), every step is a vector operation over the bytes.
+#[inline(always)]
+fn pixels_flagged(flag: &Flags) -> usize {
+    let mut n = 0u32;
+    for j in 0..3 * BLOCK {
+        n += ((flag[j] | flag[j + 1] | flag[j + 2]) & PIXEL_STARTS[j]) as u32;
+    }
+    n as usize
+}
+
 /// A mapping loop over one block of at most [`BLOCK`] pixels: returns the clipped pixel
 /// count. Impls mark `block` `#[inline(always)]`, so it is compiled into
 /// [`OnWidestSimd`]'s dispatch target.
@@ -226,7 +253,7 @@ impl<F: Stages, const WINDOW: bool> Kernel for Channel<F, WINDOW> {
     fn block(&self, sb: &[[f32; 3]], ob: &mut [[f32; 3]]) -> usize {
         let (f, lo) = (&self.f, self.lo);
         let (sf, of) = (sb.as_flattened(), ob.as_flattened_mut());
-        let mut flag = [0u8; 3 * BLOCK];
+        let mut flag: Flags = [0; 3 * BLOCK + 2];
         if F::TWO {
             let mut inner = [0.0f32; 3 * BLOCK];
             for (&x, t) in sf.iter().zip(inner.iter_mut()) {
@@ -251,15 +278,7 @@ impl<F: Stages, const WINDOW: bool> Kernel for Channel<F, WINDOW> {
                 *o = clip01(v);
             }
         }
-        // The per-pixel OR over three channels is a scalar loop (5 instructions a
-        // pixel); a vectorised sum first skips it for blocks with nothing clipped.
-        if flag.iter().fold(0u8, |a, &f| a | f) == 0 {
-            return 0;
-        }
-        flag[..sf.len()]
-            .chunks_exact(3)
-            .map(|p| (p[0] | p[1] | p[2]) as usize)
-            .sum()
+        pixels_flagged(&flag)
     }
 }
 
@@ -345,21 +364,13 @@ impl Kernel for Ferwerda {
             s3.copy_from_slice(&[s, s, s]);
         }
         let (sf, of) = (sb.as_flattened(), ob.as_flattened_mut());
-        let mut flag = [0u8; 3 * BLOCK];
+        let mut flag: Flags = [0; 3 * BLOCK + 2];
         for (((&x, o), fl), &s) in sf.iter().zip(of.iter_mut()).zip(flag.iter_mut()).zip(&sc3) {
             let v = a * x.pos() + s;
             *fl = (v > 1.0) as u8;
             *o = clip01(v);
         }
-        // The per-pixel OR over three channels is a scalar loop (5 instructions a
-        // pixel); a vectorised sum first skips it for blocks with nothing clipped.
-        if flag.iter().fold(0u8, |a, &f| a | f) == 0 {
-            return 0;
-        }
-        flag[..sf.len()]
-            .chunks_exact(3)
-            .map(|p| (p[0] | p[1] | p[2]) as usize)
-            .sum()
+        pixels_flagged(&flag)
     }
 }
 
@@ -519,6 +530,29 @@ mod tests {
             },
             &src,
         );
+    }
+
+    /// The byte-wise pixel count equals the per-pixel OR over channel triples, for every
+    /// block length and random flags.
+    #[test]
+    fn pixels_flagged_counts_pixels() {
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        for len in 0..=BLOCK {
+            for _ in 0..50 {
+                let mut flag: Flags = [0; 3 * BLOCK + 2];
+                for f in &mut flag[..3 * len] {
+                    state ^= state << 13;
+                    state ^= state >> 7;
+                    state ^= state << 17;
+                    *f = (state % 5 == 0) as u8;
+                }
+                let want = flag[..3 * len]
+                    .chunks_exact(3)
+                    .filter(|p| p.iter().any(|&f| f != 0))
+                    .count();
+                assert_eq!(pixels_flagged(&flag), want, "{len} pixels: {flag:?}");
+            }
+        }
     }
 
     /// The power law as two stages (what `Prepared` runs): the same bits on every ISA,
