@@ -544,7 +544,7 @@ mod tests {
                     state ^= state << 13;
                     state ^= state >> 7;
                     state ^= state << 17;
-                    *f = (state % 5 == 0) as u8;
+                    *f = state.is_multiple_of(5) as u8;
                 }
                 let want = flag[..3 * len]
                     .chunks_exact(3)
