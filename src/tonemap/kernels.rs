@@ -187,8 +187,8 @@ fn par_tasks<K: Kernel>(out: &mut [[f32; 3]], src: &[[f32; 3]], kernel: &K) -> u
 /// Why two loops: a power law is log2, then exp2, one dependent chain of ~40 operations.
 /// On a CPU with a small floating-point scheduler (AMD Zen 1, whose 256-bit operations
 /// also issue as two halves) the chain of one vector fills the window, so the next vector's
-/// independent work cannot start: measured in C on such a CPU, 66 cycles per 8 values for
-/// the fused loop against 45 for the two loops over a 64-value scratch array; in
+/// independent work cannot start. On such a CPU `scripts/pow_chain.c` measured 65 cycles
+/// per 8 values for the fused loop against 45 for two loops over a 64-value scratch array;
 /// `benches/tonemap.rs` there, tumblin-rushmeier93 46.6 → 36.7 ms and tumblin-rushmeier99
 /// 27.8 → 24.5 ms. The split changes no operation, so the bits are the same (tested).
 pub trait Stages: Sync {
