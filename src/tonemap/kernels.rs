@@ -122,6 +122,16 @@ fn pixels_flagged(flag: &Flags) -> usize {
     n as usize
 }
 
+/// Each pixel's value repeated for its three channels.
+#[inline(always)]
+fn spread3(v: &[f32; BLOCK]) -> [f32; 3 * BLOCK] {
+    let mut v3 = [0.0f32; 3 * BLOCK];
+    for (v3, &v) in v3.chunks_exact_mut(3).zip(v) {
+        v3.copy_from_slice(&[v, v, v]);
+    }
+    v3
+}
+
 /// A mapping loop over one block of at most [`BLOCK`] pixels: returns the clipped pixel
 /// count. Impls mark `block` `#[inline(always)]`, so it is compiled into
 /// [`OnWidestSimd`]'s dispatch target.
@@ -253,30 +263,24 @@ impl<F: Stages, const WINDOW: bool> Kernel for Channel<F, WINDOW> {
     fn block(&self, sb: &[[f32; 3]], ob: &mut [[f32; 3]]) -> usize {
         let (f, lo) = (&self.f, self.lo);
         let (sf, of) = (sb.as_flattened(), ob.as_flattened_mut());
-        let mut flag: Flags = [0; 3 * BLOCK + 2];
+        let mut inner = [0.0f32; 3 * BLOCK];
         if F::TWO {
-            let mut inner = [0.0f32; 3 * BLOCK];
             for (&x, t) in sf.iter().zip(inner.iter_mut()) {
                 *t = f.inner(x.pos());
             }
-            for (((&x, &t), o), fl) in sf
-                .iter()
-                .zip(&inner)
-                .zip(of.iter_mut())
-                .zip(flag.iter_mut())
-            {
-                let x = x.pos();
-                let v = f.outer(x, t);
-                *fl = (v > 1.0) as u8 | (WINDOW & (x < lo)) as u8;
-                *o = clip01(v);
-            }
-        } else {
-            for ((&x, o), fl) in sf.iter().zip(of.iter_mut()).zip(flag.iter_mut()) {
-                let x = x.pos();
-                let v = f.inner(x);
-                *fl = (v > 1.0) as u8 | (WINDOW & (x < lo)) as u8;
-                *o = clip01(v);
-            }
+        }
+        let mut flag: Flags = [0; 3 * BLOCK + 2];
+        for (((&x, &t), o), fl) in sf
+            .iter()
+            .zip(&inner)
+            .zip(of.iter_mut())
+            .zip(flag.iter_mut())
+        {
+            let x = x.pos();
+            // A constant branch: one-stage curves run all of `f` here, in one loop.
+            let v = if F::TWO { f.outer(x, t) } else { f.inner(x) };
+            *fl = (v > 1.0) as u8 | (WINDOW & (x < lo)) as u8;
+            *o = clip01(v);
         }
         pixels_flagged(&flag)
     }
@@ -325,10 +329,7 @@ impl<F: Stages> Kernel for Ratio<F> {
             // `&`, not `&&`: a short circuit is a branch, and the loop would not vectorise.
             flag[i] = (mx[i] * g > 1.0) as u32 | ((y > 0.0) & (y < lo)) as u32;
         }
-        let mut gain3 = [0.0f32; 3 * BLOCK];
-        for (g3, &g) in gain3.chunks_exact_mut(3).zip(&gain) {
-            g3.copy_from_slice(&[g, g, g]);
-        }
+        let gain3 = spread3(&gain);
         let (sf, of) = (sb.as_flattened(), ob.as_flattened_mut());
         for ((o, &x), &g) in of.iter_mut().zip(sf).zip(&gain3) {
             *o = clip01(x.pos() * g);
@@ -359,10 +360,7 @@ impl Kernel for Ferwerda {
         // Then, as in the ratio kernel, the scotopic term spread to the three channels and
         // one flat loop: the per-pixel loop over `[f32; 3]` with its `||` did not
         // vectorise (ferwerda96 21.3 → 20.0 ms on 2 Zen 1 cores).
-        let mut sc3 = [0.0f32; 3 * BLOCK];
-        for (s3, &s) in sc3.chunks_exact_mut(3).zip(&sc) {
-            s3.copy_from_slice(&[s, s, s]);
-        }
+        let sc3 = spread3(&sc);
         let (sf, of) = (sb.as_flattened(), ob.as_flattened_mut());
         let mut flag: Flags = [0; 3 * BLOCK + 2];
         for (((&x, o), fl), &s) in sf.iter().zip(of.iter_mut()).zip(flag.iter_mut()).zip(&sc3) {
