@@ -283,10 +283,18 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
         origin: Vec3A,
         sampler: &mut Sampler,
     ) -> Option<LightSample> {
+        let (li, prob, u_pos) = self.choose_light(sampler)?;
+        self.light_point_on(li, prob, u_pos, n, ng, origin)
+    }
+
+    /// The first half of [`Self::light_point_from`]: its numbers, the chosen light and
+    /// the light's selection probability (None: no light).
+    #[inline(always)]
+    pub(super) fn choose_light(&self, sampler: &mut Sampler) -> Option<(usize, f32, (f32, f32))> {
         let u_light = sampler.next_f32();
         let u_pos = sampler.next_2d();
         let (li, prob) = self.lights.choose(u_light)?;
-        self.light_point_on(li, prob, u_pos, n, ng, origin)
+        Some((li, prob, u_pos))
     }
 
     /// [`Self::light_point_from`] once its numbers are drawn and light `li` is chosen

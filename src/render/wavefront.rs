@@ -175,17 +175,14 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
         for (i, p) in paths.iter_mut().enumerate() {
             p.bounce = None;
             let live = p.depth < self.max_depth;
-            // `PathIntegrator::light_point_from`; the points on triangles of constant
-            // emission (nearly all samples of most scenes) follow in lanes.
-            let chosen = live
-                .then(|| {
-                    let u_light = p.sampler.next_f32();
-                    let u_pos = p.sampler.next_2d();
-                    self.lights
-                        .choose(u_light)
-                        .map(|(li, prob)| (li, prob, u_pos))
-                })
-                .flatten();
+            // `PathIntegrator::light_point_from` in two halves: the choice here, the points
+            // on triangles of constant emission (nearly all samples of most scenes) in
+            // lanes, the other lights' points after them.
+            let chosen = if live {
+                self.choose_light(&mut p.sampler)
+            } else {
+                None
+            };
             match chosen {
                 Some((li, prob, u_pos)) => match self.lights.flat_triangle(li) {
                     Some(t) => lanes.set_triangle_light(i, &t, prob, u_pos),
