@@ -203,6 +203,8 @@ fn min_info_loss_row() {
 }
 
 #[test]
+// The row as OPERATORS.md prints it: 0.78540 is π/4 by the formula (m·L = π/200 · 50).
+#[allow(clippy::approx_constant)]
 fn incident_row() {
     let img = grey(1.0);
     let s = stats(&img).with_diffusors(&[50.0, 100.0, 200.0, 400.0, 1000.0]);
