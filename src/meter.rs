@@ -19,9 +19,31 @@ use crate::scene::Diffusor;
 
 /// Something that returns unbiased single-sample estimates of RGB irradiance.
 pub trait IrradianceEstimator: Sync {
+    /// What [`Self::irradiance_samples`] reuses from one call to the next (one per task).
+    type Scratch: Default;
+
     /// One estimate of the RGB irradiance (lux per channel) at `p` on a receiver with unit
     /// normal `n`, and the number of rays it traced.
     fn irradiance_sample(&self, p: Vec3A, n: Vec3A, sampler: &mut Sampler) -> (Vec3A, u32);
+
+    /// [`Self::irradiance_sample`] for each sampler of `samplers` (which is emptied), in
+    /// order, into `out`. An estimator that traces many samples at once (tonemeter's path
+    /// tracer, in batches) overrides it; the results must be the same.
+    fn irradiance_samples(
+        &self,
+        p: Vec3A,
+        n: Vec3A,
+        samplers: &mut Vec<Sampler>,
+        out: &mut Vec<(Vec3A, u32)>,
+        _scratch: &mut Self::Scratch,
+    ) {
+        out.clear();
+        out.extend(
+            samplers
+                .drain(..)
+                .map(|mut s| self.irradiance_sample(p, n, &mut s)),
+        );
+    }
 }
 
 /// Adapts a radiance closure `(origin, unit direction, sampler) -> RGB radiance (cd/m²)` to an
@@ -32,6 +54,8 @@ impl<F> IrradianceEstimator for RaySource<F>
 where
     F: Fn(Vec3A, Vec3A, &mut Sampler) -> [f32; 3] + Sync,
 {
+    type Scratch = ();
+
     fn irradiance_sample(&self, p: Vec3A, n: Vec3A, sampler: &mut Sampler) -> (Vec3A, u32) {
         let (u, v) = sampler.next_2d();
         let dir = Frame::new(n).to_world(cosine_hemisphere(u, v));
@@ -56,10 +80,10 @@ pub struct MeterBudget {
 pub const BATCH: u32 = 256;
 
 /// Meter one diffusor (index `index` selects its random stream).
-pub fn meter_one(
+pub fn meter_one<E: IrradianceEstimator>(
     index: usize,
     diffusor: &Diffusor,
-    estimator: &impl IrradianceEstimator,
+    estimator: &E,
     budget: MeterBudget,
     seed: u64,
 ) -> (DiffusorReading, u64) {
@@ -68,11 +92,16 @@ pub fn meter_one(
     let (mut sum, mut sum_y2) = ([0.0f64; 3], 0.0f64);
     let mut rays = 0u64;
     let mut taken = 0u32;
+    let (mut samplers, mut estimates) = (Vec::new(), Vec::new());
+    let mut scratch = E::Scratch::default();
     while taken < budget.samples {
         let end = (taken + BATCH).min(budget.samples);
-        for k in taken..end {
-            let mut sampler = Sampler::new(seed, Stream::Diffusor(index as u64), k as u64);
-            let (e, r) = estimator.irradiance_sample(p, n, &mut sampler);
+        samplers.extend(
+            (taken..end).map(|k| Sampler::new(seed, Stream::Diffusor(index as u64), k as u64)),
+        );
+        estimator.irradiance_samples(p, n, &mut samplers, &mut estimates, &mut scratch);
+        // Summed in sample order, so the reading does not depend on how they were traced.
+        for &(e, r) in &estimates {
             rays += r as u64;
             let e = if e.is_finite() { e } else { Vec3A::ZERO };
             for c in 0..3 {

@@ -375,8 +375,8 @@ impl BsdfLanes {
     }
 
     /// Lane `i` takes `b`.
-    #[cfg(test)]
-    fn set(&mut self, i: usize, b: &BsdfAt) {
+    #[inline(always)]
+    pub(crate) fn set(&mut self, i: usize, b: &BsdfAt) {
         for c in 0..3 {
             self.wo[c][i] = b.wo[c];
             self.diffuse_f[c][i] = b.diffuse_f[c];

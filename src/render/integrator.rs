@@ -48,12 +48,25 @@ pub struct PathSample {
 
 /// A path vertex ready to be extended.
 pub(super) struct Vertex {
-    p: Vec3A,
+    pub(super) p: Vec3A,
     /// Geometric normal on the side the path arrived from.
-    ng: Vec3A,
-    frame: Frame,
+    pub(super) ng: Vec3A,
+    pub(super) frame: Frame,
     /// The BSDF with the outgoing direction (towards the previous vertex) fixed.
-    bsdf: BsdfAt,
+    pub(super) bsdf: BsdfAt,
+}
+
+impl Vertex {
+    /// A virtual diffusor at `p` facing unit normal `n`: an ideal cosine receiver.
+    #[inline]
+    pub(super) fn receiver(p: Vec3A, n: Vec3A) -> Vertex {
+        Vertex {
+            p,
+            ng: n,
+            frame: Frame::new(n),
+            bsdf: Bsdf::cosine_receiver().at(Vec3A::Z),
+        }
+    }
 }
 
 /// Where the next rays of a path start: off the surface on the side it was reached from.
@@ -182,13 +195,7 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
     /// with unit normal `n`: direct light by NEE + cosine sampling with MIS, indirect light by
     /// continuing the paths. Returns the estimate and the number of rays traced.
     pub fn irradiance_sample(&self, p: Vec3A, n: Vec3A, sampler: &mut Sampler) -> (Vec3A, u32) {
-        let frame = Frame::new(n);
-        let v = Vertex {
-            p,
-            ng: n,
-            frame,
-            bsdf: Bsdf::cosine_receiver().at(Vec3A::Z),
-        };
+        let v = Vertex::receiver(p, n);
         let mut e = Vec3A::ZERO;
         let mut rays = 0;
         // The receiver's f·cos/pdf is π (f = 1, cosine pdf cos/π): its throughput starts at

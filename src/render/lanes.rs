@@ -14,7 +14,7 @@
 use glam::Vec3A;
 
 use super::bsdf::{maxps, Bsdf, BsdfLanes, LANES};
-use super::integrator::RAY_EPSILON_REL;
+use super::integrator::{Vertex, RAY_EPSILON_REL};
 use super::light::{FlatTriangle, LightSample};
 use super::shading::SurfacePoint;
 
@@ -183,6 +183,20 @@ impl Lanes {
         put(&mut self.diffuse, i, bsdf.diffuse);
         put(&mut self.f0, i, bsdf.f0);
         self.alpha[i] = bsdf.alpha;
+        put(&mut self.beta, i, beta);
+    }
+
+    /// Lane `i`'s vertex is `v`, whose rays start at `origin` (`spawn_origin(v)`), with
+    /// throughput `beta`: for a vertex that is not a surface hit (a diffusor's receiver),
+    /// so [`Self::vertices`] does not run for it.
+    #[inline(always)]
+    pub(super) fn set_vertex(&mut self, i: usize, v: &Vertex, origin: Vec3A, beta: Vec3A) {
+        put(&mut self.frame[0], i, v.frame.s);
+        put(&mut self.frame[1], i, v.frame.t);
+        put(&mut self.frame[2], i, v.frame.n);
+        put(&mut self.ng, i, v.ng);
+        self.bsdf.set(i, &v.bsdf);
+        put(&mut self.origin, i, origin);
         put(&mut self.beta, i, beta);
     }
 

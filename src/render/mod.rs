@@ -155,8 +155,21 @@ enum WorkOut {
 }
 
 impl<Q: RayQuery> IrradianceEstimator for PathIntegrator<'_, Q> {
+    type Scratch = BatchBuffers;
+
     fn irradiance_sample(&self, p: Vec3A, n: Vec3A, sampler: &mut Sampler) -> (Vec3A, u32) {
         PathIntegrator::irradiance_sample(self, p, n, sampler)
+    }
+
+    fn irradiance_samples(
+        &self,
+        p: Vec3A,
+        n: Vec3A,
+        samplers: &mut Vec<Sampler>,
+        out: &mut Vec<(Vec3A, u32)>,
+        scratch: &mut Self::Scratch,
+    ) {
+        self.irradiance_batch(p, n, samplers, out, scratch)
     }
 }
 

@@ -16,8 +16,9 @@
 //! bit-identical (tested); only the order in which rays reach Embree changes.
 
 use glam::Vec3A;
+use std::f32::consts::PI;
 
-use super::integrator::{Bounce, PathIntegrator, PathSample};
+use super::integrator::{spawn_origin, Bounce, PathIntegrator, PathSample, Vertex};
 use super::lanes::Lanes;
 use super::sampler::Sampler;
 use super::shading::SurfacePoint;
@@ -140,6 +141,61 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
             }
         }
         buf.lanes.vertices(buf.paths.len());
+        // Camera paths count full throughput as 1 for Russian roulette.
+        self.waves(buf, out, 1.0);
+    }
+
+    /// Irradiance samples (lux per channel) at a virtual diffusor at `p` facing unit normal
+    /// `n`, one for each sampler of `samplers` (which is emptied); the `i`-th's estimate and
+    /// ray count go to `out[i]` and equal `irradiance_sample(p, n, sampler)`.
+    pub fn irradiance_batch(
+        &self,
+        p: Vec3A,
+        n: Vec3A,
+        samplers: &mut Vec<Sampler>,
+        out: &mut Vec<(Vec3A, u32)>,
+        buf: &mut BatchBuffers,
+    ) {
+        out.clear();
+        let v = Vertex::receiver(p, n);
+        let origin = spawn_origin(&v);
+        let mut part = Vec::with_capacity(BATCH);
+        let mut rest = samplers.drain(..);
+        loop {
+            buf.paths.clear();
+            part.clear();
+            for (slot, sampler) in rest.by_ref().take(BATCH).enumerate() {
+                buf.lanes
+                    .set_vertex(buf.paths.len(), &v, origin, Vec3A::ONE);
+                buf.paths.push(Path {
+                    beta: Vec3A::ONE,
+                    l: Vec3A::ZERO,
+                    sampler,
+                    depth: 0,
+                    rays: 0,
+                    slot: slot as u32,
+                    bounce: None,
+                });
+                part.push(PathSample {
+                    radiance: Vec3A::ZERO,
+                    first_hit_emissive: false,
+                    rays: 0,
+                });
+            }
+            if part.is_empty() {
+                return;
+            }
+            // The receiver's f·cos/pdf is π: its throughput counts as full at π (as in
+            // `irradiance_sample`).
+            self.waves(buf, &mut part, PI);
+            out.extend(part.iter().map(|s| (s.radiance, s.rays)));
+        }
+    }
+
+    /// Runs the batch's paths (vertices in the lanes) to their ends, each one's radiance
+    /// and ray count into `out[slot]`; `beta_scale` is the throughput that counts as full
+    /// for Russian roulette.
+    fn waves(&self, buf: &mut BatchBuffers, out: &mut [PathSample], beta_scale: f32) {
         while !buf.paths.is_empty() {
             buf.hits.clear();
             self.sample_stage(
@@ -148,7 +204,13 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
                 &mut buf.other_lights,
                 &mut buf.hits,
             );
-            self.hit_stage(&mut buf.paths, &buf.hits, &mut buf.surfaces, &mut buf.lanes);
+            self.hit_stage(
+                &mut buf.paths,
+                &buf.hits,
+                &mut buf.surfaces,
+                &mut buf.lanes,
+                beta_scale,
+            );
             buf.paths.retain(|p| {
                 if p.bounce.is_none() {
                     let o = &mut out[p.slot as usize];
@@ -260,6 +322,7 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
         hits: &[Option<Hit>],
         surfaces: &mut Vec<(u32, SurfacePoint)>,
         lanes: &mut Lanes,
+        beta_scale: f32,
     ) {
         surfaces.clear();
         for (i, (p, hit)) in paths.iter_mut().zip(hits).enumerate() {
@@ -281,8 +344,6 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
                 }
             }
         }
-        // Camera paths count full throughput as 1 for Russian roulette.
-        let beta_scale = 1.0;
         // Then the emission found, roulette, and for the survivors the BSDFs (texel lookups,
         // prefetched in the first pass) and the vertices' inputs. After the batch drops
         // the others, the `k`-th survivor is at position `k`: its vertex goes to lane `k`.
@@ -325,6 +386,13 @@ mod tests {
     /// Every camera sample of a small image, once through `camera_sample` one by one and
     /// once through batches of `batch` samples: the same bits, ray counts and emitter flags.
     fn assert_batches_match(desc: &SceneDesc, max_depth: u32, batch: usize) {
+        with_integrator(desc, max_depth, |integ| {
+            camera_batches_match(desc, integ, batch)
+        });
+    }
+
+    /// `f` with the path tracer of `desc` (roulette from depth 3).
+    fn with_integrator(desc: &SceneDesc, max_depth: u32, f: impl FnOnce(&PathIntegrator)) {
         let accel = Accel::build(desc, 1).expect("accel");
         let (lo, hi) = crate::render::camera::bounds(desc);
         let integ = PathIntegrator {
@@ -334,6 +402,11 @@ mod tests {
             max_depth,
             rr_depth: 3,
         };
+        f(&integ);
+    }
+
+    fn camera_batches_match(desc: &SceneDesc, integ: &PathIntegrator, batch: usize) {
+        let max_depth = integ.max_depth;
         let cam = desc
             .cameras
             .first()
@@ -378,6 +451,70 @@ mod tests {
         if max_depth > 1 {
             assert!(lit as u64 > n / 8, "{lit} of {n} samples found light");
         }
+    }
+
+    /// Irradiance samples at each of the scene's diffusors, once through
+    /// `irradiance_sample` one by one and once through `irradiance_batch` (in calls of
+    /// `per_call` samples, which it splits into batches): the same bits and ray counts.
+    fn assert_irradiance_batches_match(desc: &SceneDesc, max_depth: u32, per_call: usize) {
+        with_integrator(desc, max_depth, |integ| {
+            irradiance_batches_match(desc, integ, per_call)
+        });
+    }
+
+    fn irradiance_batches_match(desc: &SceneDesc, integ: &PathIntegrator, per_call: usize) {
+        let max_depth = integ.max_depth;
+        assert!(!desc.diffusors.is_empty(), "{}", desc.source.display());
+        let n_samples = 150u64;
+        let (mut samplers, mut out, mut buf) = (Vec::new(), Vec::new(), BatchBuffers::default());
+        let (mut bounced, mut lit) = (0, 0);
+        for (index, d) in desc.diffusors.iter().enumerate() {
+            let (p, n) = (Vec3A::from(d.position), Vec3A::from(d.normal).normalize());
+            let sampler = |k: u64| Sampler::new(11, Stream::Diffusor(index as u64), k);
+            for first in (0..n_samples).step_by(per_call) {
+                let last = (first + per_call as u64).min(n_samples);
+                samplers.extend((first..last).map(sampler));
+                integ.irradiance_batch(p, n, &mut samplers, &mut out, &mut buf);
+                assert!(samplers.is_empty());
+                assert_eq!(out.len() as u64, last - first);
+                for (&(got_e, got_rays), k) in out.iter().zip(first..last) {
+                    let (want_e, want_rays) = integ.irradiance_sample(p, n, &mut sampler(k));
+                    let bits = |v: Vec3A| v.to_array().map(f32::to_bits);
+                    assert_eq!(
+                        (bits(got_e), got_rays),
+                        (bits(want_e), want_rays),
+                        "{}: diffusor {index}, sample {k}, max depth {max_depth}, {per_call} a call",
+                        desc.source.display()
+                    );
+                    bounced += (want_rays > 2) as u64;
+                    lit += (want_e.max_element() > 0.0) as u64;
+                }
+            }
+        }
+        let total = n_samples * desc.diffusors.len() as u64;
+        if max_depth > 1 {
+            assert!(bounced > total / 4, "{bounced} of {total} samples bounced");
+        }
+        assert!(lit > total / 8, "{lit} of {total} samples found light");
+    }
+
+    #[test]
+    fn irradiance_batches_equal_one_sample_at_a_time() {
+        let mut default = scene::load(&manifest("scenes/default.gltf")).expect("default scene");
+        for (depth, per_call) in [(1, 64), (2, 5), (8, 1), (8, 64), (8, 150)] {
+            assert_irradiance_batches_match(&default, depth, per_call);
+        }
+        default.sky_cd_m2 = Some([300.0, 320.0, 400.0]);
+        let (lo, hi) = crate::render::camera::bounds(&default);
+        default.lights.push(Light::Point {
+            name: "p".into(),
+            position: Vec3::from((lo + hi) * 0.5),
+            intensity_cd: [50.0, 40.0, 30.0],
+        });
+        assert_irradiance_batches_match(&default, 8, 64);
+        let stairs = scene::load(&manifest("../shared/scenes/staircase/staircase.glb"))
+            .expect("../shared/scenes/staircase/staircase.glb");
+        assert_irradiance_batches_match(&stairs, 8, 100);
     }
 
     fn manifest(rel: &str) -> std::path::PathBuf {
