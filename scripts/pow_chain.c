@@ -7,6 +7,7 @@
  *   /tmp/pow_chain 2.9     # the CPU's clock in GHz, for the cycle column
  *
  * On a 2-core AMD EPYC (Zen 1): log2 20, exp2 24, fused 66, two loops 45 cycles.
+ * On a 2-core AMD EPYC (Zen 3): log2 0.46, exp2 0.62, fused 1.42, two loops 1.04 ns a value.
  * -fno-trapping-math lets gcc vectorise the compare-selects; without it the loops are
  * scalar. Not part of the build or the tests. */
 #include <stdint.h>
