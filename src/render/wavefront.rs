@@ -56,6 +56,8 @@ pub struct BatchBuffers {
     other_lights: Vec<(u32, u32, f32, (f32, f32))>,
     hits: Vec<Option<Hit>>,
     surfaces: Vec<(u32, SurfacePoint)>,
+    /// One batch of diffusor samples' results ([`PathIntegrator::irradiance_batch`]).
+    samples: Vec<PathSample>,
 }
 
 impl<Q: RayQuery> PathIntegrator<'_, Q> {
@@ -159,7 +161,7 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
         out.clear();
         let v = Vertex::receiver(p, n);
         let origin = spawn_origin(&v);
-        let mut part = Vec::with_capacity(BATCH);
+        let mut part = std::mem::take(&mut buf.samples);
         let mut rest = samplers.drain(..);
         loop {
             buf.paths.clear();
@@ -183,6 +185,7 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
                 });
             }
             if part.is_empty() {
+                buf.samples = part;
                 return;
             }
             // The receiver's f·cos/pdf is π: its throughput counts as full at π (as in
