@@ -19,7 +19,8 @@ use crate::scene::Diffusor;
 
 /// Something that returns unbiased single-sample estimates of RGB irradiance.
 pub trait IrradianceEstimator: Sync {
-    /// What [`Self::irradiance_samples`] reuses from one call to the next (one per task).
+    /// What [`Self::irradiance_samples`] reuses from one call to the next (one per task);
+    /// `()` for an estimator that keeps the default one-by-one method.
     type Scratch: Default;
 
     /// One estimate of the RGB irradiance (lux per channel) at `p` on a receiver with unit
