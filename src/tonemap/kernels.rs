@@ -95,13 +95,16 @@ pub fn f32_at_least(x: f64) -> f32 {
     }
 }
 
-/// A block's per-channel flags (0 or 1), with two bytes of padding for
-/// [`pixels_flagged`]; the bytes past a short block stay 0.
-type Flags = [u8; 3 * BLOCK + 2];
+/// A block's per-channel flags (0 or 1), with two elements of padding for
+/// [`pixels_flagged`]; the elements past a short block stay 0. The channel kernel's
+/// are `u32`: its compare masks then need no packing to bytes (tumblin-rushmeier93
+/// 31.6 → 29.9 ms on one Zen 3 core); Ferwerda's stay bytes, which measured 10–25 %
+/// faster there.
+type Flags<T> = [T; 3 * BLOCK + 2];
 
-/// 1 at each byte of [`Flags`] that starts a pixel.
-const PIXEL_STARTS: [u8; 3 * BLOCK] = {
-    let mut starts = [0u8; 3 * BLOCK];
+/// 1 at each element of [`Flags`] that starts a pixel.
+const PIXEL_STARTS: [u32; 3 * BLOCK] = {
+    let mut starts = [0u32; 3 * BLOCK];
     let mut i = 0;
     while i < 3 * BLOCK {
         starts[i] = 1;
@@ -110,14 +113,14 @@ const PIXEL_STARTS: [u8; 3 * BLOCK] = {
     starts
 };
 
-/// How many pixels of a block have a flagged channel: the OR of each byte with the next
-/// two, kept where a pixel starts, summed. Unlike the per-pixel OR over triples (a scalar
-/// loop, 5 instructions a pixel), every step is a vector operation over the bytes.
+/// How many pixels of a block have a flagged channel: the OR of each element with the
+/// next two, kept where a pixel starts, summed. Unlike the per-pixel OR over triples (a
+/// scalar loop, 5 instructions a pixel), every step is a vector operation.
 #[inline(always)]
-fn pixels_flagged(flag: &Flags) -> usize {
+fn pixels_flagged<T: Copy + std::ops::BitOr<Output = T> + Into<u32>>(flag: &Flags<T>) -> usize {
     let mut n = 0u32;
     for j in 0..3 * BLOCK {
-        n += ((flag[j] | flag[j + 1] | flag[j + 2]) & PIXEL_STARTS[j]) as u32;
+        n += (flag[j] | flag[j + 1] | flag[j + 2]).into() & PIXEL_STARTS[j];
     }
     n as usize
 }
@@ -269,7 +272,7 @@ impl<F: Stages, const WINDOW: bool> Kernel for Channel<F, WINDOW> {
                 *t = f.inner(x.pos());
             }
         }
-        let mut flag: Flags = [0; 3 * BLOCK + 2];
+        let mut flag: Flags<u32> = [0; 3 * BLOCK + 2];
         for (((&x, &t), o), fl) in sf
             .iter()
             .zip(&inner)
@@ -279,7 +282,7 @@ impl<F: Stages, const WINDOW: bool> Kernel for Channel<F, WINDOW> {
             let x = x.pos();
             // A constant branch: one-stage curves run all of `f` here, in one loop.
             let v = if F::TWO { f.outer(x, t) } else { f.inner(x) };
-            *fl = (v > 1.0) as u8 | (WINDOW & (x < lo)) as u8;
+            *fl = (v > 1.0) as u32 | (WINDOW & (x < lo)) as u32;
             *o = clip01(v);
         }
         pixels_flagged(&flag)
@@ -362,7 +365,7 @@ impl Kernel for Ferwerda {
         // vectorise (ferwerda96 21.3 → 20.0 ms on 2 Zen 1 cores).
         let sc3 = spread3(&sc);
         let (sf, of) = (sb.as_flattened(), ob.as_flattened_mut());
-        let mut flag: Flags = [0; 3 * BLOCK + 2];
+        let mut flag: Flags<u8> = [0; 3 * BLOCK + 2];
         for (((&x, o), fl), &s) in sf.iter().zip(of.iter_mut()).zip(flag.iter_mut()).zip(&sc3) {
             let v = a * x.pos() + s;
             *fl = (v > 1.0) as u8;
@@ -530,14 +533,14 @@ mod tests {
         );
     }
 
-    /// The byte-wise pixel count equals the per-pixel OR over channel triples, for every
-    /// block length and random flags.
+    /// The element-wise pixel count equals the per-pixel OR over channel triples, for
+    /// every block length and random flags, in both flag types.
     #[test]
     fn pixels_flagged_counts_pixels() {
         let mut state = 0x2545_f491_4f6c_dd1du64;
         for len in 0..=BLOCK {
             for _ in 0..50 {
-                let mut flag: Flags = [0; 3 * BLOCK + 2];
+                let mut flag: Flags<u8> = [0; 3 * BLOCK + 2];
                 for f in &mut flag[..3 * len] {
                     state ^= state << 13;
                     state ^= state >> 7;
@@ -549,6 +552,8 @@ mod tests {
                     .filter(|p| p.iter().any(|&f| f != 0))
                     .count();
                 assert_eq!(pixels_flagged(&flag), want, "{len} pixels: {flag:?}");
+                let wide: Flags<u32> = flag.map(u32::from);
+                assert_eq!(pixels_flagged(&wide), want, "{len} pixels: {wide:?}");
             }
         }
     }
