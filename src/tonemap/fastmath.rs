@@ -5,6 +5,16 @@
 //! f64 (every positive f32 widened to f64 is one); [`exp2`] within 3·10⁻¹³ relative for
 //! |y| ≤ 1000; so [`pow`] is within ~10⁻¹⁰ relative for the exponents and luminances of
 //! tone mapping — five orders inside the 1e-5 of OPERATORS.md's test vectors. No table.
+//!
+//! The f32 functions for the per-pixel loops take `fused`: their multiply-adds go through
+//! [`madd`], one rounding each. With `fused` (the AVX2 and AVX-512 kernels, whose CPUs
+//! all have FMA) that is the FMA instruction; without it (the SSE2 fallback) it is
+//! [`fma_exact`], the same correctly rounded result from f64 arithmetic, so the output
+//! bits are the same on every CPU. FMA took tumblin-rushmeier93 from 30.5 to 25.0 ms on
+//! one Zen 3 core (−18 %). The fallback pays for the exactness: forced on that machine,
+//! tumblin-rushmeier93 took 409 ms against 30 ms with separate multiplies and adds. libm's
+//! `fmaf` would have kept the bits as well, but its software form (for CPUs without FMA)
+//! switches the rounding mode twice a call: 23 ns a call measured, ten times slower.
 
 const SQRT2: f64 = std::f64::consts::SQRT_2;
 /// 1.5·2^52: adding and subtracting it rounds an |y| < 2^51 to the nearest integer.
@@ -93,7 +103,7 @@ pub fn pow(x: f64, r: f64) -> f64 {
 /// previous s⁹ series with a [1, 2) reduction (with the exp2 fit below:
 /// tumblin-rushmeier93 77 → 60 instructions a pixel in callgrind).
 #[inline(always)]
-pub fn log2_f32(x: f32) -> f32 {
+pub fn log2_f32(x: f32, fused: bool) -> f32 {
     const SQRT_HALF_BITS: u32 = 0x3f35_04f3;
     let x = if x > f32::MIN_POSITIVE {
         x
@@ -105,8 +115,13 @@ pub fn log2_f32(x: f32) -> f32 {
     let m = f32::from_bits((u & 0x007f_ffff).wrapping_add(SQRT_HALF_BITS));
     let s = (m - 1.0) / (m + 1.0);
     let s2 = s * s;
-    let q = (0.595_759_6 * s2 + 0.961_588_9) * s2 + 2.885_390_4;
-    e as f32 + s * q
+    let q = madd(
+        fused,
+        madd(fused, 0.595_759_6, s2, 0.961_588_9),
+        s2,
+        2.885_390_4,
+    );
+    madd(fused, s, q, e as f32)
 }
 
 /// 2^y in f32, relative error < 3·10⁻⁷ for |y| ≤ 126; y is clamped to [−126, 126].
@@ -118,7 +133,7 @@ pub fn log2_f32(x: f32) -> f32 {
 /// CPU with a small scheduler (tumblin-rushmeier93 36.4 → 34.7 ms on 2 Zen 1 cores). The
 /// last bits differ from Horner's; the bound is the same (tested below).
 #[inline(always)]
-pub fn exp2_f32(y: f32) -> f32 {
+pub fn exp2_f32(y: f32, fused: bool) -> f32 {
     let y = if y > -126.0 { y } else { -126.0 };
     let y = if y < 126.0 { y } else { 126.0 };
     // z = 1.5·2^23 + n holds n (two's complement) in its low mantissa bits, so 2^n's bits
@@ -129,39 +144,150 @@ pub fn exp2_f32(y: f32) -> f32 {
     let f = y - (z - ROUND_MAGIC_F32);
     let f2 = f * f;
     // The fit's 0.693147188 rounds to the same f32 as ln 2.
-    let a = std::f32::consts::LN_2 * f + 1.000_000_1;
-    let b = 0.055_503_57 * f + 0.240_221_07;
-    let c = 0.001_339_086_3f32 * f + 0.009_676_032;
-    let p = (c * f2 + b) * f2 + a;
+    let a = madd(fused, std::f32::consts::LN_2, f, 1.000_000_1);
+    let b = madd(fused, 0.055_503_57, f, 0.240_221_07);
+    let c = madd(fused, 0.001_339_086_3, f, 0.009_676_032);
+    let p = madd(fused, madd(fused, c, f2, b), f2, a);
     f32::from_bits(z.to_bits().wrapping_add(127) << 23) * p
+}
+
+/// `a·b + c` rounded once: the FMA instruction when `fused` (callers pass it only where
+/// the CPU has one, so `mul_add` compiles to it), else [`fma_exact`]. Both give the
+/// correctly rounded result, so the bits do not depend on `fused`.
+#[inline(always)]
+pub fn madd(fused: bool, a: f32, b: f32, c: f32) -> f32 {
+    if fused {
+        a.mul_add(b, c)
+    } else {
+        fma_exact(a, b, c)
+    }
+}
+
+/// `a·b + c` with one rounding, from f64 arithmetic and no rounding-mode switch: the
+/// product of two f32 is exact in f64; the sum is rounded to odd (the nearest f64, moved
+/// one ulp towards the exact sum when that one is even and inexact; the exact error from
+/// Knuth's two-sum), and rounding a round-to-odd value with 29 spare bits to f32 is the
+/// correct rounding of the exact value (Boldo & Melquiond 2008). Non-finite sums pass
+/// through. Branch-free, so the SSE2 loops still vectorise.
+#[inline(always)]
+pub fn fma_exact(a: f32, b: f32, c: f32) -> f32 {
+    let p = a as f64 * b as f64;
+    let c = c as f64;
+    let s = p + c;
+    let bv = s - p;
+    let err = (p - (s - bv)) + (c - bv);
+    let bits = s.to_bits();
+    // Away from zero (one more in the magnitude bits) when the error has the sum's sign.
+    let away = (err > 0.0) == (s > 0.0);
+    let moved = if away {
+        bits.wrapping_add(1)
+    } else {
+        bits.wrapping_sub(1)
+    };
+    let odd = if (err != 0.0) & (bits & 1 == 0) & s.is_finite() {
+        moved
+    } else {
+        bits
+    };
+    f64::from_bits(odd) as f32
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    /// `fma_exact` against `f32::mul_add` (the FMA instruction, or libm's correctly
+    /// rounded `fmaf`) on random bit patterns, near-cancellations, products that land on
+    /// halfway cases, subnormal results and the special values.
+    #[test]
+    fn fma_exact_is_the_fused_multiply_add() {
+        let mut state = 0x853c_49e6_748f_ea9bu64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let specials = [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            f32::MIN_POSITIVE,
+            1e-45,
+            f32::MAX,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+        ];
+        let check = |a: f32, b: f32, c: f32| {
+            let (want, got) = (a.mul_add(b, c), fma_exact(a, b, c));
+            assert!(
+                want.to_bits() == got.to_bits() || (want.is_nan() && got.is_nan()),
+                "fma({a:e}, {b:e}, {c:e}) = {want:e}, fma_exact gave {got:e}"
+            );
+        };
+        for &a in &specials {
+            for &b in &specials {
+                for &c in &specials {
+                    check(a, b, c);
+                }
+            }
+        }
+        for i in 0..2_000_000u32 {
+            let r = next();
+            let a = f32::from_bits(r as u32);
+            let b = f32::from_bits((r >> 32) as u32);
+            let c = match i % 4 {
+                // Any bits.
+                0 => f32::from_bits(next() as u32),
+                // Nearly −a·b: the sum cancels to the product's low bits.
+                1 => -(a * b) * (1.0 + ((next() % 9) as f32 - 4.0) * f32::EPSILON),
+                // Short mantissas: exact sums, and halfway cases between two f32.
+                2 => f32::from_bits((next() as u32) & 0xfff0_0000),
+                // Magnitudes near a·b's, either sign.
+                _ => (a * b) * f32::from_bits(0x3e80_0000 + (next() as u32 & 0x00ff_ffff)),
+            };
+            check(a, b, c);
+            // Short mantissas for the product too, in tone mapping's magnitudes.
+            let (a2, b2) = (
+                f32::from_bits(0x3c00_0000 + (r as u32 & 0x03ff_f000)),
+                f32::from_bits(0x3c00_0000 + ((r >> 32) as u32 & 0x03ff_f000)),
+            );
+            check(a2, b2, c);
+            check(
+                a2,
+                -b2,
+                f32::from_bits(0x3800_0000 + (next() as u32 & 0x07ff_ff00)),
+            );
+        }
+    }
+
     #[test]
     fn f32_log2_exp2_within_bound() {
-        let mut worst_l = 0.0f64;
-        let mut x = f32::MIN_POSITIVE;
-        while x < 3e38 {
-            for k in 0..64 {
-                let v = x * (1.0 + k as f32 / 64.0);
-                let exact = (v as f64).log2();
-                let err = (log2_f32(v) as f64 - exact).abs() - 6e-8 * exact.abs();
-                worst_l = worst_l.max(err);
+        for fused in [false, true] {
+            let mut worst_l = 0.0f64;
+            let mut x = f32::MIN_POSITIVE;
+            while x < 3e38 {
+                for k in 0..64 {
+                    let v = x * (1.0 + k as f32 / 64.0);
+                    let exact = (v as f64).log2();
+                    let err = (log2_f32(v, fused) as f64 - exact).abs() - 6e-8 * exact.abs();
+                    worst_l = worst_l.max(err);
+                }
+                x *= 1.37;
             }
-            x *= 1.37;
+            assert!(worst_l < 2e-7, "worst f32 log2 error {worst_l}");
+            assert_eq!(log2_f32(0.0, fused), -126.0);
+            let mut worst_e = 0.0f64;
+            let mut y = -126.0f32;
+            while y < 126.0 {
+                let e = exp2_f32(y, fused) as f64 / (y as f64).exp2() - 1.0;
+                worst_e = worst_e.max(e.abs());
+                y += 0.00137;
+            }
+            assert!(worst_e < 3e-7, "worst f32 exp2 error {worst_e}");
         }
-        assert!(worst_l < 2e-7, "worst f32 log2 error {worst_l}");
-        assert_eq!(log2_f32(0.0), -126.0);
-        let mut worst_e = 0.0f64;
-        let mut y = -126.0f32;
-        while y < 126.0 {
-            worst_e = worst_e.max((exp2_f32(y) as f64 / (y as f64).exp2() - 1.0).abs());
-            y += 0.00137;
-        }
-        assert!(worst_e < 3e-7, "worst f32 exp2 error {worst_e}");
     }
 
     #[test]

@@ -20,8 +20,11 @@
 //! floor of `benches/tonemap.rs` goes through the same dispatch.
 //!
 //! Determinism: each output pixel depends on its input pixel only; the clipped count is
-//! an integer sum. No loop uses a fused multiply-add, so every ISA rounds each operation
-//! alike and the output bits are the same on every CPU (tested against the baseline).
+//! an integer sum. Every operation is rounded alike on every ISA: separate multiplies and
+//! adds never fuse, and the explicit multiply-adds of the power laws
+//! ([`super::fastmath::madd`]) are the FMA instruction on AVX2 and AVX-512 and the same
+//! correctly rounded result from f64 arithmetic on the SSE2 fallback. So the output bits
+//! are the same on every CPU (tested against the baseline).
 
 use super::stats::{W_B, W_G, W_R};
 use rayon::prelude::*;
@@ -139,7 +142,8 @@ fn spread3(v: &[f32; BLOCK]) -> [f32; 3 * BLOCK] {
 /// count. Impls mark `block` `#[inline(always)]`, so it is compiled into
 /// [`OnWidestSimd`]'s dispatch target.
 trait Kernel: Sync {
-    fn block(&self, src: &[[f32; 3]], out: &mut [[f32; 3]]) -> usize;
+    /// `fused`: the ISA has FMA (see [`super::fastmath::madd`]).
+    fn block(&self, src: &[[f32; 3]], out: &mut [[f32; 3]], fused: bool) -> usize;
 }
 
 /// One task: the blocks in order, each after reading one value per 64-byte line of the
@@ -149,7 +153,7 @@ trait Kernel: Sync {
 /// threads, best of four alternating runs, 19.2–21.8 → 15.4–17.1 ms). The touched values
 /// only feed `black_box`.
 #[inline(always)]
-fn run_task<K: Kernel>(kernel: &K, src: &[[f32; 3]], out: &mut [[f32; 3]]) -> usize {
+fn run_task<K: Kernel>(kernel: &K, src: &[[f32; 3]], out: &mut [[f32; 3]], fused: bool) -> usize {
     const FLOATS_PER_LINE: usize = 64 / std::mem::size_of::<f32>();
     let flat = src.as_flattened();
     let mut touched = 0.0f32;
@@ -161,7 +165,7 @@ fn run_task<K: Kernel>(kernel: &K, src: &[[f32; 3]], out: &mut [[f32; 3]]) -> us
                 touched += flat[ahead + line * FLOATS_PER_LINE];
             }
         }
-        clipped += kernel.block(sb, ob);
+        clipped += kernel.block(sb, ob, fused);
     }
     std::hint::black_box(touched);
     clipped
@@ -169,8 +173,8 @@ fn run_task<K: Kernel>(kernel: &K, src: &[[f32; 3]], out: &mut [[f32; 3]]) -> us
 
 /// One task of a kernel, run by pulp's runtime dispatch with the widest vector ISA the
 /// CPU has (AVX-512, AVX2, or the SSE2 baseline). The loops are the same plain Rust for
-/// every ISA and use no fused multiply-add, so each ISA rounds every operation the same
-/// way and the output is bit-identical (tested below).
+/// every ISA and round every operation the same way (the module doc: how, with the
+/// multiply-adds), so the output is bit-identical (tested below).
 struct OnWidestSimd<'a, K> {
     kernel: &'a K,
     src: &'a [[f32; 3]],
@@ -181,7 +185,8 @@ impl<K: Kernel> pulp::WithSimd for OnWidestSimd<'_, K> {
     type Output = usize;
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _simd: S) -> usize {
-        run_task(self.kernel, self.src, self.out)
+        // Every pulp ISA but the scalar fallback (AVX2 + FMA, AVX-512) has FMA.
+        run_task(self.kernel, self.src, self.out, !S::IS_SCALAR)
     }
 }
 
@@ -210,21 +215,21 @@ pub trait Stages: Sync {
     /// 14.9 → 17.5 ms); the ratio kernel always splits, as its gain division is a second
     /// stage of its own (exponential 21.0 → 20.2 ms).
     const TWO: bool;
-    fn inner(&self, x: f32) -> f32;
-    fn outer(&self, x: f32, t: f32) -> f32;
+    fn inner(&self, x: f32, fused: bool) -> f32;
+    fn outer(&self, x: f32, t: f32, fused: bool) -> f32;
 }
 
 /// A one-stage curve: all of `f` in the first loop, the clipping in the second.
 pub struct OneStage<F>(pub F);
 
-impl<F: Fn(f32) -> f32 + Sync> Stages for OneStage<F> {
+impl<F: Fn(f32, bool) -> f32 + Sync> Stages for OneStage<F> {
     const TWO: bool = false;
     #[inline(always)]
-    fn inner(&self, x: f32) -> f32 {
-        (self.0)(x)
+    fn inner(&self, x: f32, fused: bool) -> f32 {
+        (self.0)(x, fused)
     }
     #[inline(always)]
-    fn outer(&self, _x: f32, t: f32) -> f32 {
+    fn outer(&self, _x: f32, t: f32, _fused: bool) -> f32 {
         t
     }
 }
@@ -232,15 +237,17 @@ impl<F: Fn(f32) -> f32 + Sync> Stages for OneStage<F> {
 /// A two-stage curve `outer(x, inner(x))`.
 pub struct TwoStage<A, B>(pub A, pub B);
 
-impl<A: Fn(f32) -> f32 + Sync, B: Fn(f32, f32) -> f32 + Sync> Stages for TwoStage<A, B> {
+impl<A: Fn(f32, bool) -> f32 + Sync, B: Fn(f32, f32, bool) -> f32 + Sync> Stages
+    for TwoStage<A, B>
+{
     const TWO: bool = true;
     #[inline(always)]
-    fn inner(&self, x: f32) -> f32 {
-        (self.0)(x)
+    fn inner(&self, x: f32, fused: bool) -> f32 {
+        (self.0)(x, fused)
     }
     #[inline(always)]
-    fn outer(&self, x: f32, t: f32) -> f32 {
-        (self.1)(x, t)
+    fn outer(&self, x: f32, t: f32, fused: bool) -> f32 {
+        (self.1)(x, t, fused)
     }
 }
 
@@ -263,13 +270,13 @@ struct Channel<F, const WINDOW: bool> {
 
 impl<F: Stages, const WINDOW: bool> Kernel for Channel<F, WINDOW> {
     #[inline(always)]
-    fn block(&self, sb: &[[f32; 3]], ob: &mut [[f32; 3]]) -> usize {
+    fn block(&self, sb: &[[f32; 3]], ob: &mut [[f32; 3]], fused: bool) -> usize {
         let (f, lo) = (&self.f, self.lo);
         let (sf, of) = (sb.as_flattened(), ob.as_flattened_mut());
         let mut inner = [0.0f32; 3 * BLOCK];
         if F::TWO {
             for (&x, t) in sf.iter().zip(inner.iter_mut()) {
-                *t = f.inner(x.pos());
+                *t = f.inner(x.pos(), fused);
             }
         }
         let mut flag: Flags<u32> = [0; 3 * BLOCK + 2];
@@ -281,7 +288,11 @@ impl<F: Stages, const WINDOW: bool> Kernel for Channel<F, WINDOW> {
         {
             let x = x.pos();
             // A constant branch: one-stage curves run all of `f` here, in one loop.
-            let v = if F::TWO { f.outer(x, t) } else { f.inner(x) };
+            let v = if F::TWO {
+                f.outer(x, t, fused)
+            } else {
+                f.inner(x, fused)
+            };
             *fl = (v > 1.0) as u32 | (WINDOW & (x < lo)) as u32;
             *o = clip01(v);
         }
@@ -309,7 +320,7 @@ struct Ratio<F> {
 
 impl<F: Stages> Kernel for Ratio<F> {
     #[inline(always)]
-    fn block(&self, sb: &[[f32; 3]], ob: &mut [[f32; 3]]) -> usize {
+    fn block(&self, sb: &[[f32; 3]], ob: &mut [[f32; 3]], fused: bool) -> usize {
         let (f, lo) = (&self.f, self.lo);
         let mut y = [0.0f32; BLOCK];
         let mut mx = [0.0f32; BLOCK];
@@ -320,13 +331,13 @@ impl<F: Stages> Kernel for Ratio<F> {
         }
         let mut inner = [0.0f32; BLOCK];
         for (&y, t) in y.iter().zip(inner.iter_mut()) {
-            *t = f.inner(y);
+            *t = f.inner(y, fused);
         }
         let mut gain = [0.0f32; BLOCK];
         let mut flag = [0u32; BLOCK];
         for i in 0..BLOCK {
             let y = y[i];
-            let v = f.outer(y, inner[i]);
+            let v = f.outer(y, inner[i], fused);
             let g = if y > 0.0 { v / y } else { 0.0 };
             gain[i] = g;
             // `&`, not `&&`: a short circuit is a branch, and the loop would not vectorise.
@@ -354,7 +365,7 @@ struct Ferwerda {
 
 impl Kernel for Ferwerda {
     #[inline(always)]
-    fn block(&self, sb: &[[f32; 3]], ob: &mut [[f32; 3]]) -> usize {
+    fn block(&self, sb: &[[f32; 3]], ob: &mut [[f32; 3]], _fused: bool) -> usize {
         let (a, b) = (self.a, self.b);
         let mut sc = [0.0f32; BLOCK];
         for (c, sc) in sb.iter().zip(sc.iter_mut()) {
@@ -393,7 +404,7 @@ fn scotopic_f32(c: [f32; 3]) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::tonemap::fastmath::{exp2_f32, log2_f32};
+    use crate::tonemap::fastmath::{exp2_f32, log2_f32, madd};
     use pulp::Simd;
 
     /// Radiance values with every edge a kernel must survive (0, negatives, NaN, ∞,
@@ -442,11 +453,12 @@ mod tests {
     }
 
     /// `kernel` through each vector ISA this CPU has must give the bits and clipped count
-    /// of the same loops compiled for the x86-64 baseline (SSE2), which is what the plain
-    /// call below runs.
+    /// of the same loops as the fallback runs them (the crate's target ISA, multiply-adds
+    /// by `fma_exact`), which is what the plain call below runs; the vector ISAs' use the
+    /// FMA instruction.
     fn same_bits_on_every_isa<K: Kernel>(name: &str, kernel: &K, src: &[[f32; 3]]) {
         let mut base = vec![[0.0f32; 3]; src.len()];
-        let base_clipped = run_task(kernel, src, &mut base);
+        let base_clipped = run_task(kernel, src, &mut base, false);
         let mut tried = Vec::new();
         let mut check = |isa: &str, out: &[[f32; 3]], clipped: usize| {
             tried.push(isa.to_string());
@@ -471,6 +483,8 @@ mod tests {
                 check("AVX-512", &out, c);
             }
         }
+        let (out, c) = on_isa(pulp::Scalar, kernel, src);
+        check("scalar fallback", &out, c);
         let mut out = vec![[0.0f32; 3]; src.len()];
         let c = par_tasks(&mut out, src, kernel);
         check("dispatched", &out, c);
@@ -481,8 +495,8 @@ mod tests {
     fn every_isa_gives_the_baseline_bits() {
         // 3 tasks and a short last block.
         let src = edge_pixels(2 * TASK + 3 * BLOCK + 17);
-        let pow = |c: f32| {
-            let p = exp2_f32(0.61 * log2_f32(c) - 3.2);
+        let pow = |c: f32, fused: bool| {
+            let p = exp2_f32(madd(fused, 0.61, log2_f32(c, fused), -3.2), fused);
             if c >= f32::MIN_POSITIVE {
                 p
             } else {
@@ -497,7 +511,7 @@ mod tests {
             },
             &src,
         );
-        let window = |x: f32| 0.01 * clamp_sel(x, 0.5, 300.0) - 0.005;
+        let window = |x: f32, _| 0.01 * clamp_sel(x, 0.5, 300.0) - 0.005;
         same_bits_on_every_isa(
             "channel window",
             &Channel::<_, true> {
@@ -514,7 +528,7 @@ mod tests {
             },
             &src,
         );
-        let expo = |x: f32| 1.0 - exp2_f32(-0.02 * x);
+        let expo = |x: f32, fused| 1.0 - exp2_f32(-0.02 * x, fused);
         same_bits_on_every_isa(
             "ratio exponential",
             &Ratio {
@@ -564,17 +578,17 @@ mod tests {
     #[test]
     fn two_stages_give_the_one_stage_bits() {
         let src = edge_pixels(2 * TASK + 3 * BLOCK + 17);
-        let one = |c: f32| {
-            let p = exp2_f32(0.61 * log2_f32(c) - 3.2);
+        let one = |c: f32, fused: bool| {
+            let p = exp2_f32(madd(fused, 0.61, log2_f32(c, fused), -3.2), fused);
             if c >= f32::MIN_POSITIVE {
                 p + 0.01
             } else {
                 0.01
             }
         };
-        let inner = |c: f32| 0.61 * log2_f32(c) - 3.2;
-        let outer = |c: f32, t: f32| {
-            let p = exp2_f32(t);
+        let inner = |c: f32, fused: bool| madd(fused, 0.61, log2_f32(c, fused), -3.2);
+        let outer = |c: f32, t: f32, fused: bool| {
+            let p = exp2_f32(t, fused);
             if c >= f32::MIN_POSITIVE {
                 p + 0.01
             } else {
@@ -603,7 +617,7 @@ mod tests {
         same_bits_on_every_isa("channel pow, two stages", &channel_two, &src);
         same(
             "channel",
-            &run(&|o| run_task(&channel_two, &src, o)),
+            &run(&|o| run_task(&channel_two, &src, o, false)),
             &run(&|o| {
                 run_task(
                     &Channel::<_, false> {
@@ -612,6 +626,7 @@ mod tests {
                     },
                     &src,
                     o,
+                    false,
                 )
             }),
         );
@@ -622,7 +637,7 @@ mod tests {
         same_bits_on_every_isa("ratio pow, two stages", &ratio_two, &src);
         same(
             "ratio",
-            &run(&|o| run_task(&ratio_two, &src, o)),
+            &run(&|o| run_task(&ratio_two, &src, o, false)),
             &run(&|o| {
                 run_task(
                     &Ratio {
@@ -631,6 +646,7 @@ mod tests {
                     },
                     &src,
                     o,
+                    false,
                 )
             }),
         );

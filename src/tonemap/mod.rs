@@ -365,7 +365,7 @@ impl Prepared {
                     out,
                     src,
                     lo,
-                    OneStage(move |x: f32| s * kernels::clamp_sel(x, l, h) + o),
+                    OneStage(move |x: f32, _| s * kernels::clamp_sel(x, l, h) + o),
                 )
             }
             Curve::Power {
@@ -380,9 +380,10 @@ impl Prepared {
                 // its f32 rounding costs nothing there; x ≤ 0 (or subnormal) maps to 0^r = 0.
                 let ls = (scale.abs().log2()) as f32;
                 // log2 in the first loop, exp2 in the second (kernels::Stages: why).
-                let exponent = move |c: f32| r * fastmath::log2_f32(c) + ls;
-                let pow = move |c: f32, t: f32| {
-                    let p = fastmath::exp2_f32(t);
+                let exponent =
+                    move |c: f32, fused| fastmath::madd(fused, r, fastmath::log2_f32(c, fused), ls);
+                let pow = move |c: f32, t: f32, fused| {
+                    let p = fastmath::exp2_f32(t, fused);
                     if c >= f32::MIN_POSITIVE {
                         p
                     } else {
@@ -394,19 +395,25 @@ impl Prepared {
                 // sign is a branch outside the loop, not a multiply by ±1 inside it.
                 let clamp = move |x: f32| kernels::clamp_sel(x, l, h);
                 match (lo == 0.0 && hi == f64::INFINITY, scale > 0.0) {
-                    (true, true) => {
-                        self.run(out, src, lo, TwoStage(exponent, move |x, t| pow(x, t) + o))
-                    }
-                    (true, false) => {
-                        self.run(out, src, lo, TwoStage(exponent, move |x, t| o - pow(x, t)))
-                    }
+                    (true, true) => self.run(
+                        out,
+                        src,
+                        lo,
+                        TwoStage(exponent, move |x, t, fu| pow(x, t, fu) + o),
+                    ),
+                    (true, false) => self.run(
+                        out,
+                        src,
+                        lo,
+                        TwoStage(exponent, move |x, t, fu| o - pow(x, t, fu)),
+                    ),
                     (false, true) => self.run(
                         out,
                         src,
                         lo,
                         TwoStage(
-                            move |x| exponent(clamp(x)),
-                            move |x, t| pow(clamp(x), t) + o,
+                            move |x, fu| exponent(clamp(x), fu),
+                            move |x, t, fu| pow(clamp(x), t, fu) + o,
                         ),
                     ),
                     (false, false) => self.run(
@@ -414,8 +421,8 @@ impl Prepared {
                         src,
                         lo,
                         TwoStage(
-                            move |x| exponent(clamp(x)),
-                            move |x, t| o - pow(clamp(x), t),
+                            move |x, fu| exponent(clamp(x), fu),
+                            move |x, t, fu| o - pow(clamp(x), t, fu),
                         ),
                     ),
                 }
@@ -426,7 +433,7 @@ impl Prepared {
                     out,
                     src,
                     0.0,
-                    OneStage(move |x: f32| 1.0 - fastmath::exp2_f32(k * x)),
+                    OneStage(move |x: f32, fused| 1.0 - fastmath::exp2_f32(k * x, fused)),
                 )
             }
             Curve::Schlick {
@@ -446,7 +453,7 @@ impl Prepared {
                     out,
                     src,
                     0.0,
-                    OneStage(move |x: f32| {
+                    OneStage(move |x: f32, _| {
                         let p = p * (1.0 - k + k * x * ig);
                         let t = x * il;
                         p * t / ((p - 1.0) * t + 1.0)
