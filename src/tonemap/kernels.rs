@@ -98,8 +98,8 @@ pub fn f32_at_least(x: f64) -> f32 {
     }
 }
 
-/// A block's per-channel flags (0 or 1), with two elements of padding for
-/// [`pixels_flagged`]; the elements past a short block stay 0. The channel kernel's
+/// A block's per-channel flags (0, or nonzero with bit 0 set), with two elements of
+/// padding for [`pixels_flagged`]; the elements past a short block stay 0. The channel kernel's
 /// are `u32`: its compare masks then need no packing to bytes (tumblin-rushmeier93
 /// 31.6 → 29.9 ms on one Zen 3 core); Ferwerda's stay bytes, which measured 10–25 %
 /// faster there.
@@ -293,7 +293,9 @@ impl<F: Stages, const WINDOW: bool> Kernel for Channel<F, WINDOW> {
             } else {
                 f.inner(x, fused)
             };
-            *fl = (v > 1.0) as u32 | (WINDOW & (x < lo)) as u32;
+            // The compare's all-ones mask as it is (`pixels_flagged` keeps bit 0): no `& 1`
+            // (callgrind: tumblin-rushmeier93 30.7 → 29.9 instructions a pixel).
+            *fl = 0u32.wrapping_sub(((v > 1.0) | (WINDOW & (x < lo))) as u32);
             *o = clip01(v);
         }
         pixels_flagged(&flag)
@@ -566,7 +568,8 @@ mod tests {
                     .filter(|p| p.iter().any(|&f| f != 0))
                     .count();
                 assert_eq!(pixels_flagged(&flag), want, "{len} pixels: {flag:?}");
-                let wide: Flags<u32> = flag.map(u32::from);
+                // The channel kernel's flags are all-ones masks.
+                let wide: Flags<u32> = flag.map(|f| 0u32.wrapping_sub(f as u32));
                 assert_eq!(pixels_flagged(&wide), want, "{len} pixels: {wide:?}");
             }
         }
