@@ -6,7 +6,7 @@
 //! four-digit ones.
 
 /// Rec.709 luminance weight of red.
-pub const LUMA_R: f32 = 0.212_639_01;
+pub const LUMA_R: f32 = 0.212_639;
 /// Rec.709 luminance weight of green.
 pub const LUMA_G: f32 = 0.715_168_68;
 /// Rec.709 luminance weight of blue.

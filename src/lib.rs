@@ -8,6 +8,9 @@
 //! The library never prints and never exits; the `tonemeter` binary does.
 #![warn(missing_docs)]
 #![deny(unsafe_code)]
+// `!(x > 0.0)` and the like are deliberate: they are true for NaN, which the plain
+// `x <= 0.0` is not, and each marks a NaN-safe check.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod accel;
 pub mod analysis;

@@ -46,6 +46,7 @@ pub const DEFAULT_DIFFUSOR_SPP: u32 = 2048;
 
 /// Added to a case's seed for its reference render, so that the reference's first `spp`
 /// samples are not the test's own samples (which would make the z-tests meaningless).
+#[allow(clippy::unusual_byte_groupings)] // "5EED 0F": "seed of", grouped as words
 pub const REFERENCE_SEED_OFFSET: u64 = 0x5EED_0F_0000_0000;
 
 /// Default relative tolerance of tone mapping scalefactors (fraction).

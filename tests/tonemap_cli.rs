@@ -3,7 +3,7 @@
 use std::process::Command;
 
 fn exr(path: &std::path::Path, f: impl Fn(usize, usize) -> (f32, f32, f32) + Sync) {
-    exr::prelude::write_rgb_file(path, 64, 48, |x, y| f(x, y)).unwrap();
+    exr::prelude::write_rgb_file(path, 64, 48, f).unwrap();
 }
 
 #[test]

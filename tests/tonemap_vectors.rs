@@ -38,12 +38,12 @@ fn run(
 #[track_caller]
 fn check_row(out: &[[f32; 3]], want: &[f64], tol: f64) {
     for (i, (o, &w)) in out.iter().zip(want).enumerate() {
-        for c in 0..3 {
+        for &oc in o {
             assert!(
-                (o[c] as f64 - w).abs() <= tol,
+                (oc as f64 - w).abs() <= tol,
                 "pixel {i} (L = {}): got {}, want {w}",
                 L[i],
-                o[c]
+                oc
             );
         }
     }
@@ -433,8 +433,8 @@ fn min_info_loss_colour_units() {
     close(p.derived("A").unwrap(), 3.01444, 1e-5);
     close(p.derived("B").unwrap(), 30.1444, 1e-5);
     assert_eq!(p.derived("lost_entries").unwrap(), 10.0);
-    for c in 0..3 {
-        assert!((o[4][c] - 0.99521).abs() < 1e-5);
+    for oc in o[4] {
+        assert!((oc - 0.99521).abs() < 1e-5);
     }
     assert!(
         (o[0][0] - 0.1).abs() < 1e-5

@@ -118,6 +118,8 @@ pub fn reference_path(
     Ok(dir.join(format!("{stem}.reference-{h:016x}.exr")))
 }
 
+// "5eed 0f 7e fe 7e 0ce": "seed of reference", grouped as words, not nibbles.
+#[allow(clippy::unusual_byte_groupings)]
 fn reference_seed(seed: u64) -> u64 {
     seed ^ 0x5eed_0f_7e_fe_7e_0ce
 }

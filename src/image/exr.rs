@@ -149,8 +149,10 @@ pub fn write(path: &Path, image: &RadianceImage) -> Result<()> {
     }
 
     let meta = &image.meta;
-    let mut attrs = LayerAttributes::default();
-    attrs.software_name = Some(text(&format!("tonemeter {}", env!("CARGO_PKG_VERSION"))));
+    let mut attrs = LayerAttributes {
+        software_name: Some(text(&format!("tonemeter {}", env!("CARGO_PKG_VERSION")))),
+        ..Default::default()
+    };
     let units = match meta.units {
         Units::AbsoluteCdM2 => {
             attrs.white_luminance = Some(1.0);

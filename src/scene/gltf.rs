@@ -1254,7 +1254,7 @@ impl<'a> Ctx<'a> {
                 .map(|i| [flat[0], flat[i], flat[i + 1]])
                 .collect(),
             _ => {
-                if flat.len() % 3 != 0 {
+                if !flat.len().is_multiple_of(3) {
                     self.warn(format!(
                         "{loc}: index count {} is not a multiple of 3; the rest is ignored",
                         flat.len()

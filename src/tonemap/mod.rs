@@ -349,6 +349,8 @@ impl Prepared {
         // Dispatch on the curve and the colour mode once; each pixel loop is monomorphic
         // f32 (kernels.rs: why, and the accuracy against the f64 `map_pixel`).
         let out = &mut out[..];
+        // A guard below, not a float literal in a pattern: it reads as the comparison it is.
+        #[allow(clippy::redundant_guards)]
         let clipped = match self.curve {
             Curve::Ferwerda { mp, ms, k, ldmax } => {
                 kernels::ferwerda(out, src, (mp / ldmax) as f32, (k * ms / ldmax) as f32)

@@ -32,7 +32,7 @@ pub const DEFAULT_HOT_CD_M2: f64 = 17_900.0;
 
 /// OPERATORS.md §0's luminance weights in f32, for the display-value loops (f32 sums
 /// of them differ from 1 by ~1e-7 relative, far below display resolution).
-pub const W_R: f32 = 0.21263901;
+pub const W_R: f32 = 0.212_639;
 /// Green weight, see [`W_R`].
 pub const W_G: f32 = 0.71516868;
 /// Blue weight, see [`W_R`].

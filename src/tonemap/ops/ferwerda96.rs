@@ -89,6 +89,8 @@ pub fn gaussian_blur(width: usize, height: usize, rgb: &[[f32; 3]], sigma: f64) 
     tmp.par_chunks_mut(width)
         .zip(rgb.par_chunks(width))
         .for_each(|(out, row)| {
+            // `x` is the kernel's centre as well as the output's index.
+            #[allow(clippy::needless_range_loop)]
             for x in 0..width {
                 let mut acc = [0.0f32; 3];
                 for (j, &k) in kernel.iter().enumerate() {
