@@ -99,10 +99,10 @@ pub fn f32_at_least(x: f64) -> f32 {
 }
 
 /// A block's per-channel flags (0, or nonzero with bit 0 set), with two elements of
-/// padding for [`pixels_flagged`]; the elements past a short block stay 0. The channel kernel's
-/// are `u32`: its compare masks then need no packing to bytes (tumblin-rushmeier93
-/// 31.6 → 29.9 ms on one Zen 3 core); Ferwerda's stay bytes, which measured 10–25 %
-/// faster there.
+/// padding for [`pixels_flagged`]; the elements past a short block stay 0. The channel
+/// kernel's are `u32`: its compare masks then need no packing to bytes
+/// (tumblin-rushmeier93 31.6–32.2 → 29.9–31.0 ms on one Zen 3 core); Ferwerda's stay
+/// bytes, which measured 10–25 % faster there.
 type Flags<T> = [T; 3 * BLOCK + 2];
 
 /// 1 at each element of [`Flags`] that starts a pixel.
