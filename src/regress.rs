@@ -738,7 +738,7 @@ fn lambert(name: &str, albedo: [f32; 3], emission: f32) -> Material {
     Material {
         name: name.into(),
         base_color: albedo,
-        specular: Some([0.0; 3]),
+        specular: crate::scene::Specular::NONE,
         emission_cd_m2: [emission; 3],
         ..Material::default()
     }

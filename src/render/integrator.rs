@@ -64,7 +64,7 @@ impl Vertex {
             p,
             ng: n,
             frame: Frame::new(n),
-            bsdf: Bsdf::cosine_receiver().at(Vec3A::Z),
+            bsdf: Bsdf::cosine_receiver().at([0.0, 0.0, 1.0]),
         }
     }
 }
@@ -75,10 +75,21 @@ pub(super) fn spawn_origin(v: &Vertex) -> Vec3A {
     v.p + v.ng * ray_epsilon(v.p)
 }
 
+/// Where a ray along `dir` from `v` starts: `origin` ([`spawn_origin`]) when `dir` leaves
+/// on the side the path came from, else off the surface on the other side (transmission).
+#[inline(always)]
+pub(super) fn origin_towards(v: &Vertex, origin: Vec3A, dir: Vec3A) -> Vec3A {
+    if dir.dot(v.ng) < 0.0 {
+        v.p - v.ng * ray_epsilon(v.p)
+    } else {
+        origin
+    }
+}
+
 /// The first half of [`PathIntegrator::bsdf_bounce`]: draw the three uniform numbers and
 /// sample a local direction (None below the shading surface).
 #[inline(always)]
-pub(super) fn bsdf_direction(v: &Vertex, sampler: &mut Sampler) -> Option<Vec3A> {
+pub(super) fn bsdf_direction(v: &Vertex, sampler: &mut Sampler) -> Option<[f32; 3]> {
     let u_lobe = sampler.next_f32();
     let (u1, u2) = sampler.next_2d();
     v.bsdf.sample_direction(u_lobe, u1, u2)
@@ -86,16 +97,29 @@ pub(super) fn bsdf_direction(v: &Vertex, sampler: &mut Sampler) -> Option<Vec3A>
 
 /// The second half of [`PathIntegrator::bsdf_bounce`]: the BSDF value and pdf of the
 /// sampled local direction `wi` and the world continuation (None if it points below the
-/// geometric surface); updates `beta` when a direction is returned.
+/// geometric surface, or above it for a transmitted direction); updates `beta` when a
+/// direction is returned. The continuation starts at `origin_towards(v, origin, dir)`.
 #[inline(always)]
-pub(super) fn bounce_along(v: &Vertex, wi: Vec3A, beta: &mut Vec3A) -> Option<Bounce> {
+pub(super) fn bounce_along(
+    v: &Vertex,
+    origin: Vec3A,
+    wi: [f32; 3],
+    beta: &mut Vec3A,
+) -> Option<Bounce> {
     let bs = v.bsdf.evaluate_sampled(wi)?;
-    let dir = v.frame.to_world(bs.wi);
-    if dir.dot(v.ng) <= 0.0 {
+    let local = Vec3A::from(bs.wi);
+    let dir = v.frame.to_world(local);
+    let side = dir.dot(v.ng);
+    let same_side = if local.z < 0.0 { side < 0.0 } else { side > 0.0 };
+    if !same_side {
         return None;
     }
-    *beta *= bs.f * (bs.wi.z / bs.pdf);
-    Some(Bounce { dir, pdf: bs.pdf })
+    *beta *= Vec3A::from(bs.f) * (local.z.abs() / bs.pdf);
+    Some(Bounce {
+        dir,
+        pdf: bs.pdf,
+        origin: origin_towards(v, origin, dir),
+    })
 }
 
 /// A next-event shadow ray and what it delivers if nothing blocks it.
@@ -114,6 +138,8 @@ pub(super) struct Bounce {
     pub dir: Vec3A,
     /// Its solid-angle pdf.
     pub pdf: f32,
+    /// Where its ray starts.
+    pub origin: Vec3A,
 }
 
 /// The path tracer over one scene, generic over its ray queries (statically dispatched:
@@ -158,7 +184,7 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
             p: sp.p,
             ng,
             frame,
-            bsdf: bsdf.at(frame.to_local(wo)),
+            bsdf: bsdf.at(frame.to_local(wo).to_array()),
         }
     }
 
@@ -194,13 +220,17 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
     /// One sample of the RGB irradiance (lux) on an ideal one-sided cosine receiver at `p`
     /// with unit normal `n`: direct light by NEE + cosine sampling with MIS, indirect light by
     /// continuing the paths. Returns the estimate and the number of rays traced.
+    ///
+    /// The receiver is a path vertex at depth 1, as a surface seen by the camera is: with
+    /// `max_depth` D it gathers the light of paths of up to D − 1 further segments, exactly
+    /// what a white Lambertian surface in its place would reflect into a camera pixel.
     pub fn irradiance_sample(&self, p: Vec3A, n: Vec3A, sampler: &mut Sampler) -> (Vec3A, u32) {
         let v = Vertex::receiver(p, n);
         let mut e = Vec3A::ZERO;
         let mut rays = 0;
         // The receiver's f·cos/pdf is π (f = 1, cosine pdf cos/π): its throughput starts at
         // π, not at ≤ 1 like a camera path's, so Russian roulette judges beta / π.
-        self.continue_path(v, Vec3A::ONE, 0, PI, sampler, &mut e, &mut rays);
+        self.continue_path(v, Vec3A::ONE, 1, PI, sampler, &mut e, &mut rays);
         (e, rays)
     }
 
@@ -226,25 +256,26 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
             let origin = spawn_origin(&v);
             if let Some(shadow) = self.light_sample(&v, origin, beta, sampler) {
                 *rays += 1;
-                if shadow.tfar > 0.0 && !self.accel.blocked(origin, shadow.dir, 0.0, shadow.tfar) {
+                let from = origin_towards(&v, origin, shadow.dir);
+                if shadow.tfar > 0.0 && !self.accel.blocked(from, shadow.dir, 0.0, shadow.tfar) {
                     *l += shadow.contrib;
                 }
             }
-            let Some(bounce) = self.bsdf_bounce(&v, &mut beta, sampler) else {
+            let Some(bounce) = self.bsdf_bounce(&v, origin, &mut beta, sampler) else {
                 return;
             };
             *rays += 1;
             let Some(hit) =
                 self.accel
-                    .trace(origin, bounce.dir, 0.0, f32::INFINITY, RayKind::Bounce)
+                    .trace(bounce.origin, bounce.dir, 0.0, f32::INFINITY, RayKind::Bounce)
             else {
                 if let Some(c) = self.escaped(&v, &bounce, beta) {
                     *l += c;
                 }
                 return;
             };
-            let sp = self.shading.surface(origin, bounce.dir, &hit);
-            if let Some(c) = self.landed(&sp, origin, &bounce, beta) {
+            let sp = self.shading.surface(bounce.origin, bounce.dir, &hit);
+            if let Some(c) = self.landed(&sp, &bounce, beta) {
                 *l += c;
             }
             depth += 1;
@@ -278,20 +309,22 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
         origin: Vec3A,
         sampler: &mut Sampler,
     ) -> Option<LightSample> {
-        self.light_point_from(v.frame.n, v.ng, origin, sampler)
+        self.light_point_from(v.frame.n, v.ng, v.bsdf.transmits(), origin, sampler)
     }
 
-    /// [`Self::light_point`] from a vertex's shading normal `n` and geometric normal `ng`.
+    /// [`Self::light_point`] from a vertex's shading normal `n` and geometric normal `ng`
+    /// (a vertex that `transmits` also takes light samples below its surface).
     #[inline(always)]
     pub(super) fn light_point_from(
         &self,
         n: Vec3A,
         ng: Vec3A,
+        transmits: bool,
         origin: Vec3A,
         sampler: &mut Sampler,
     ) -> Option<LightSample> {
         let (li, prob, u_pos) = self.choose_light(sampler)?;
-        self.light_point_on(li, prob, u_pos, n, ng, origin)
+        self.light_point_on(li, prob, u_pos, n, ng, transmits, origin)
     }
 
     /// The first half of [`Self::light_point_from`]: its numbers, the chosen light and
@@ -307,6 +340,7 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
     /// [`Self::light_point_from`] once its numbers are drawn and light `li` is chosen
     /// with probability `prob`.
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     pub(super) fn light_point_on(
         &self,
         li: usize,
@@ -314,6 +348,7 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
         u_pos: (f32, f32),
         n: Vec3A,
         ng: Vec3A,
+        transmits: bool,
         origin: Vec3A,
     ) -> Option<LightSample> {
         let ls = self
@@ -321,9 +356,10 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
             .sample(li, prob, origin, n, u_pos, |m, t, b1, b2, wi| {
                 self.shading.emission_at(m, t, b1, b2, wi)
             })?;
-        // Each test is a `> 0` that NaN fails, as in the loop these helpers came from.
-        let above = ls.wi.dot(ng) > 0.0;
-        above.then_some(ls)
+        // Each test is a `> 0` or `< 0` that NaN fails.
+        let side = ls.wi.dot(ng);
+        let usable = side > 0.0 || (transmits && side < 0.0);
+        usable.then_some(ls)
     }
 
     /// The end of the shadow ray to `ls` (it stops short of the light's surface).
@@ -346,13 +382,13 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
         ls: &LightSample,
     ) -> Option<ShadowRay> {
         let wi_local = v.frame.to_local(ls.wi);
-        let (f, pdf_bsdf) = v.bsdf.eval(wi_local);
+        let (f, pdf_bsdf) = v.bsdf.eval(wi_local.to_array());
         let weight = if ls.is_delta {
             1.0
         } else {
             power_heuristic_over_pdf(ls.pdf, pdf_bsdf)
         };
-        let contrib = beta * f * (wi_local.z * weight) * ls.value;
+        let contrib = beta * Vec3A::from(f) * (wi_local.z.abs() * weight) * ls.value;
         let carries = contrib.max_element() > 0.0;
         if !carries {
             return None;
@@ -364,15 +400,17 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
         })
     }
 
-    /// BSDF sampling for the next segment; updates `beta` when a direction is returned.
+    /// BSDF sampling for the next segment from `v`, whose rays start at `origin`
+    /// ([`spawn_origin`]); updates `beta` when a direction is returned.
     #[inline(always)]
     pub(super) fn bsdf_bounce(
         &self,
         v: &Vertex,
+        origin: Vec3A,
         beta: &mut Vec3A,
         sampler: &mut Sampler,
     ) -> Option<Bounce> {
-        bounce_along(v, bsdf_direction(v, sampler)?, beta)
+        bounce_along(v, origin, bsdf_direction(v, sampler)?, beta)
     }
 
     /// What a bounce ray that left the scene brings back (the sky, MIS-weighted).
@@ -391,13 +429,7 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
 
     /// Emission found by a bounce ray that hit `sp` (MIS-weighted against the light sample).
     #[inline(always)]
-    pub(super) fn landed(
-        &self,
-        sp: &SurfacePoint,
-        origin: Vec3A,
-        bounce: &Bounce,
-        beta: Vec3A,
-    ) -> Option<Vec3A> {
+    pub(super) fn landed(&self, sp: &SurfacePoint, bounce: &Bounce, beta: Vec3A) -> Option<Vec3A> {
         let le = self.shading.emission(sp, bounce.dir);
         let emits = le.max_element() > 0.0;
         if !emits {
@@ -405,7 +437,7 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
         }
         let prob = self.lights.triangle_probability(sp.mesh, sp.triangle);
         let area = self.shading.triangle(sp.mesh, sp.triangle).area;
-        let dist2 = (sp.p - origin).length_squared();
+        let dist2 = (sp.p - bounce.origin).length_squared();
         let cos_l = sp.ng.dot(bounce.dir).abs().max(1e-8);
         let pdf_light = if area > 0.0 {
             prob * dist2 / (area * cos_l)

@@ -13,7 +13,7 @@
 
 use glam::Vec3A;
 
-use super::bsdf::{maxps, Bsdf, BsdfLanes, LANES};
+use super::bsdf::{maxps, Bsdf, BsdfInputLanes, BsdfLanes, LANES};
 use super::integrator::{Vertex, RAY_EPSILON_REL};
 use super::light::{FlatTriangle, LightSample};
 use super::shading::SurfacePoint;
@@ -35,17 +35,17 @@ pub(super) struct Lanes {
     bsdf: BsdfLanes,
     /// Path throughput (the path's own copy is the reference between stages).
     beta: Lane3,
-    /// Where the vertex's rays start (`spawn_origin`).
+    /// Where the vertex's rays start (`spawn_origin`), and where those that leave through
+    /// the surface start (`origin_towards`).
     origin: Lane3,
+    origin_below: Lane3,
     /// Inputs of [`Self::vertices`]: the surface point, the direction back along the
     /// path, and the surface's BSDF.
     sp_p: Lane3,
     sp_ng: Lane3,
     sp_ns: Lane3,
     wo: Lane3,
-    diffuse: Lane3,
-    f0: Lane3,
-    alpha: [f32; LANES],
+    bsdf_in: BsdfInputLanes,
     /// This lane samples a triangle light of constant emission in
     /// [`Self::triangle_lights`] (then `tri_*` hold the triangle, its selection
     /// probability and the two numbers of the point).
@@ -88,13 +88,12 @@ impl Default for Lanes {
             bsdf: BsdfLanes::default(),
             beta: z3,
             origin: z3,
+            origin_below: z3,
             sp_p: z3,
             sp_ng: z3,
             sp_ns: z3,
             wo: z3,
-            diffuse: z3,
-            f0: z3,
-            alpha: [0.0; LANES],
+            bsdf_in: BsdfInputLanes::default(),
             tri_on: no,
             tri_p0: z3,
             tri_e1: z3,
@@ -180,9 +179,7 @@ impl Lanes {
         put(&mut self.sp_ng, i, sp.ng);
         put(&mut self.sp_ns, i, sp.ns);
         put(&mut self.wo, i, wo);
-        put(&mut self.diffuse, i, bsdf.diffuse);
-        put(&mut self.f0, i, bsdf.f0);
-        self.alpha[i] = bsdf.alpha;
+        self.bsdf_in.set(i, bsdf);
         put(&mut self.beta, i, beta);
     }
 
@@ -197,6 +194,7 @@ impl Lanes {
         put(&mut self.ng, i, v.ng);
         self.bsdf.set(i, &v.bsdf);
         put(&mut self.origin, i, origin);
+        put(&mut self.origin_below, i, origin);
         put(&mut self.beta, i, beta);
     }
 
@@ -210,10 +208,17 @@ impl Lanes {
         )
     }
 
-    /// Lane `i`'s ray origin.
+    /// Whether lane `i`'s surface transmits light.
     #[inline(always)]
-    pub(super) fn origin(&self, i: usize) -> Vec3A {
-        Vec3A::from(get(&self.origin, i))
+    pub(super) fn transmits(&self, i: usize) -> bool {
+        self.bsdf.transmits(i)
+    }
+
+    /// Where lane `i`'s ray along `dir` starts (`origin_towards`).
+    #[inline(always)]
+    pub(super) fn origin_towards(&self, i: usize, dir: Vec3A) -> Vec3A {
+        let below = dot(dir.to_array(), get(&self.ng, i)) < 0.0;
+        Vec3A::from(get(if below { &self.origin_below } else { &self.origin }, i))
     }
 
     /// `PathIntegrator::vertex_with` and `spawn_origin` for lanes `0..n` (and up to 7
@@ -254,17 +259,13 @@ impl Lanes {
             self.ng[c][i] = ng[c];
         }
         let wo_local = [dot(wo, fs), dot(wo, ft), dot(wo, n)];
-        self.bsdf.set_at(
-            i,
-            get(&self.diffuse, i),
-            get(&self.f0, i),
-            self.alpha[i],
-            wo_local,
-        );
-        // `spawn_origin`: p + ng · ray_epsilon(p)
+        let bsdf: Bsdf = self.bsdf_in.get(i);
+        self.bsdf.set_at(i, &bsdf, wo_local);
+        // `spawn_origin`: p + ng · ray_epsilon(p); `origin_towards` below: p − ng · ε.
         let eps = RAY_EPSILON_REL * (1.0 + maxps(maxps(p[0].abs(), p[1].abs()), p[2].abs()));
         for c in 0..3 {
             self.origin[c][i] = p[c] + ng[c] * eps;
+            self.origin_below[c][i] = p[c] - ng[c] * eps;
         }
     }
 
@@ -405,8 +406,9 @@ impl Lanes {
         let cos_floor = if c >= 1e-8 { c } else { 1e-8 };
         let area = self.tri_area[i];
         let pdf = self.tri_prob[i] * dist2 / (area * cos_floor);
-        let above = dot(wi, get(&self.ng, i)) > 0.0;
-        let ok = !(dist2 <= 0.0) & !(area <= 0.0) & !zero & above;
+        let side = dot(wi, get(&self.ng, i));
+        let usable = (side > 0.0) | (self.bsdf.transmits(i) & (side < 0.0));
+        let ok = !(dist2 <= 0.0) & !(area <= 0.0) & !zero & usable;
         let eps = RAY_EPSILON_REL * (1.0 + maxps(maxps(q[0].abs(), q[1].abs()), q[2].abs()));
         let tfar = if dist.is_finite() {
             dist - 2.0 * eps
@@ -442,7 +444,7 @@ impl Lanes {
         let over = pdf_l / d;
         let mis = if (d > 0.0) & d.is_finite() { over } else { 0.0 };
         let weight = if self.light_delta[i] { 1.0 } else { mis };
-        let k = local[2] * weight;
+        let k = local[2].abs() * weight;
         let c0 = self.beta[0][i] * f[0] * k * self.light_value[0][i];
         let c1 = self.beta[1][i] * f[1] * k * self.light_value[1][i];
         let c2 = self.beta[2][i] * f[2] * k * self.light_value[2][i];
@@ -464,7 +466,7 @@ impl Lanes {
         let (wi, sampled) = self
             .bsdf
             .sample_direction(i, self.u[0][i], self.u[1][i], self.u[2][i]);
-        let (f, pdf) = self.bsdf.eval_above(i, wi);
+        let (f, pdf) = self.bsdf.eval_sampled(i, wi);
         let (s, t, nn) = (
             get(&self.frame[0], i),
             get(&self.frame[1], i),
@@ -475,9 +477,10 @@ impl Lanes {
             s[1] * wi[0] + t[1] * wi[1] + nn[1] * wi[2],
             s[2] * wi[0] + t[2] * wi[1] + nn[2] * wi[2],
         ];
-        let above = !(dot(dir, get(&self.ng, i)) <= 0.0);
-        let ok = self.bounce_on[i] & sampled & !(pdf <= 0.0) & above;
-        let k = wi[2] / pdf;
+        let side = dot(dir, get(&self.ng, i));
+        let same_side = if wi[2] < 0.0 { side < 0.0 } else { side > 0.0 };
+        let ok = self.bounce_on[i] & sampled & !(pdf <= 0.0) & same_side;
+        let k = wi[2].abs() / pdf;
         self.dir[0][i] = dir[0];
         self.dir[1][i] = dir[1];
         self.dir[2][i] = dir[2];

@@ -6,7 +6,7 @@ use glam::{Vec2, Vec3A};
 use super::bsdf::Bsdf;
 use super::prefetch::prefetch;
 use crate::accel::Hit;
-use crate::scene::{Material, SceneDesc, Texture};
+use crate::scene::{Material, SceneDesc, Specular, Texture};
 
 /// A surface point, normals oriented consistently.
 #[derive(Debug, Clone, Copy)]
@@ -110,31 +110,90 @@ struct MaterialInfo {
 enum Reflection {
     /// Untextured: the same BSDF everywhere.
     Fixed(Bsdf),
-    /// The base colour factor times this texture (index into `SceneDesc::textures`).
-    Textured(usize),
+    /// Some factor varies with a texture.
+    Textured(TexturedMaterial),
+}
+
+/// A material's factors and the textures (indices into `SceneDesc::textures`) that
+/// multiply them.
+#[derive(Debug, Clone, Copy)]
+struct TexturedMaterial {
+    factors: MaterialFactors,
+    base_color: Option<usize>,
+    metallic_roughness: Option<usize>,
+    specular: Option<usize>,
+    specular_color: Option<usize>,
+    transmission: Option<usize>,
+}
+
+/// The parameters of a material at one point (factors × textures).
+#[derive(Debug, Clone, Copy)]
+struct MaterialFactors {
+    base_color: [f32; 3],
+    metallic: f32,
+    roughness: f32,
+    specular: Specular,
+    transmission: f32,
+}
+
+impl MaterialFactors {
+    fn bsdf(&self) -> Bsdf {
+        match self.specular {
+            Specular::Dielectric { ior, factor, color } => {
+                let (f0, f90) = Bsdf::dielectric_fresnel(ior, factor, color);
+                Bsdf::gltf(
+                    self.base_color,
+                    self.metallic,
+                    self.roughness,
+                    f0,
+                    f90,
+                    self.transmission,
+                )
+            }
+            Specular::Constant(ks) => Bsdf::constant(self.base_color, ks, self.roughness),
+        }
+    }
 }
 
 impl MaterialInfo {
     fn new(m: &Material) -> Self {
         let base_color = Vec3A::from(m.base_color);
+        let factors = MaterialFactors {
+            base_color: m.base_color,
+            metallic: m.metallic,
+            roughness: m.roughness,
+            specular: m.specular,
+            transmission: m.transmission,
+        };
+        let textured = TexturedMaterial {
+            factors,
+            base_color: m.base_color_texture.map(|t| t.texture),
+            metallic_roughness: m.metallic_roughness_texture.map(|t| t.texture),
+            specular: m.specular_texture.map(|t| t.texture),
+            specular_color: m.specular_color_texture.map(|t| t.texture),
+            transmission: m.transmission_texture.map(|t| t.texture),
+        };
+        let any_texture = [
+            textured.base_color,
+            textured.metallic_roughness,
+            textured.specular,
+            textured.specular_color,
+            textured.transmission,
+        ]
+        .iter()
+        .any(Option::is_some);
         MaterialInfo {
             base_color,
-            reflection: match m.base_color_texture {
-                Some(t) => Reflection::Textured(t.texture),
-                None => Reflection::Fixed(material_bsdf(m, base_color)),
+            reflection: if any_texture {
+                Reflection::Textured(textured)
+            } else {
+                Reflection::Fixed(factors.bsdf())
             },
             emissive: m.is_emissive(),
             emission_cd_m2: Vec3A::from(m.emission_cd_m2),
             emission_texture: m.emission_texture.map(|t| t.texture),
             double_sided: m.double_sided,
         }
-    }
-}
-
-fn material_bsdf(m: &Material, base: Vec3A) -> Bsdf {
-    match m.specular {
-        Some(ks) => Bsdf::diffuse_specular(base, Vec3A::from(ks), m.roughness),
-        None => Bsdf::metallic_roughness(base, m.metallic, m.roughness),
     }
 }
 
@@ -297,7 +356,11 @@ impl<'a> ShadingScene<'a> {
     #[inline(always)]
     pub fn prefetch_texels(&self, sp: &SurfacePoint) {
         let m = &self.materials[sp.material as usize];
-        if let Reflection::Textured(t) = m.reflection {
+        if let Reflection::Textured(TexturedMaterial {
+            base_color: Some(t),
+            ..
+        }) = m.reflection
+        {
             let tex = &self.desc.textures[t];
             if let Some(f) = TexelFootprint::new(tex, sp.uv) {
                 let w = tex.width as usize;
@@ -376,8 +439,7 @@ impl<'a> ShadingScene<'a> {
     /// Stochastic Texture Filtering"): one of the four texels, picked with probability
     /// equal to its bilinear weight, so the expected value is exactly [`texture_rgb`]'s.
     /// The path tracer averages many samples per pixel anyway, and one fetch instead of
-    /// four took the staircase's texture cost (16 % of its render pass, mostly cache
-    /// misses in large textures) down by about three quarters.
+    /// four cuts the cost of large textures, whose lookups are mostly cache misses.
     ///
     /// [`texture_rgb`]: ShadingScene::texture_rgb
     pub fn texture_rgb_stochastic(&self, tex: &Texture, uv: Vec2, u: (f32, f32)) -> Vec3A {
@@ -385,6 +447,16 @@ impl<'a> ShadingScene<'a> {
             return Vec3A::ONE;
         };
         self.texel(tex, &t, (u.0 < t.fx) as usize, (u.1 < t.fy) as usize)
+    }
+
+    /// [`Self::texture_rgb_stochastic`] of a texture whose four channels are linear
+    /// (metallic-roughness, specular strength, transmission): RGBA in [0, 1].
+    fn texture_linear_stochastic(&self, tex: &Texture, uv: Vec2, u: (f32, f32)) -> [f32; 4] {
+        let Some(t) = TexelFootprint::new(tex, uv) else {
+            return [1.0; 4];
+        };
+        let (dx, dy) = ((u.0 < t.fx) as usize, (u.1 < t.fy) as usize);
+        tex.rgba8[t.ys[dy] * tex.width as usize + t.xs[dx]].map(|c| c as f32 * (1.0 / 255.0))
     }
 
     #[inline]
@@ -402,27 +474,52 @@ impl<'a> ShadingScene<'a> {
     pub fn base_color(&self, sp: &SurfacePoint) -> Vec3A {
         let m = &self.materials[sp.material as usize];
         match m.reflection {
-            Reflection::Textured(t) => {
-                m.base_color * self.texture_rgb(&self.desc.textures[t], sp.uv)
-            }
-            Reflection::Fixed(_) => m.base_color,
+            Reflection::Textured(TexturedMaterial {
+                base_color: Some(t),
+                ..
+            }) => m.base_color * self.texture_rgb(&self.desc.textures[t], sp.uv),
+            _ => m.base_color,
         }
     }
 
-    /// The BSDF at a surface point for a path vertex: a textured base colour is looked up
+    /// The BSDF at a surface point for a path vertex: textures are looked up
     /// stochastically ([`ShadingScene::texture_rgb_stochastic`]) with the two uniform
-    /// numbers that `texel_u` draws only then, so untextured materials take no samples.
+    /// numbers that `texel_u` draws only then (one pair for all of a material's textures),
+    /// so untextured materials take no samples.
     #[inline]
     pub fn bsdf_sampled(&self, sp: &SurfacePoint, texel_u: impl FnOnce() -> (f32, f32)) -> Bsdf {
         let m = &self.materials[sp.material as usize];
         match m.reflection {
             Reflection::Fixed(b) => b,
-            Reflection::Textured(t) => {
-                let tex = &self.desc.textures[t];
-                let base = m.base_color * self.texture_rgb_stochastic(tex, sp.uv, texel_u());
-                material_bsdf(self.material(sp), base)
+            Reflection::Textured(t) => self.textured_bsdf(&t, sp.uv, texel_u()),
+        }
+    }
+
+    fn textured_bsdf(&self, t: &TexturedMaterial, uv: Vec2, u: (f32, f32)) -> Bsdf {
+        let mut p = t.factors;
+        let tex = |i: usize| &self.desc.textures[i];
+        if let Some(i) = t.base_color {
+            let c = self.texture_rgb_stochastic(tex(i), uv, u);
+            p.base_color = [0, 1, 2].map(|k| p.base_color[k] * c[k]);
+        }
+        if let Some(i) = t.metallic_roughness {
+            let c = self.texture_linear_stochastic(tex(i), uv, u);
+            p.roughness *= c[1];
+            p.metallic *= c[2];
+        }
+        if let Specular::Dielectric { factor, color, .. } = &mut p.specular {
+            if let Some(i) = t.specular {
+                *factor *= self.texture_linear_stochastic(tex(i), uv, u)[3];
+            }
+            if let Some(i) = t.specular_color {
+                let c = self.texture_rgb_stochastic(tex(i), uv, u);
+                *color = [0, 1, 2].map(|k| color[k] * c[k]);
             }
         }
+        if let Some(i) = t.transmission {
+            p.transmission *= self.texture_linear_stochastic(tex(i), uv, u)[0];
+        }
+        p.bsdf()
     }
 
     /// Whether the material at a surface point emits.

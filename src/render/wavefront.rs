@@ -173,7 +173,8 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
                     beta: Vec3A::ONE,
                     l: Vec3A::ZERO,
                     sampler,
-                    depth: 0,
+                    // The receiver is at depth 1, as in `irradiance_sample`.
+                    depth: 1,
                     rays: 0,
                     slot: slot as u32,
                     bounce: None,
@@ -269,7 +270,8 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
         lanes.triangle_lights(paths.len());
         for &(i, li, prob, u_pos) in others.iter() {
             let (n, ng, origin) = lanes.normals_and_origin(i as usize);
-            let ls = self.light_point_on(li as usize, prob, u_pos, n, ng, origin);
+            let transmits = lanes.transmits(i as usize);
+            let ls = self.light_point_on(li as usize, prob, u_pos, n, ng, transmits, origin);
             lanes.set_light(
                 i as usize,
                 ls.as_ref().map(|ls| (ls, Self::shadow_tfar(ls))),
@@ -284,19 +286,21 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
                 let tfar = lanes.shadow_tfar(i);
                 // The rays at once, each path's shadow ray then its bounce ray: Embree's
                 // traversal then overlaps with the next path's work here.
+                let dir = lanes.light_direction(i);
                 if tfar > 0.0
                     && !self
                         .accel
-                        .blocked(lanes.origin(i), lanes.light_direction(i), 0.0, tfar)
+                        .blocked(lanes.origin_towards(i, dir), dir, 0.0, tfar)
                 {
                     p.l += contrib;
                 }
             }
             let hit = lanes.bounce(i).and_then(|(dir, pdf, beta)| {
-                p.bounce = Some(Bounce { dir, pdf });
+                let origin = lanes.origin_towards(i, dir);
+                p.bounce = Some(Bounce { dir, pdf, origin });
                 p.beta = beta;
                 p.rays += 1;
-                self.trace_prefetched(lanes.origin(i), dir, RayKind::Bounce)
+                self.trace_prefetched(origin, dir, RayKind::Bounce)
             });
             hits.push(hit);
         }
@@ -334,7 +338,7 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
             };
             match hit {
                 Some(hit) => {
-                    let sp = self.shading.surface(lanes.origin(i), bounce.dir, hit);
+                    let sp = self.shading.surface(bounce.origin, bounce.dir, hit);
                     self.shading.prefetch_texels(&sp);
                     surfaces.push((i as u32, sp))
                 }
@@ -357,7 +361,7 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
             let Some(bounce) = &p.bounce else {
                 continue;
             };
-            if let Some(c) = self.landed(sp, lanes.origin(*i as usize), bounce, p.beta) {
+            if let Some(c) = self.landed(sp, bounce, p.beta) {
                 p.l += c;
             }
             p.depth += 1;
@@ -495,10 +499,15 @@ mod tests {
             }
         }
         let total = n_samples * desc.diffusors.len() as u64;
-        if max_depth > 1 {
+        if max_depth > 2 {
             assert!(bounced > total / 4, "{bounced} of {total} samples bounced");
         }
-        assert!(lit > total / 8, "{lit} of {total} samples found light");
+        // A diffusor is a vertex at depth 1: with one segment it receives nothing.
+        if max_depth > 1 {
+            assert!(lit > total / 8, "{lit} of {total} samples found light");
+        } else {
+            assert_eq!(lit, 0, "one segment: no light");
+        }
     }
 
     #[test]

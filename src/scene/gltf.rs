@@ -12,7 +12,8 @@
 //! * as a last resort the whole loader runs under `catch_unwind`, and a panic becomes
 //!   "malformed glTF".
 use super::{
-    Camera, Diffusor, DiffusorSource, Light, Material, Mesh, SceneDesc, Texture, TextureRef,
+    Camera, Diffusor, DiffusorSource, Light, Material, Mesh, SceneDesc, Specular, Texture,
+    TextureRef,
 };
 use crate::Error;
 use glam::{Mat3, Mat4, Vec2, Vec3};
@@ -28,8 +29,13 @@ pub const MAX_TEXTURE_TEXELS: u64 = 1 << 26;
 const MAX_NODE_DEPTH: usize = 1024;
 
 /// Extensions that may appear in `extensionsRequired`.
-pub const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] =
-    &["KHR_lights_punctual", "KHR_materials_emissive_strength"];
+pub const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] = &[
+    "KHR_lights_punctual",
+    "KHR_materials_emissive_strength",
+    "KHR_materials_ior",
+    "KHR_materials_specular",
+    "KHR_materials_transmission",
+];
 
 /// Load a glTF or GLB file.
 pub fn load(path: &Path) -> crate::Result<SceneDesc> {
@@ -674,15 +680,31 @@ impl<'a> Ctx<'a> {
         let strength = m.emissive_strength().unwrap_or(1.0);
         let emission = emissive.map(|c| c * strength);
         let mr = [pbr.metallic_factor(), pbr.roughness_factor()];
+        let ior = m.ior().unwrap_or(1.5);
+        let spec = m.specular();
+        let specular_factor = spec.as_ref().map_or(1.0, |s| s.specular_factor());
+        let specular_color = spec.as_ref().map_or([1.0; 3], |s| s.specular_color_factor());
+        let transmission = m.transmission();
+        let transmission_factor = transmission
+            .as_ref()
+            .map_or(0.0, |t| t.transmission_factor());
         if bc
             .iter()
             .chain(emission.iter())
             .chain(mr.iter())
+            .chain(specular_color.iter())
+            .chain([specular_factor, transmission_factor].iter())
             .any(|v| !v.is_finite() || *v < 0.0)
         {
             return Err(self.err(
                 loc,
                 format!("material '{name}': factors must be finite and non-negative"),
+            ));
+        }
+        if !(ior == 0.0 || (ior >= 1.0 && ior.is_finite())) {
+            return Err(self.err(
+                format!("{loc}.extensions.KHR_materials_ior.ior"),
+                format!("material '{name}': ior must be at least 1 (or 0), got {ior}"),
             ));
         }
         let mut mat = Material {
@@ -691,7 +713,16 @@ impl<'a> Ctx<'a> {
             base_color_texture: None,
             metallic: pbr.metallic_factor().min(1.0),
             roughness: pbr.roughness_factor().min(1.0),
-            specular: None,
+            metallic_roughness_texture: None,
+            specular: Specular::Dielectric {
+                ior,
+                factor: specular_factor.min(1.0),
+                color: specular_color,
+            },
+            specular_texture: None,
+            specular_color_texture: None,
+            transmission: transmission_factor.min(1.0),
+            transmission_texture: None,
             emission_cd_m2: emission,
             emission_texture: None,
             double_sided: m.double_sided(),
@@ -704,10 +735,21 @@ impl<'a> Ctx<'a> {
         if let Some(t) = m.emissive_texture() {
             mat.emission_texture = Some(self.texture(&t, &name, "emissiveTexture")?);
         }
-        if pbr.metallic_roughness_texture().is_some() {
-            self.warn(format!(
-                "{loc} '{name}': metallicRoughnessTexture ignored (factors used)"
-            ));
+        if let Some(t) = pbr.metallic_roughness_texture() {
+            mat.metallic_roughness_texture =
+                Some(self.texture(&t, &name, "metallicRoughnessTexture")?);
+        }
+        if let Some(s) = &spec {
+            if let Some(t) = s.specular_texture() {
+                mat.specular_texture = Some(self.texture(&t, &name, "specularTexture")?);
+            }
+            if let Some(t) = s.specular_color_texture() {
+                mat.specular_color_texture =
+                    Some(self.texture(&t, &name, "specularColorTexture")?);
+            }
+        }
+        if let Some(t) = transmission.as_ref().and_then(|t| t.transmission_texture()) {
+            mat.transmission_texture = Some(self.texture(&t, &name, "transmissionTexture")?);
         }
         match m.alpha_mode() {
             gltf::material::AlphaMode::Opaque => {}
@@ -726,9 +768,9 @@ impl<'a> Ctx<'a> {
                 .and_then(|x| x.get(e))
                 .is_some()
         };
-        if has_ext("KHR_materials_transmission") {
+        if has_ext("KHR_materials_volume") && mat.transmission > 0.0 {
             self.warn(format!(
-                "{loc} '{name}': KHR_materials_transmission: transmission ignored, rendered opaque"
+                "{loc}.extensions.KHR_materials_volume '{name}': refraction inside the volume is not modelled; each surface transmits as a thin wall"
             ));
         }
         Ok(mat)

@@ -29,7 +29,10 @@ pub struct Mesh {
     pub material: usize,
 }
 
-/// A material: Lambertian base plus an optional GGX lobe (glTF metallic-roughness).
+/// A material as its file defines it: glTF 2.0's metallic-roughness model (Appendix B of the
+/// specification, with `KHR_materials_specular`, `KHR_materials_ior` and
+/// `KHR_materials_transmission`) or MTL's `Kd`/`Ks`/`Ns`. `render::bsdf` turns it into the
+/// reflection model at each hit.
 #[derive(Debug, Clone)]
 pub struct Material {
     /// Name for messages.
@@ -42,9 +45,23 @@ pub struct Material {
     pub metallic: f32,
     /// glTF perceptual roughness in [0, 1] (GGX alpha = roughness²).
     pub roughness: f32,
-    /// Specular reflectance for OBJ `Ks` (a dielectric-like glossy lobe); `None` for glTF,
-    /// whose dielectric F0 is 0.04.
-    pub specular: Option<[f32; 3]>,
+    /// glTF `metallicRoughnessTexture` (linear; G = roughness, B = metallic), multiplied
+    /// with the factors.
+    pub metallic_roughness_texture: Option<TextureRef>,
+    /// The specular layer.
+    pub specular: Specular,
+    /// `KHR_materials_specular` `specularTexture` (linear; A = strength), multiplied with
+    /// the specular factor.
+    pub specular_texture: Option<TextureRef>,
+    /// `KHR_materials_specular` `specularColorTexture` (sRGB; RGB = F0 colour), multiplied
+    /// with the specular colour factor.
+    pub specular_color_texture: Option<TextureRef>,
+    /// `KHR_materials_transmission` factor in [0, 1]: the share of the light that enters
+    /// the surface (is not reflected by the specular layer) and passes through it, tinted
+    /// by the base colour, instead of being reflected diffusely. Zero for an opaque surface.
+    pub transmission: f32,
+    /// `transmissionTexture` (linear; R = transmission), multiplied with `transmission`.
+    pub transmission_texture: Option<TextureRef>,
     /// Emitted luminance per channel in cd/m² (glTF emissiveFactor × emissive_strength).
     pub emission_cd_m2: [f32; 3],
     /// Emission texture (sRGB-encoded), multiplied with `emission_cd_m2`.
@@ -57,6 +74,39 @@ pub struct Material {
     pub alpha: f32,
 }
 
+/// The specular layer of a [`Material`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Specular {
+    /// glTF's dielectric layer over the diffuse base. Its Fresnel term at normal incidence is
+    /// F0 = min(((ior − 1)/(ior + 1))² · color, 1) · factor and at grazing incidence
+    /// F90 = factor; the base receives 1 − max(F). Without extensions: ior 1.5, factor 1,
+    /// colour white (F0 = 0.04). `factor` 0 is a pure Lambertian surface.
+    Dielectric {
+        /// `KHR_materials_ior` index of refraction (≥ 1; 0 stands for infinity, F0 = 1).
+        ior: f32,
+        /// `KHR_materials_specular` `specularFactor`.
+        factor: f32,
+        /// `KHR_materials_specular` `specularColorFactor` (linear; may exceed 1).
+        color: [f32; 3],
+    },
+    /// MTL `Ks`: a GGX lobe that reflects `Ks` at every angle (no Fresnel term, as in the
+    /// Phong model MTL was written for), added to the Lambertian `Kd`. All zero (or no `Ks`)
+    /// is a pure Lambertian surface.
+    Constant([f32; 3]),
+}
+
+impl Specular {
+    /// glTF's default dielectric layer (ior 1.5, F0 = 0.04).
+    pub const GLTF_DEFAULT: Specular = Specular::Dielectric {
+        ior: 1.5,
+        factor: 1.0,
+        color: [1.0; 3],
+    };
+
+    /// No specular layer: a Lambertian surface.
+    pub const NONE: Specular = Specular::Constant([0.0; 3]);
+}
+
 impl Default for Material {
     fn default() -> Self {
         Material {
@@ -65,7 +115,12 @@ impl Default for Material {
             base_color_texture: None,
             metallic: 0.0,
             roughness: 1.0,
-            specular: None,
+            metallic_roughness_texture: None,
+            specular: Specular::GLTF_DEFAULT,
+            specular_texture: None,
+            specular_color_texture: None,
+            transmission: 0.0,
+            transmission_texture: None,
             emission_cd_m2: [0.0; 3],
             emission_texture: None,
             double_sided: false,
@@ -79,6 +134,20 @@ impl Material {
     /// Whether the material emits light.
     pub fn is_emissive(&self) -> bool {
         self.emission_cd_m2.iter().any(|&c| c > 0.0)
+    }
+
+    /// Every texture the material reads.
+    pub fn textures(&self) -> impl Iterator<Item = TextureRef> + '_ {
+        [
+            self.base_color_texture,
+            self.metallic_roughness_texture,
+            self.specular_texture,
+            self.specular_color_texture,
+            self.transmission_texture,
+            self.emission_texture,
+        ]
+        .into_iter()
+        .flatten()
     }
 }
 
@@ -355,10 +424,7 @@ impl SceneDesc {
             }
         }
         for mat in &self.materials {
-            for t in [mat.base_color_texture, mat.emission_texture]
-                .into_iter()
-                .flatten()
-            {
+            for t in mat.textures() {
                 if t.texture >= self.textures.len() {
                     return Err(crate::Error::scene(
                         &self.source,

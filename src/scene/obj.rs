@@ -4,7 +4,7 @@
 //! so on an error the text is re-scanned with a simple tokenizer ([`find_bad_line`]) to name
 //! the first line that looks wrong. OBJ has no cameras or lights: those come from a sidecar.
 use super::gltf::{decode_texture, degenerate_warning, keep_triangle, resolve_in_folder};
-use super::{Material, Mesh, SceneDesc, TextureRef};
+use super::{Material, Mesh, SceneDesc, Specular, TextureRef};
 use crate::Error;
 use glam::{Vec2, Vec3};
 use std::cell::RefCell;
@@ -284,8 +284,9 @@ fn material(
         base_color: kd.unwrap_or([0.8; 3]),
         ..Material::default()
     };
-    if let Some(ks) = ks.filter(|k| k.iter().any(|&x| x > 0.0)) {
-        mat.specular = Some(ks);
+    // MTL's `Ks` is the Phong lobe's reflectance: zero (or absent) is a Lambertian surface.
+    mat.specular = Specular::Constant(ks.unwrap_or([0.0; 3]));
+    if ks.is_some_and(|k| k.iter().any(|&x| x > 0.0)) {
         let ns = m
             .shininess
             .filter(|s| s.is_finite())

@@ -10,7 +10,7 @@ pub fn lambert(albedo: f32, emission: f32, double_sided: bool) -> Material {
     Material {
         name: format!("lambert{albedo}"),
         base_color: [albedo; 3],
-        specular: Some([0.0; 3]),
+        specular: tonemeter::scene::Specular::NONE,
         emission_cd_m2: [emission; 3],
         double_sided,
         ..Material::default()
