@@ -933,7 +933,7 @@ fn obj_materials_units_uvs_and_auto_sidecar() {
     assert_eq!(s.triangle_count(), 4);
     let shiny = s.materials.iter().find(|m| m.name == "shiny").unwrap();
     assert_eq!(shiny.base_color, [0.2, 0.3, 0.4]);
-    assert_eq!(shiny.specular, Some([0.04; 3]));
+    assert_eq!(shiny.specular, scene::Specular::Constant([0.04; 3]));
     assert_eq!(shiny.metallic, 0.0);
     assert!(
         (shiny.roughness - 0.02f32.sqrt().sqrt()).abs() < 1e-6,
@@ -943,7 +943,8 @@ fn obj_materials_units_uvs_and_auto_sidecar() {
     assert!(shiny.base_color_texture.is_some());
     let lamp = s.materials.iter().find(|m| m.name == "lamp").unwrap();
     assert_eq!(lamp.emission_cd_m2, [10.0, 5.0, 0.0]);
-    assert!(lamp.specular.is_none());
+    // No `Ks`: a Lambertian surface.
+    assert_eq!(lamp.specular, scene::Specular::NONE);
     let quad = s
         .meshes
         .iter()
