@@ -93,6 +93,8 @@ pub fn meter_one<E: IrradianceEstimator>(
     let (mut sum, mut sum_y2) = ([0.0f64; 3], 0.0f64);
     let mut rays = 0u64;
     let mut taken = 0u32;
+    // Samples that were NaN or infinite: dropped from the estimate, as a pixel's are.
+    let mut nonfinite = 0u32;
     let (mut samplers, mut estimates) = (Vec::new(), Vec::new());
     let mut scratch = E::Scratch::default();
     while taken < budget.samples {
@@ -104,7 +106,10 @@ pub fn meter_one<E: IrradianceEstimator>(
         // Summed in sample order, so the reading does not depend on how they were traced.
         for &(e, r) in &estimates {
             rays += r as u64;
-            let e = if e.is_finite() { e } else { Vec3A::ZERO };
+            if !e.is_finite() {
+                nonfinite += 1;
+                continue;
+            }
             for c in 0..3 {
                 sum[c] += e[c] as f64;
             }
@@ -114,15 +119,16 @@ pub fn meter_one<E: IrradianceEstimator>(
         taken = end;
         if let Some(target) = budget.rel_error {
             if taken >= 1024 {
-                let (mean, se) = mean_and_error(sum, sum_y2, taken);
+                let (mean, se) = mean_and_error(sum, sum_y2, taken - nonfinite);
                 if mean > 0.0 && se / mean <= target {
                     break;
                 }
             }
         }
     }
-    let (illuminance, se) = mean_and_error(sum, sum_y2, taken);
-    let nf = taken.max(1) as f64;
+    let kept = taken - nonfinite;
+    let (illuminance, se) = mean_and_error(sum, sum_y2, kept);
+    let nf = kept.max(1) as f64;
     let reading = DiffusorReading {
         name: diffusor.name.clone(),
         position: diffusor.position.to_array(),
@@ -130,9 +136,11 @@ pub fn meter_one<E: IrradianceEstimator>(
         illuminance_lux: illuminance,
         std_error_lux: se,
         irradiance_rgb: [sum[0] / nf, sum[1] / nf, sum[2] / nf],
-        samples: taken as u64,
+        samples: kept as u64,
         source: format!("{:?}", diffusor.source).to_lowercase(),
-        warning: None,
+        warning: (nonfinite > 0).then(|| {
+            format!("{nonfinite} of {taken} samples were NaN or infinite and were dropped")
+        }),
     };
     (reading, rays)
 }
@@ -269,6 +277,41 @@ mod tests {
         )[0];
         assert!((r.illuminance_lux - 2.0 * std::f64::consts::PI).abs() < 1e-4);
         assert!(r.std_error_lux < 1e-4);
+    }
+
+    /// Non-finite samples are dropped from the estimate (not averaged in as zeros) and
+    /// counted in the reading's warning.
+    #[test]
+    fn nonfinite_samples_are_dropped_and_reported() {
+        let d = Diffusor {
+            name: "d".into(),
+            position: glam::Vec3::ZERO,
+            normal: glam::Vec3::Y,
+            source: DiffusorSource::Cli,
+        };
+        // Every direction with a positive x component returns NaN: about half the samples.
+        let src = RaySource(|_p: Vec3A, dir: Vec3A, _s: &mut Sampler| {
+            if dir.x > 0.0 {
+                [f32::NAN; 3]
+            } else {
+                [2.0f32; 3]
+            }
+        });
+        let budget = MeterBudget {
+            samples: 1000,
+            rel_error: None,
+        };
+        let r = &meter(&[d], &src, budget, 1)[0];
+        assert!((r.illuminance_lux - 2.0 * std::f64::consts::PI).abs() < 1e-4);
+        let dropped = 1000 - r.samples;
+        assert!((400..600).contains(&dropped), "{dropped}");
+        assert_eq!(
+            r.warning.as_deref(),
+            Some(
+                format!("{dropped} of 1000 samples were NaN or infinite and were dropped")
+                    .as_str()
+            )
+        );
     }
 
     #[test]

@@ -112,10 +112,13 @@ fn staircase_glb_loads() {
     ));
     assert_eq!(cam.aspect_ratio, Some(0.5625));
     assert!((cam.yfov_rad - 1.0217852).abs() < 1e-5);
+    // The glass is read as transmissive (thin-walled: its volume's refraction is not modelled).
+    let glass = s.materials.iter().find(|m| m.name == "Glass").unwrap();
+    assert_eq!(glass.transmission, 1.0);
     assert!(
         s.warnings
             .iter()
-            .any(|w| w.contains("transmission ignored")),
+            .any(|w| w.contains("KHR_materials_volume 'Glass'")),
         "{:?}",
         s.warnings
     );
@@ -623,13 +626,7 @@ fn gltf_materials_emission_strength_alpha_and_texture() {
     let glassy = &s.materials[1];
     assert!(!glassy.is_emissive() && !glassy.double_sided && glassy.alpha_cutoff.is_none());
     assert_eq!(glassy.base_color, [1.0; 3]);
-    assert!(
-        s.warnings
-            .iter()
-            .any(|w| w.contains("transmission ignored, rendered opaque")),
-        "{:?}",
-        s.warnings
-    );
+    assert_eq!(glassy.transmission, 1.0);
     assert!(
         s.warnings.iter().any(|w| w.contains("BLEND")),
         "{:?}",

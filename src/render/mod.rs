@@ -434,7 +434,11 @@ fn render_with<Q: RayQuery>(
             } => {
                 stats.rays += rays;
                 stats.diffusor_thread_s += seconds;
-                reading.warning = diffusor_warnings[index].clone();
+                // The placement's warning first, then the estimate's own (non-finite samples).
+                reading.warning = match (diffusor_warnings[index].clone(), reading.warning) {
+                    (Some(a), Some(b)) => Some(format!("{a}; {b}")),
+                    (a, b) => a.or(b),
+                };
                 readings[index] = Some(*reading);
             }
         }
