@@ -304,13 +304,16 @@ fn eval_valid(b: &BsdfAt, wi: [f32; 3]) -> ([f32; 3], f32) {
     let vndf_pdf = 0.5 * (a2_s4 * c_i * inv) * b.k_o;
     let x = schlick_weight(0.5 * s2.sqrt());
     let base_weight = 1.0 - (b.fd0 + b.fd_rise * x);
-    let mut f = [0.0; 3];
-    for c in 0..3 {
+    let f = [0, 1, 2].map(|c| {
         let reflected =
             b.diffuse_f[c] * base_weight + (b.f0[c] + (b.f90[c] - b.f0[c]) * x) * dv;
         let transmitted = b.transmission[c] * base_weight * dv;
-        f[c] = if below { transmitted } else { reflected };
-    }
+        if below {
+            transmitted
+        } else {
+            reflected
+        }
+    });
     let pd = 1.0 - b.ps - b.pt;
     let pdf_above = pd * (cos_i * FRAC_1_PI) + b.ps * vndf_pdf;
     let pdf_below = b.pt * vndf_pdf;

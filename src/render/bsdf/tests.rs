@@ -243,8 +243,8 @@ fn albedo_by_sampling(b: &Bsdf, wo: [f32; 3], n: u32) -> [f64; 3] {
     for _ in 0..n {
         let (a, c) = s.next_2d();
         if let Some(bs) = b.sample(wo, s.next_f32(), a, c) {
-            for k in 0..3 {
-                sum[k] += (bs.f[k] * bs.wi[2].abs() / bs.pdf) as f64;
+            for (acc, f) in sum.iter_mut().zip(bs.f) {
+                *acc += (f * bs.wi[2].abs() / bs.pdf) as f64;
             }
         }
     }
@@ -279,9 +279,9 @@ fn albedo_by_quadrature(m: &Spec, wo: [f64; 3]) -> [f64; 3] {
             let wi = [st * phi.cos(), st * phi.sin(), ct];
             let h = normalize([wo[0] + wi[0], wo[1] + wi[1], wo[2] + wi[2]]);
             let (_, fmax, _) = fresnel(dot(wo, h));
-            for c in 0..3 {
-                let diffuse = (1.0 - m.transmission) * m.base[c] / PI64;
-                total[c] += (1.0 - m.metallic) * (1.0 - fmax) * diffuse * ct * 2.0 * PI64
+            for (acc, base) in total.iter_mut().zip(m.base) {
+                let diffuse = (1.0 - m.transmission) * base / PI64;
+                *acc += (1.0 - m.metallic) * (1.0 - fmax) * diffuse * ct * 2.0 * PI64
                     / (n * n) as f64;
             }
         }
