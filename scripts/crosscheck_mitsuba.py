@@ -8,28 +8,31 @@ Usage (outside CI: it installs packages and renders for minutes):
     python3 scripts/crosscheck_mitsuba.py SCENE.glb --out /tmp/xcheck --depth 8
 
 It installs `mitsuba` (and `numpy`) with pip if they are missing, saying so, and uses
-Mitsuba's `llvm_ad_rgb` variant when it loads (Debian's `libllvm19` must be installed), else
-`scalar_rgb` (`apt-get install -y libllvm19` as root for the faster one). It rewrites SCENE by the glTF rules into a pure Lambertian scene (metallic 0,
+Mitsuba's `llvm_ad_rgb` variant when it loads (it needs Debian's `libllvm19`: `apt-get
+install -y libllvm19` as root), else `scalar_rgb`. Exit status 1 if a quantity differs by
+more than 1.5 % and 3 combined standard errors.
+
+The scene: SCENE is rewritten by the glTF rules into a pure Lambertian scene (metallic 0,
 KHR_materials_specular specularFactor 0, each base-colour texture replaced by its linear
-texel average times baseColorFactor, transmission/volume/ior dropped, emission kept) and
-writes it as OUT/lambert.glb; it exports the same world-space triangles (with the glTF
-normals, flat where the glTF has none) as PLY meshes for Mitsuba, with `twosided(diffuse)`
-of the same linear Rec.709 reflectance, the emissive triangles as one-sided `area` emitters
-of radiance = glTF luminance (cd/m² per channel), the glTF camera as a `perspective` sensor
-(fov_axis y, box filter). tonemeter renders OUT/lambert.glb with `--max-depth DEPTH`;
-Mitsuba renders the image with `path` max_depth DEPTH over several seeds, and measures each
-diffusor of the glTF (node extras) by cosine-weighted rays from the diffusor point through
-the `path` integrator with max_depth DEPTH − 1 (a tonemeter diffusor is a path vertex at
-depth 1, so its light comes over DEPTH − 1 further segments; Mitsuba's rays leaving the
-meter are camera rays, whose depth counts from the meter). E = π · mean(Y(L)). The table
-compares the image's mean luminance, its four quadrants' means (they catch a mirrored or
-rotated camera) and each diffusor's illuminance, with standard errors: tonemeter's image
-SE from its EXR `variance` channel, Mitsuba's from the spread over its seeds; each
-diffusor's from its samples; a last line compares the images pixel by pixel. `--toy` first
-checks both meters against closed forms (a point under a rectangular emitter; a point facing
-a white floor under an emitting ceiling, zero at depth 2 and π ρ L at depth 3, which pins
-down how the depths correspond). Exit status 1 if a quantity differs by more than 1.5 %
-and 3 combined SE.
+texel average times baseColorFactor, transmission/volume/ior dropped, emission kept) as
+OUT/lambert.glb, which tonemeter renders. Mitsuba gets the same world-space triangles as PLY
+meshes (with the glTF normals, flat where the glTF has none), `twosided(diffuse)` of the
+same linear Rec.709 reflectance, the emissive triangles as one-sided `area` emitters of
+radiance = glTF luminance (cd/m² per channel), the glTF camera as a `perspective` sensor
+(fov_axis y, box filter, the same resolution).
+
+The measurement: tonemeter renders with `--max-depth DEPTH`, Mitsuba's image with `path`
+max_depth DEPTH over several seeds. Each diffusor of the glTF (node extras) is measured in
+Mitsuba by cosine-weighted rays from the diffusor point through the `path` integrator with
+max_depth DEPTH − 1, E = π · mean(Y(L)): a tonemeter diffusor is a path vertex at depth 1,
+so its light comes over DEPTH − 1 further segments, while Mitsuba counts the depth of a ray
+leaving the meter as that of a camera ray. The table compares the image's mean luminance,
+its four quadrants' means (they catch a mirrored or rotated camera) and each diffusor's
+illuminance, with standard errors (tonemeter's image SE from its EXR `variance` channel,
+Mitsuba's from the spread over its seeds, each diffusor's from its samples); a last line
+compares the images pixel by pixel. `--toy` first checks both meters against closed forms:
+a point under a rectangular emitter, and a point facing a white floor under an emitting
+ceiling, zero at depth 2 and π ρ L at depth 3, which pins down how the depths correspond.
 """
 
 import argparse
@@ -112,11 +115,10 @@ def accessor(np, doc, binc, i):
     n = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4}[a["type"]]
     stride = bv.get("byteStride", dt.itemsize * n)
     start = bv.get("byteOffset", 0) + a.get("byteOffset", 0)
-    rows = [
-        np.frombuffer(binc, dt, count=n, offset=start + k * stride) for k in range(a["count"])
-    ] if stride != dt.itemsize * n else None
-    if rows is not None:
-        return np.array(rows)
+    if stride != dt.itemsize * n:  # interleaved
+        return np.array([
+            np.frombuffer(binc, dt, count=n, offset=start + k * stride) for k in range(a["count"])
+        ])
     return np.frombuffer(binc, dt, count=n * a["count"], offset=start).reshape(-1, n)
 
 
@@ -195,7 +197,9 @@ def lambertize(np, mi, doc, binc, tmp):
                 notes.append(f"materials[{i}]: texture transform/texCoord ignored by averaging")
             avg = texture_average(np, mi, doc, binc, info["index"], tmp)
             rgb = [float(avg[c]) * rgb[c] for c in range(3)]
-            notes.append(f"materials[{i}] '{m.get('name')}': texture average {avg.round(4).tolist()}")
+            notes.append(
+                f"materials[{i}] '{m.get('name')}': texture average {avg.round(4).tolist()}"
+            )
         pbr["baseColorFactor"] = rgb + [1.0]
         pbr["metallicFactor"] = 0.0
         pbr.pop("metallicRoughnessTexture", None)
@@ -645,7 +649,8 @@ def main():
     mi.Bitmap((img_sum / args.mi_seeds).astype(np.float32)).write(
         str(out / f"mitsuba_d{args.depth}.exr"))
     mi_img = {
-        k: (float(np.mean(v)), float(np.std(v, ddof=1) / math.sqrt(len(v)))) for k, v in means.items()
+        k: (float(np.mean(v)), float(np.std(v, ddof=1) / math.sqrt(len(v))))
+        for k, v in means.items()
     }
     print(f"mitsuba: scene load {t_load:.1f} s, image {t_mi_img:.1f} s "
           f"({args.mi_seeds} seeds × {args.mi_spp} spp)", flush=True)
@@ -662,7 +667,7 @@ def main():
         f"pixels: mean z² = {np.mean(zpx**2):.3f} over {ok_px.sum()} pixels with variance "
         f"(1 to {(k - 1) / (k - 3):.3f} when they agree: Mitsuba's per-pixel variance is "
         f"from {k} seeds, a t distribution of {k - 1} dof), |z| > 4 in "
-        f"{np.mean(np.abs(zpx) > 4) * 100:.2f} % of them, mean z {np.mean(zpx):+.3f}"
+        f"{np.mean(np.abs(zpx) > 4) * 100:.2f} % of them"
     )
 
     # Mitsuba diffusors: a meter ray is a camera ray, so DEPTH − 1 segments from the meter.
