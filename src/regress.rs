@@ -750,6 +750,8 @@ fn quad(name: &str, c: [Vec3; 4], material: usize) -> Mesh {
         positions: c.to_vec(),
         normals: None,
         uvs: None,
+        colors: None,
+        tangents: None,
         indices: vec![[0, 1, 2], [0, 2, 3]],
         material,
     }
@@ -794,6 +796,8 @@ fn standing_box(name: &str, lo: Vec3, hi: Vec3, material: usize) -> Mesh {
         positions,
         normals: None,
         uvs: None,
+        colors: None,
+        tangents: None,
         indices,
         material,
     }

@@ -612,7 +612,7 @@ fn gltf_materials_emission_strength_alpha_and_texture() {
     assert_eq!((lamp.metallic, lamp.roughness), (0.2, 0.7));
     assert_eq!(lamp.emission_cd_m2, [40.0, 20.0, 0.0]);
     assert!(lamp.double_sided);
-    assert_eq!(lamp.alpha_cutoff, Some(0.5));
+    assert_eq!(lamp.alpha_mode, tonemeter::scene::AlphaMode::Mask(0.5));
     let t = &s.textures[lamp.base_color_texture.unwrap().texture];
     assert_eq!((t.width, t.height), (2, 1));
     assert_eq!(t.rgba8, vec![[255, 0, 0, 255], [0, 0, 255, 128]]);
@@ -621,7 +621,8 @@ fn gltf_materials_emission_strength_alpha_and_texture() {
         glam::Vec2::new(0.0, 1.0)
     );
     let glassy = &s.materials[1];
-    assert!(!glassy.is_emissive() && !glassy.double_sided && glassy.alpha_cutoff.is_none());
+    assert!(!glassy.is_emissive() && !glassy.double_sided);
+    assert_eq!(glassy.alpha_mode, tonemeter::scene::AlphaMode::Blend);
     assert_eq!(glassy.base_color, [1.0; 3]);
     assert!(
         s.warnings
@@ -631,8 +632,8 @@ fn gltf_materials_emission_strength_alpha_and_texture() {
         s.warnings
     );
     assert!(
-        s.warnings.iter().any(|w| w.contains("BLEND")),
-        "{:?}",
+        !s.warnings.iter().any(|w| w.contains("BLEND")),
+        "BLEND is rendered, not warned about: {:?}",
         s.warnings
     );
     assert!(s.has_light());

@@ -13,7 +13,10 @@
 //! Design after Mitsuba 3's Embree backend: one device with explicit thread count, an error
 //! callback instead of per-ray polling (errors are checked after each build step), shared
 //! vertex/index buffers owned by the Rust scene, `rtcIntersect1` for path rays and
-//! `rtcOccluded1` for shadow rays, and a committed scene that is `Send + Sync`.
+//! `rtcOccluded1` for shadow rays, and a committed scene that is `Send + Sync`. A geometry
+//! may carry a hit filter (a Rust closure behind Embree's geometry intersection and
+//! occlusion filter callbacks), which rejects candidate hits: Embree then goes on
+//! traversing as if the triangle were not there at that point.
 #![allow(unsafe_code)]
 
 use std::ffi::{c_char, c_uint, c_void, CStr, CString};
@@ -133,6 +136,74 @@ type RawDevice = *mut c_void;
 type RawScene = *mut c_void;
 type RawGeometry = *mut c_void;
 type ErrorFunction = unsafe extern "C" fn(user: *mut c_void, code: i32, message: *const c_char);
+type FilterFunction = unsafe extern "C" fn(args: *const RTCFilterFunctionNArguments);
+
+/// Embree 4.4's `RTCFilterFunctionNArguments` (`rtcore_common.h`): `N` rays and candidate
+/// hits in structure-of-arrays layout (`RTCRayN`, `RTCHitN`: field `k` of ray `i` at float
+/// `k·N + i`; for `N` = 1 exactly `RTCRay` and `RTCHit`), and `valid[i]` (−1 valid, 0
+/// not), which the filter sets to 0 to reject a hit.
+#[repr(C)]
+struct RTCFilterFunctionNArguments {
+    valid: *mut i32,
+    geometry_user_ptr: *mut c_void,
+    context: *mut c_void,
+    ray: *mut f32,
+    hit: *mut f32,
+    n: c_uint,
+}
+
+/// A candidate hit as a hit filter sees it.
+#[derive(Debug, Clone, Copy)]
+pub struct Candidate {
+    /// Ray origin.
+    pub org: [f32; 3],
+    /// Ray direction.
+    pub dir: [f32; 3],
+    /// Triangle index within the geometry.
+    pub prim_id: u32,
+    /// Barycentric u (weight of vertex 1).
+    pub u: f32,
+    /// Barycentric v (weight of vertex 2).
+    pub v: f32,
+}
+
+/// Decides whether a candidate hit on its geometry counts (true) or the ray passes on.
+pub type HitFilter = dyn Fn(&Candidate) -> bool + Send + Sync;
+
+/// The filter callback of every filtered geometry: asks the geometry's [`HitFilter`]
+/// about each valid candidate.
+unsafe extern "C" fn filter_hits(args: *const RTCFilterFunctionNArguments) {
+    // SAFETY: Embree passes valid arguments for the call's duration: `valid` has `n`
+    // entries, `ray` and `hit` point to `n`-wide RTCRayN/RTCHitN (12 and at least 7
+    // 4-byte fields per ray), and the user pointer is the `Box<HitFilter>` that
+    // `Scene::build` registered, owned by the scene's buffers for the scene's lifetime.
+    unsafe {
+        let a = &*args;
+        let filter = &*(a.geometry_user_ptr as *const Box<HitFilter>);
+        let n = a.n as usize;
+        for i in 0..n {
+            let valid = a.valid.add(i);
+            if *valid == 0 {
+                continue;
+            }
+            let ray = |k: usize| *a.ray.add(k * n + i);
+            let hit = |k: usize| *a.hit.add(k * n + i);
+            let c = Candidate {
+                org: [ray(0), ray(1), ray(2)],
+                dir: [ray(4), ray(5), ray(6)],
+                u: hit(3),
+                v: hit(4),
+                prim_id: hit(5).to_bits(),
+            };
+            // A panic must not unwind into Embree's C++ frames: it keeps the hit.
+            let keep = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| filter(&c)))
+                .unwrap_or(true);
+            if !keep {
+                *valid = 0;
+            }
+        }
+    }
+}
 
 const GEOMETRY_TYPE_TRIANGLE: i32 = 0;
 const BUFFER_TYPE_INDEX: i32 = 0;
@@ -168,6 +239,9 @@ extern "C" {
         byte_stride: usize,
         item_count: usize,
     );
+    fn rtcSetGeometryUserData(geometry: RawGeometry, ptr: *mut c_void);
+    fn rtcSetGeometryIntersectFilterFunction(geometry: RawGeometry, f: Option<FilterFunction>);
+    fn rtcSetGeometryOccludedFilterFunction(geometry: RawGeometry, f: Option<FilterFunction>);
     fn rtcCommitGeometry(geometry: RawGeometry);
     fn rtcAttachGeometry(scene: RawScene, geometry: RawGeometry) -> c_uint;
     fn rtcReleaseGeometry(geometry: RawGeometry);
@@ -268,6 +342,8 @@ pub struct TriangleBuffers {
     vertices: Vec<f32>,
     indices: Vec<u32>,
     vertex_count: usize,
+    /// Boxed twice: Embree's user pointer must be thin.
+    filter: Option<Box<Box<HitFilter>>>,
 }
 
 impl TriangleBuffers {
@@ -286,7 +362,15 @@ impl TriangleBuffers {
             vertices,
             indices,
             vertex_count: positions.len(),
+            filter: None,
         }
+    }
+
+    /// The same mesh with a filter that every candidate hit on it must pass (closest-hit
+    /// and occlusion queries alike).
+    pub fn with_filter(mut self, filter: Box<HitFilter>) -> Self {
+        self.filter = Some(Box::new(filter));
+        self
     }
 }
 
@@ -364,9 +448,15 @@ impl Scene {
             }
             // SAFETY: the buffers live in `scene._buffers` (moved below, heap storage does not
             // move) for the scene's lifetime; strides and counts match the data; indices were
-            // checked against the vertex count above.
+            // checked against the vertex count above. The same holds for the filter's box,
+            // which `filter_hits` reads through the user pointer.
             let id = unsafe {
                 rtcSetGeometryBuildQuality(geom, quality);
+                if let Some(f) = &m.filter {
+                    rtcSetGeometryUserData(geom, &**f as *const Box<HitFilter> as *mut c_void);
+                    rtcSetGeometryIntersectFilterFunction(geom, Some(filter_hits));
+                    rtcSetGeometryOccludedFilterFunction(geom, Some(filter_hits));
+                }
                 rtcSetSharedGeometryBuffer(
                     geom,
                     BUFFER_TYPE_VERTEX,
@@ -520,6 +610,40 @@ mod tests {
         assert_eq!((r.tfar, r.mask, r.id, r.flags), (7.5, u32::MAX, 0, 0));
         let inf = RTCRay::new([0.0; 3], [1.0, 0.0, 0.0], 0.0, f32::INFINITY);
         assert_eq!(inf.tfar, f32::INFINITY);
+    }
+
+    /// A filter that rejects the left half of the quad: rays there pass through (closest
+    /// hit and occlusion), rays through the right half stop.
+    #[test]
+    fn hit_filter_rejects_candidates() {
+        use std::sync::atomic::{AtomicU32, Ordering};
+        let calls = std::sync::Arc::new(AtomicU32::new(0));
+        let counted = calls.clone();
+        let device = Device::new(1).unwrap();
+        let pos = [
+            [-1.0, -1.0, 0.0],
+            [1.0, -1.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [-1.0, 1.0, 0.0],
+        ];
+        let tris = [[0, 1, 2], [0, 2, 3]];
+        let quad = TriangleBuffers::new(&pos, &tris).with_filter(Box::new(move |c| {
+            counted.fetch_add(1, Ordering::Relaxed);
+            // The hit point's x from the ray (the quad is at z = 0).
+            let t = -c.org[2] / c.dir[2];
+            c.org[0] + t * c.dir[0] >= 0.0
+        }));
+        let scene = Scene::build(&device, vec![quad], true, true).unwrap();
+        let down = [0.0, 0.0, -1.0];
+        let mut left = RTCRayHit::new([-0.5, 0.3, 5.0], down, 0.0, f32::INFINITY);
+        scene.intersect(&mut left);
+        assert_eq!(left.hit.geom_id, INVALID_GEOMETRY_ID);
+        let mut right = RTCRayHit::new([0.5, 0.3, 5.0], down, 0.0, f32::INFINITY);
+        scene.intersect(&mut right);
+        assert_eq!(right.hit.geom_id, 0);
+        assert!(!scene.occluded(&mut RTCRay::new([-0.5, 0.3, 5.0], down, 0.0, f32::INFINITY)));
+        assert!(scene.occluded(&mut RTCRay::new([0.5, 0.3, 5.0], down, 0.0, f32::INFINITY)));
+        assert!(calls.load(Ordering::Relaxed) >= 4);
     }
 
     #[test]

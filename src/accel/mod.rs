@@ -1,6 +1,9 @@
 //! Ray–scene intersection: builds an Embree 4 scene from a [`SceneDesc`] and answers
-//! closest-hit and occlusion queries. The unsafe FFI lives in [`embree`] alone.
+//! closest-hit and occlusion queries. The unsafe FFI lives in [`embree`] alone. Meshes
+//! whose material is masked or blended ([`coverage`]) get a hit filter, so every query
+//! passes through where they do not exist; the others are plain triangle meshes.
 
+pub mod coverage;
 pub mod embree;
 
 use crate::scene::SceneDesc;
@@ -62,12 +65,23 @@ impl Accel {
         options: BuildOptions,
     ) -> crate::Result<Accel> {
         let device = embree::Device::new(threads)?;
+        let coverage = coverage::Coverage::new(desc);
         let buffers = desc
             .meshes
             .iter()
-            .map(|m| {
+            .enumerate()
+            .map(|(i, m)| {
                 let pos: Vec<[f32; 3]> = m.positions.iter().map(|p| p.to_array()).collect();
-                embree::TriangleBuffers::new(&pos, &m.indices)
+                let mesh = embree::TriangleBuffers::new(&pos, &m.indices);
+                match coverage.mesh(i) {
+                    None => mesh,
+                    Some(c) => {
+                        let c = c.clone();
+                        mesh.with_filter(Box::new(move |h| {
+                            c.present(h.prim_id, h.u, h.v, h.org, h.dir)
+                        }))
+                    }
+                }
             })
             .collect();
         Ok(Accel {

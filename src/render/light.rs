@@ -7,7 +7,7 @@ use std::f32::consts::PI;
 
 use super::sampling::{cosine_hemisphere, uniform_triangle, Frame};
 use crate::color::luminance;
-use crate::scene::{Light as LightDesc, SceneDesc};
+use crate::scene::{AlphaMode, Light as LightDesc, SceneDesc};
 
 /// One light.
 #[derive(Debug, Clone, Copy)]
@@ -28,7 +28,8 @@ pub enum Light {
         e1: Vec3A,
         /// p2 − p0.
         e2: Vec3A,
-        /// Emitted luminance per channel, cd/m², when no texture varies it.
+        /// Emitted luminance per channel, cd/m², when neither a texture nor an alpha
+        /// coverage varies it.
         emission_cd_m2: Option<Vec3A>,
         /// Emits from both faces.
         double_sided: bool,
@@ -144,9 +145,9 @@ impl LightSet {
                     p0,
                     e1: p1 - p0,
                     e2: p2 - p0,
-                    emission_cd_m2: mat
-                        .emission_texture
-                        .is_none()
+                    // Varies over the triangle with a texture or a coverage.
+                    emission_cd_m2: (mat.emission_texture.is_none()
+                        && mat.alpha_mode == AlphaMode::Opaque)
                         .then(|| Vec3A::from(mat.emission_cd_m2)),
                     double_sided: mat.double_sided,
                 });

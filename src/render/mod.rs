@@ -233,15 +233,6 @@ fn render_with<Q: RayQuery>(
         ));
     }
     let mut warnings = Vec::new();
-    // Alpha masks would need Embree filter callbacks on every hit; no shipped scene uses
-    // them, so masked materials render opaque, and the report says so.
-    for m in desc.materials.iter().filter(|m| m.alpha_cutoff.is_some()) {
-        warnings.push(format!(
-            "{}: material '{}' uses alphaMode MASK, which is rendered opaque",
-            desc.source.display(),
-            m.name
-        ));
-    }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(settings.threads)
         .build()

@@ -1,12 +1,16 @@
-//! Render-time view of the scene description: surface points at hits (positions, normals,
-//! texture lookups, BSDFs, emission). Derived once per render from a `SceneDesc`.
+//! Render-time view of the scene description: surface points at hits (positions, normals
+//! with normal mapping, texture lookups, vertex colours, BSDFs, emission). Derived once per
+//! render from a `SceneDesc`.
 
 use glam::{Vec2, Vec3A};
+use std::collections::HashMap;
 
 use super::bsdf::Bsdf;
 use super::prefetch::prefetch;
+use crate::accel::coverage::Coverage;
 use crate::accel::Hit;
-use crate::scene::{Material, SceneDesc, Specular, Texture};
+use crate::scene::{AlphaMode, Material, SceneDesc, Specular, Texture, TextureRef};
+use crate::texture::{transformed_uv, Footprint};
 
 /// A surface point, normals oriented consistently.
 #[derive(Debug, Clone, Copy)]
@@ -19,7 +23,9 @@ pub struct SurfacePoint {
     pub ns: Vec3A,
     /// Texture coordinates.
     pub uv: Vec2,
-    /// Material index.
+    /// Barycentric coordinates in the triangle (weights of vertices 1 and 2).
+    pub bary: Vec2,
+    /// Material index (of the shading scene's materials).
     pub material: u32,
     /// Mesh index.
     pub mesh: u32,
@@ -83,12 +89,34 @@ struct TriangleAttrs {
     duv2: Vec2,
 }
 
+/// Vertex colours (linear RGB) of a triangle as a base value and two differences.
+#[derive(Debug, Clone, Copy)]
+struct TriangleColors {
+    c0: Vec3A,
+    dc1: Vec3A,
+    dc2: Vec3A,
+}
+
+/// Tangents of a triangle as a base value and two differences, and the handedness of its
+/// first corner (bitangent = sign · normal × tangent).
+#[derive(Debug, Clone, Copy)]
+struct TriangleTangents {
+    t0: Vec3A,
+    dt1: Vec3A,
+    dt2: Vec3A,
+    sign: f32,
+}
+
 /// Where a mesh's triangles start in the flat per-triangle arrays.
 #[derive(Debug, Clone, Copy)]
 struct MeshInfo {
     first: u32,
     /// First entry in `attrs`, or `u32::MAX` when the mesh has neither normals nor uvs.
     attr_first: u32,
+    /// First entry in `colors`, or `u32::MAX` without vertex colours.
+    color_first: u32,
+    /// First entry in `tangents`, or `u32::MAX` when the mesh is not normal-mapped.
+    tangent_first: u32,
     has_normals: bool,
     material: u32,
 }
@@ -97,33 +125,38 @@ struct MeshInfo {
 /// ready-made when no texture varies it, the emission test without scanning channels.
 #[derive(Debug, Clone, Copy)]
 struct MaterialInfo {
+    /// Index in `SceneDesc::materials`.
+    source: u32,
     base_color: Vec3A,
     reflection: Reflection,
     emissive: bool,
     emission_cd_m2: Vec3A,
-    emission_texture: Option<usize>,
+    emission_texture: Option<TextureRef>,
     double_sided: bool,
+    /// Normal texture and its scale.
+    normal: Option<(TextureRef, f32)>,
 }
 
 /// How a material's BSDF is found at a hit.
 #[derive(Debug, Clone, Copy)]
 enum Reflection {
-    /// Untextured: the same BSDF everywhere.
+    /// Untextured, without vertex colours: the same BSDF everywhere.
     Fixed(Bsdf),
-    /// Some factor varies with a texture.
+    /// Some factor varies with a texture or the vertex colours.
     Textured(TexturedMaterial),
 }
 
-/// A material's factors and the textures (indices into `SceneDesc::textures`) that
-/// multiply them.
+/// A material's factors and the textures that multiply them.
 #[derive(Debug, Clone, Copy)]
 struct TexturedMaterial {
     factors: MaterialFactors,
-    base_color: Option<usize>,
-    metallic_roughness: Option<usize>,
-    specular: Option<usize>,
-    specular_color: Option<usize>,
-    transmission: Option<usize>,
+    base_color: Option<TextureRef>,
+    metallic_roughness: Option<TextureRef>,
+    specular: Option<TextureRef>,
+    specular_color: Option<TextureRef>,
+    transmission: Option<TextureRef>,
+    /// The mesh's vertex colours multiply the base colour.
+    vertex_colors: bool,
 }
 
 /// The parameters of a material at one point (factors × textures).
@@ -156,7 +189,9 @@ impl MaterialFactors {
 }
 
 impl MaterialInfo {
-    fn new(m: &Material) -> Self {
+    /// Material `source` of the scene, as a mesh with (`vertex_colors`) or without vertex
+    /// colours sees it.
+    fn new(m: &Material, source: usize, vertex_colors: bool) -> Self {
         let base_color = Vec3A::from(m.base_color);
         let factors = MaterialFactors {
             base_color: m.base_color,
@@ -167,75 +202,44 @@ impl MaterialInfo {
         };
         let textured = TexturedMaterial {
             factors,
-            base_color: m.base_color_texture.map(|t| t.texture),
-            metallic_roughness: m.metallic_roughness_texture.map(|t| t.texture),
-            specular: m.specular_texture.map(|t| t.texture),
-            specular_color: m.specular_color_texture.map(|t| t.texture),
-            transmission: m.transmission_texture.map(|t| t.texture),
+            base_color: m.base_color_texture,
+            metallic_roughness: m.metallic_roughness_texture,
+            specular: m.specular_texture,
+            specular_color: m.specular_color_texture,
+            transmission: m.transmission_texture,
+            vertex_colors,
         };
-        let any_texture = [
-            textured.base_color,
-            textured.metallic_roughness,
-            textured.specular,
-            textured.specular_color,
-            textured.transmission,
-        ]
-        .iter()
-        .any(Option::is_some);
+        let varies = vertex_colors
+            || [
+                textured.base_color,
+                textured.metallic_roughness,
+                textured.specular,
+                textured.specular_color,
+                textured.transmission,
+            ]
+            .iter()
+            .any(Option::is_some);
         MaterialInfo {
+            source: source as u32,
             base_color,
-            reflection: if any_texture {
+            reflection: if varies {
                 Reflection::Textured(textured)
             } else {
                 Reflection::Fixed(factors.bsdf())
             },
             emissive: m.is_emissive(),
             emission_cd_m2: Vec3A::from(m.emission_cd_m2),
-            emission_texture: m.emission_texture.map(|t| t.texture),
+            emission_texture: m.emission_texture,
             double_sided: m.double_sided,
+            normal: m.normal_texture.map(|t| (t, m.normal_scale)),
         }
     }
 }
 
-/// The four texels around a texture coordinate and the bilinear weights between them.
-struct TexelFootprint {
-    xs: [usize; 2],
-    ys: [usize; 2],
-    fx: f32,
-    fy: f32,
-}
-
-impl TexelFootprint {
-    #[inline]
-    fn new(tex: &Texture, uv: Vec2) -> Option<Self> {
-        let (w, h) = (tex.width as usize, tex.height as usize);
-        if w == 0 || h == 0 {
-            return None;
-        }
-        let x = uv.x * w as f32 - 0.5;
-        let y = uv.y * h as f32 - 0.5;
-        let (fx, fy) = (x - x.floor(), y - y.floor());
-        // Wrap once per axis; the +1 neighbour wraps to 0.
-        let x0 = wrap(x.floor() as i64, w);
-        let y0 = wrap(y.floor() as i64, h);
-        Some(TexelFootprint {
-            xs: [x0, if x0 + 1 == w { 0 } else { x0 + 1 }],
-            ys: [y0, if y0 + 1 == h { 0 } else { y0 + 1 }],
-            fx,
-            fy,
-        })
-    }
-}
-
-/// `i` repeat-wrapped into `0..n`: a texel index inside the texture (the common case)
-/// needs no integer division.
-#[inline]
-fn wrap(i: i64, n: usize) -> usize {
-    if (0..n as i64).contains(&i) {
-        i as usize
-    } else {
-        i.rem_euclid(n as i64) as usize
-    }
+/// The footprint of texture reference `r` at mesh coordinate `uv`.
+#[inline(always)]
+fn footprint(tex: &Texture, r: &TextureRef, uv: Vec2) -> Option<Footprint> {
+    Footprint::new(tex.width, tex.height, transformed_uv(r, uv), r.sampling)
 }
 
 /// Scene data the integrator reads at hits.
@@ -243,11 +247,15 @@ pub struct ShadingScene<'a> {
     /// The scene description.
     pub desc: &'a SceneDesc,
     lut: [f32; 256],
+    /// The scene's materials, then their variants for meshes with vertex colours.
     materials: Vec<MaterialInfo>,
     meshes: Vec<MeshInfo>,
     geom: Vec<TriangleGeom>,
     area: Vec<f32>,
     attrs: Vec<TriangleAttrs>,
+    colors: Vec<TriangleColors>,
+    tangents: Vec<TriangleTangents>,
+    coverage: Coverage,
 }
 
 impl<'a> ShadingScene<'a> {
@@ -257,9 +265,28 @@ impl<'a> ShadingScene<'a> {
         let mut geom = Vec::with_capacity(total);
         let mut area = Vec::with_capacity(total);
         let mut attrs = Vec::new();
+        let mut colors = Vec::new();
+        let mut tangents = Vec::new();
         let mut meshes = Vec::with_capacity(desc.meshes.len());
+        let mut materials: Vec<MaterialInfo> = desc
+            .materials
+            .iter()
+            .enumerate()
+            .map(|(i, m)| MaterialInfo::new(m, i, false))
+            .collect();
+        let mut colored: HashMap<usize, u32> = HashMap::new();
         for m in &desc.meshes {
             let has_attrs = m.normals.is_some() || m.uvs.is_some();
+            let material = match &m.colors {
+                None => m.material as u32,
+                Some(_) => *colored.entry(m.material).or_insert_with(|| {
+                    materials.push(MaterialInfo::new(&desc.materials[m.material], m.material, true));
+                    materials.len() as u32 - 1
+                }),
+            };
+            let normal_mapped = m.tangents.is_some()
+                && m.uvs.is_some()
+                && desc.materials[m.material].normal_texture.is_some();
             meshes.push(MeshInfo {
                 first: geom.len() as u32,
                 attr_first: if has_attrs {
@@ -267,8 +294,18 @@ impl<'a> ShadingScene<'a> {
                 } else {
                     u32::MAX
                 },
+                color_first: if m.colors.is_some() {
+                    colors.len() as u32
+                } else {
+                    u32::MAX
+                },
+                tangent_first: if normal_mapped {
+                    tangents.len() as u32
+                } else {
+                    u32::MAX
+                },
                 has_normals: m.normals.is_some(),
-                material: m.material as u32,
+                material,
             });
             for t in &m.indices {
                 let [i0, i1, i2] = t.map(|i| i as usize);
@@ -295,16 +332,36 @@ impl<'a> ShadingScene<'a> {
                         duv2: uv(i2) - uv(i0),
                     });
                 }
+                if let Some(c) = &m.colors {
+                    let c = |i: usize| Vec3A::new(c[i][0], c[i][1], c[i][2]);
+                    colors.push(TriangleColors {
+                        c0: c(i0),
+                        dc1: c(i1) - c(i0),
+                        dc2: c(i2) - c(i0),
+                    });
+                }
+                if let (true, Some(t)) = (normal_mapped, &m.tangents) {
+                    let v = |i: usize| Vec3A::new(t[i][0], t[i][1], t[i][2]);
+                    tangents.push(TriangleTangents {
+                        t0: v(i0),
+                        dt1: v(i1) - v(i0),
+                        dt2: v(i2) - v(i0),
+                        sign: if t[i0][3] < 0.0 { -1.0 } else { 1.0 },
+                    });
+                }
             }
         }
         ShadingScene {
             desc,
             lut: srgb_lut(),
-            materials: desc.materials.iter().map(MaterialInfo::new).collect(),
+            materials,
             meshes,
             geom,
             area,
             attrs,
+            colors,
+            tangents,
+            coverage: Coverage::new(desc),
         }
     }
 
@@ -359,10 +416,10 @@ impl<'a> ShadingScene<'a> {
         if let Reflection::Textured(TexturedMaterial {
             base_color: Some(t),
             ..
-        }) = m.reflection
+        }) = &m.reflection
         {
-            let tex = &self.desc.textures[t];
-            if let Some(f) = TexelFootprint::new(tex, sp.uv) {
+            let tex = &self.desc.textures[t.texture];
+            if let Some(f) = footprint(tex, t, sp.uv) {
                 let w = tex.width as usize;
                 for y in f.ys {
                     for x in f.xs {
@@ -396,43 +453,118 @@ impl<'a> ShadingScene<'a> {
             (ng, Vec2::ZERO)
         } else {
             let a = &self.attrs[mi.attr_first as usize + hit.triangle as usize];
+            let uv = a.uv0 + a.duv1 * b1 + a.duv2 * b2;
             let ns = if mi.has_normals {
-                let s = (a.n0 + a.dn1 * b1 + a.dn2 * b2).normalize_or(ng);
-                if s.dot(ng) < 0.0 {
-                    -s
-                } else {
+                let n = a.n0 + a.dn1 * b1 + a.dn2 * b2;
+                let s = n.normalize_or(ng);
+                let s = if s.dot(ng) < 0.0 { -s } else { s };
+                if mi.tangent_first == u32::MAX {
                     s
+                } else {
+                    self.normal_mapped(mi, hit.triangle, b1, b2, uv, n, ng, s)
                 }
-            } else {
+            } else if mi.tangent_first == u32::MAX {
                 ng
+            } else {
+                self.normal_mapped(mi, hit.triangle, b1, b2, uv, ng, ng, ng)
             };
-            (ns, a.uv0 + a.duv1 * b1 + a.duv2 * b2)
+            (ns, uv)
         };
         SurfacePoint {
             p,
             ng,
             ns,
             uv,
+            bary: Vec2::new(b1, b2),
             material: mi.material,
             mesh: hit.mesh,
             triangle: hit.triangle,
         }
     }
 
+    /// The shading normal of a normal-mapped triangle at barycentrics (b1, b2) and mesh
+    /// coordinate `uv`: the normal texture's tangent-space normal, (2·rgb − 1) with X and
+    /// Y scaled, in the frame of the interpolated tangent, bitangent and normal `n` (not
+    /// normalised, as MikkTSpace's reference shader does), on the side of `ng` where `n`
+    /// is. `fallback` (the unmapped shading normal) where the result is degenerate or
+    /// would point below the geometric surface.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(never)]
+    fn normal_mapped(
+        &self,
+        mi: &MeshInfo,
+        triangle: u32,
+        b1: f32,
+        b2: f32,
+        uv: Vec2,
+        n: Vec3A,
+        ng: Vec3A,
+        fallback: Vec3A,
+    ) -> Vec3A {
+        let Some((r, scale)) = self.materials[mi.material as usize].normal else {
+            return fallback;
+        };
+        let tg = &self.tangents[mi.tangent_first as usize + triangle as usize];
+        let t = tg.t0 + tg.dt1 * b1 + tg.dt2 * b2;
+        let b = n.cross(t) * tg.sign;
+        let c = self.texture_linear(&r, uv);
+        let (x, y, z) = (
+            (2.0 * c[0] - 1.0) * scale,
+            (2.0 * c[1] - 1.0) * scale,
+            2.0 * c[2] - 1.0,
+        );
+        let mapped = (t * x + b * y + n * z).normalize_or_zero();
+        let mapped = if n.dot(ng) < 0.0 { -mapped } else { mapped };
+        if mapped.dot(ng) > 0.0 {
+            mapped
+        } else {
+            fallback
+        }
+    }
+
     /// Material of a surface point.
     #[inline]
     pub fn material(&self, sp: &SurfacePoint) -> &Material {
-        &self.desc.materials[sp.material as usize]
+        &self.desc.materials[self.materials[sp.material as usize].source as usize]
     }
 
-    /// Bilinear, repeat-wrapped lookup of a colour texture, decoded to linear RGB.
-    pub fn texture_rgb(&self, tex: &Texture, uv: Vec2) -> Vec3A {
-        let Some(t) = TexelFootprint::new(tex, uv) else {
+    /// The interpolated vertex colour (linear RGB) at a surface point; white for a mesh
+    /// without vertex colours.
+    #[inline]
+    pub fn vertex_color(&self, sp: &SurfacePoint) -> Vec3A {
+        let mi = &self.meshes[sp.mesh as usize];
+        if mi.color_first == u32::MAX {
+            return Vec3A::ONE;
+        }
+        let c = &self.colors[mi.color_first as usize + sp.triangle as usize];
+        c.c0 + c.dc1 * sp.bary.x + c.dc2 * sp.bary.y
+    }
+
+    /// Bilinear lookup of a colour texture through reference `r` at mesh coordinate `uv`,
+    /// decoded to linear RGB.
+    pub fn texture_rgb(&self, r: &TextureRef, uv: Vec2) -> Vec3A {
+        let tex = &self.desc.textures[r.texture];
+        let Some(t) = footprint(tex, r, uv) else {
             return Vec3A::ONE;
         };
         let top = self.texel(tex, &t, 0, 0) * (1.0 - t.fx) + self.texel(tex, &t, 1, 0) * t.fx;
         let bottom = self.texel(tex, &t, 0, 1) * (1.0 - t.fx) + self.texel(tex, &t, 1, 1) * t.fx;
         top * (1.0 - t.fy) + bottom * t.fy
+    }
+
+    /// Bilinear lookup of a texture whose channels are linear: RGBA in [0, 1].
+    fn texture_linear(&self, r: &TextureRef, uv: Vec2) -> [f32; 4] {
+        let tex = &self.desc.textures[r.texture];
+        let Some(t) = footprint(tex, r, uv) else {
+            return [1.0; 4];
+        };
+        let at = |dx, dy| tex.rgba8[t.index(tex.width, dx, dy)].map(|c| c as f32 * (1.0 / 255.0));
+        let (c00, c10, c01, c11) = (at(0, 0), at(1, 0), at(0, 1), at(1, 1));
+        [0, 1, 2, 3].map(|k| {
+            let top = c00[k] * (1.0 - t.fx) + c10[k] * t.fx;
+            let bottom = c01[k] * (1.0 - t.fx) + c11[k] * t.fx;
+            top * (1.0 - t.fy) + bottom * t.fy
+        })
     }
 
     /// Stochastic bilinear lookup (Pharr et al. 2024, "Filtering After Shading with
@@ -442,8 +574,9 @@ impl<'a> ShadingScene<'a> {
     /// four cuts the cost of large textures, whose lookups are mostly cache misses.
     ///
     /// [`texture_rgb`]: ShadingScene::texture_rgb
-    pub fn texture_rgb_stochastic(&self, tex: &Texture, uv: Vec2, u: (f32, f32)) -> Vec3A {
-        let Some(t) = TexelFootprint::new(tex, uv) else {
+    pub fn texture_rgb_stochastic(&self, r: &TextureRef, uv: Vec2, u: (f32, f32)) -> Vec3A {
+        let tex = &self.desc.textures[r.texture];
+        let Some(t) = footprint(tex, r, uv) else {
             return Vec3A::ONE;
         };
         self.texel(tex, &t, (u.0 < t.fx) as usize, (u.1 < t.fy) as usize)
@@ -451,17 +584,18 @@ impl<'a> ShadingScene<'a> {
 
     /// [`Self::texture_rgb_stochastic`] of a texture whose four channels are linear
     /// (metallic-roughness, specular strength, transmission): RGBA in [0, 1].
-    fn texture_linear_stochastic(&self, tex: &Texture, uv: Vec2, u: (f32, f32)) -> [f32; 4] {
-        let Some(t) = TexelFootprint::new(tex, uv) else {
+    fn texture_linear_stochastic(&self, r: &TextureRef, uv: Vec2, u: (f32, f32)) -> [f32; 4] {
+        let tex = &self.desc.textures[r.texture];
+        let Some(t) = footprint(tex, r, uv) else {
             return [1.0; 4];
         };
         let (dx, dy) = ((u.0 < t.fx) as usize, (u.1 < t.fy) as usize);
-        tex.rgba8[t.ys[dy] * tex.width as usize + t.xs[dx]].map(|c| c as f32 * (1.0 / 255.0))
+        tex.rgba8[t.index(tex.width, dx, dy)].map(|c| c as f32 * (1.0 / 255.0))
     }
 
     #[inline]
-    fn texel(&self, tex: &Texture, t: &TexelFootprint, dx: usize, dy: usize) -> Vec3A {
-        let c = tex.rgba8[t.ys[dy] * tex.width as usize + t.xs[dx]];
+    fn texel(&self, tex: &Texture, t: &Footprint, dx: usize, dy: usize) -> Vec3A {
+        let c = tex.rgba8[t.index(tex.width, dx, dy)];
         Vec3A::new(
             self.lut[c[0] as usize],
             self.lut[c[1] as usize],
@@ -469,15 +603,20 @@ impl<'a> ShadingScene<'a> {
         )
     }
 
-    /// Base colour (albedo) at a surface point.
+    /// Base colour (albedo) at a surface point: factor × texture × vertex colour.
     #[inline]
     pub fn base_color(&self, sp: &SurfacePoint) -> Vec3A {
         let m = &self.materials[sp.material as usize];
-        match m.reflection {
-            Reflection::Textured(TexturedMaterial {
-                base_color: Some(t),
-                ..
-            }) => m.base_color * self.texture_rgb(&self.desc.textures[t], sp.uv),
+        match &m.reflection {
+            Reflection::Textured(t) => {
+                let tex = t.base_color.map_or(Vec3A::ONE, |r| self.texture_rgb(&r, sp.uv));
+                let vc = if t.vertex_colors {
+                    self.vertex_color(sp)
+                } else {
+                    Vec3A::ONE
+                };
+                m.base_color * tex * vc
+            }
             _ => m.base_color,
         }
     }
@@ -489,35 +628,39 @@ impl<'a> ShadingScene<'a> {
     #[inline]
     pub fn bsdf_sampled(&self, sp: &SurfacePoint, texel_u: impl FnOnce() -> (f32, f32)) -> Bsdf {
         let m = &self.materials[sp.material as usize];
-        match m.reflection {
-            Reflection::Fixed(b) => b,
-            Reflection::Textured(t) => self.textured_bsdf(&t, sp.uv, texel_u()),
+        match &m.reflection {
+            Reflection::Fixed(b) => *b,
+            Reflection::Textured(t) => self.textured_bsdf(t, sp, texel_u()),
         }
     }
 
-    fn textured_bsdf(&self, t: &TexturedMaterial, uv: Vec2, u: (f32, f32)) -> Bsdf {
+    fn textured_bsdf(&self, t: &TexturedMaterial, sp: &SurfacePoint, u: (f32, f32)) -> Bsdf {
         let mut p = t.factors;
-        let tex = |i: usize| &self.desc.textures[i];
-        if let Some(i) = t.base_color {
-            let c = self.texture_rgb_stochastic(tex(i), uv, u);
+        let uv = sp.uv;
+        if let Some(r) = &t.base_color {
+            let c = self.texture_rgb_stochastic(r, uv, u);
             p.base_color = [0, 1, 2].map(|k| p.base_color[k] * c[k]);
         }
-        if let Some(i) = t.metallic_roughness {
-            let c = self.texture_linear_stochastic(tex(i), uv, u);
+        if t.vertex_colors {
+            let c = self.vertex_color(sp);
+            p.base_color = [0, 1, 2].map(|k| p.base_color[k] * c[k]);
+        }
+        if let Some(r) = &t.metallic_roughness {
+            let c = self.texture_linear_stochastic(r, uv, u);
             p.roughness *= c[1];
             p.metallic *= c[2];
         }
         if let Specular::Dielectric { factor, color, .. } = &mut p.specular {
-            if let Some(i) = t.specular {
-                *factor *= self.texture_linear_stochastic(tex(i), uv, u)[3];
+            if let Some(r) = &t.specular {
+                *factor *= self.texture_linear_stochastic(r, uv, u)[3];
             }
-            if let Some(i) = t.specular_color {
-                let c = self.texture_rgb_stochastic(tex(i), uv, u);
+            if let Some(r) = &t.specular_color {
+                let c = self.texture_rgb_stochastic(r, uv, u);
                 *color = [0, 1, 2].map(|k| color[k] * c[k]);
             }
         }
-        if let Some(i) = t.transmission {
-            p.transmission *= self.texture_linear_stochastic(tex(i), uv, u)[0];
+        if let Some(r) = &t.transmission {
+            p.transmission *= self.texture_linear_stochastic(r, uv, u)[0];
         }
         p.bsdf()
     }
@@ -535,12 +678,22 @@ impl<'a> ShadingScene<'a> {
         self.emission_of(sp.material, sp.ng, sp.uv, dir)
     }
 
-    /// [`ShadingScene::emission`] at barycentrics (b1, b2) of a triangle (a light sample).
+    /// [`ShadingScene::emission`] at barycentrics (b1, b2) of a triangle (a light sample),
+    /// times the surface's expected presence there (its alpha coverage: 0 where a mask
+    /// cuts it out; the coverage of a blended surface, which a ray finds with that
+    /// probability).
     #[inline]
     pub fn emission_at(&self, mesh: u32, triangle: u32, b1: f32, b2: f32, dir: Vec3A) -> Vec3A {
         let material = self.meshes[mesh as usize].material;
         let normal = self.triangle(mesh, triangle).normal;
-        self.emission_of(material, normal, self.uv_at(mesh, triangle, b1, b2), dir)
+        let le = self.emission_of(material, normal, self.uv_at(mesh, triangle, b1, b2), dir);
+        if self.desc.materials[self.materials[material as usize].source as usize].alpha_mode
+            == AlphaMode::Opaque
+        {
+            le
+        } else {
+            le * self.coverage.weight(mesh, triangle, b1, b2)
+        }
     }
 
     #[inline]
@@ -549,8 +702,8 @@ impl<'a> ShadingScene<'a> {
         if !m.emissive || (!m.double_sided && ng.dot(dir) >= 0.0) {
             return Vec3A::ZERO;
         }
-        match m.emission_texture {
-            Some(t) => m.emission_cd_m2 * self.texture_rgb(&self.desc.textures[t], uv),
+        match &m.emission_texture {
+            Some(r) => m.emission_cd_m2 * self.texture_rgb(r, uv),
             None => m.emission_cd_m2,
         }
     }
@@ -586,7 +739,7 @@ mod tests {
             ..Default::default()
         };
         let shading = ShadingScene::new(&desc);
-        let tex = &desc.textures[0];
+        let tex = &crate::scene::TextureRef::new(0);
         let mut s = Sampler::new(1, Stream::Pixel(0), 0);
         for uv in [
             Vec2::new(0.31, 0.47),

@@ -12,11 +12,11 @@
 //! * as a last resort the whole loader runs under `catch_unwind`, and a panic becomes
 //!   "malformed glTF".
 use super::{
-    Camera, Diffusor, DiffusorSource, Light, Material, Mesh, SceneDesc, Specular, Texture,
-    TextureRef,
+    AlphaMode, Camera, Diffusor, DiffusorSource, Light, Material, Mesh, SceneDesc, Specular,
+    Texture, TextureRef, TextureSampling, Wrap,
 };
 use crate::Error;
-use glam::{Mat3, Mat4, Vec2, Vec3};
+use glam::{Affine2, Mat2, Mat3, Mat4, Vec2, Vec3};
 use serde_json::Value;
 use std::collections::HashMap;
 use std::path::{Component, Path, PathBuf};
@@ -35,6 +35,7 @@ pub const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] = &[
     "KHR_materials_ior",
     "KHR_materials_specular",
     "KHR_materials_transmission",
+    "KHR_texture_transform",
 ];
 
 /// Load a glTF or GLB file.
@@ -409,6 +410,21 @@ pub(crate) fn degenerate_warning((rep, zero): (usize, usize)) -> Option<String> 
     })
 }
 
+/// `KHR_texture_transform` as an affine map of texture coordinates, uv' = T·R·S·uv. The
+/// rotation turns the UVs counter-clockwise as seen in UV space, whose V axis points down
+/// (the extension's text and its example, "offset [0, 1], rotation π/2, scale ½ uses the
+/// lower left quadrant rotated clockwise", and the implementations it lists): u' = cos·u
+/// + sin·v, v' = −sin·u + cos·v. (The GLSL listing's column-major matrix is the transpose,
+/// which contradicts its own example.)
+fn uv_transform(offset: [f32; 2], rotation: f32, scale: [f32; 2]) -> Affine2 {
+    let (s, c) = rotation.sin_cos();
+    let rs = Mat2::from_cols(
+        Vec2::new(c, -s) * scale[0],
+        Vec2::new(s, c) * scale[1],
+    );
+    Affine2::from_mat2_translation(rs, Vec2::from_array(offset))
+}
+
 /// Decode a standard or URL-safe base64 string (padding optional).
 pub(crate) fn base64_decode(s: &str) -> Option<Vec<u8>> {
     let mut out = Vec::with_capacity(s.len() / 4 * 3 + 3);
@@ -472,6 +488,72 @@ pub(crate) fn decode_texture(bytes: &[u8], name: String) -> Result<Texture, Stri
         height: h,
         rgba8,
     })
+}
+
+/// A primitive's geometry in its own coordinates, for tangent generation.
+struct LocalGeometry<'p> {
+    positions: &'p [[f32; 3]],
+    /// Present when the primitive's normals are used.
+    normals: Option<&'p [[f32; 3]]>,
+    /// Its node's world transform, and whether it mirrors.
+    world: &'p Mat4,
+    flip: bool,
+}
+
+/// [`mikktspace::Geometry`] over a primitive's triangles; collects the tangent of every
+/// corner (xyz, w = handedness).
+struct MikkGeometry<'p> {
+    faces: &'p [[u32; 3]],
+    positions: &'p [[f32; 3]],
+    normals: Option<&'p [[f32; 3]]>,
+    uvs: &'p [Vec2],
+    tangents: Vec<[[f32; 4]; 3]>,
+}
+
+impl MikkGeometry<'_> {
+    fn corner(&self, face: usize, vert: usize) -> usize {
+        self.faces.get(face).map_or(0, |f| f[vert.min(2)] as usize)
+    }
+}
+
+impl mikktspace::Geometry for MikkGeometry<'_> {
+    fn num_faces(&self) -> usize {
+        self.faces.len()
+    }
+    fn num_vertices_of_face(&self, _face: usize) -> usize {
+        3
+    }
+    fn position(&self, face: usize, vert: usize) -> [f32; 3] {
+        self.positions
+            .get(self.corner(face, vert))
+            .copied()
+            .unwrap_or_default()
+    }
+    fn normal(&self, face: usize, vert: usize) -> [f32; 3] {
+        match self.normals {
+            Some(n) => Vec3::from_array(n.get(self.corner(face, vert)).copied().unwrap_or_default())
+                .normalize_or_zero()
+                .to_array(),
+            // Flat shading: the face's normal.
+            None => {
+                let p = |k| Vec3::from_array(self.position(face, k));
+                (p(1) - p(0)).cross(p(2) - p(0)).normalize_or_zero().to_array()
+            }
+        }
+    }
+    fn tex_coord(&self, face: usize, vert: usize) -> [f32; 2] {
+        let uv = self
+            .uvs
+            .get(self.corner(face, vert))
+            .copied()
+            .unwrap_or_default();
+        [uv.x, 1.0 - uv.y]
+    }
+    fn set_tangent_encoded(&mut self, tangent: [f32; 4], face: usize, vert: usize) {
+        if let Some(f) = self.tangents.get_mut(face) {
+            f[vert.min(2)] = tangent;
+        }
+    }
 }
 
 struct Ctx<'a> {
@@ -725,8 +807,10 @@ impl<'a> Ctx<'a> {
             transmission_texture: None,
             emission_cd_m2: emission,
             emission_texture: None,
+            normal_texture: None,
+            normal_scale: 1.0,
             double_sided: m.double_sided(),
-            alpha_cutoff: None,
+            alpha_mode: AlphaMode::Opaque,
             alpha: bc[3].min(1.0),
         };
         if let Some(t) = pbr.base_color_texture() {
@@ -751,15 +835,11 @@ impl<'a> Ctx<'a> {
         if let Some(t) = transmission.as_ref().and_then(|t| t.transmission_texture()) {
             mat.transmission_texture = Some(self.texture(&t, &name, "transmissionTexture")?);
         }
-        match m.alpha_mode() {
-            gltf::material::AlphaMode::Opaque => {}
-            gltf::material::AlphaMode::Mask => {
-                mat.alpha_cutoff = Some(m.alpha_cutoff().unwrap_or(0.5))
-            }
-            gltf::material::AlphaMode::Blend => {
-                self.warn(format!("{loc} '{name}': alphaMode BLEND rendered opaque"))
-            }
+        if let Some(t) = m.normal_texture() {
+            mat.normal_scale = t.scale();
+            mat.normal_texture = Some(self.normal_texture(idx, &t, &name)?);
         }
+        mat.alpha_mode = self.alpha_mode(m, &loc, &name)?;
         let has_ext = |e: &str| {
             self.raw
                 .get("materials")
@@ -793,22 +873,117 @@ impl<'a> Ctx<'a> {
         i
     }
 
+    /// glTF `alphaMode` and `alphaCutoff` of material `m`.
+    fn alpha_mode(&self, m: &gltf::Material, loc: &str, name: &str) -> crate::Result<AlphaMode> {
+        Ok(match m.alpha_mode() {
+            gltf::material::AlphaMode::Opaque => AlphaMode::Opaque,
+            gltf::material::AlphaMode::Blend => AlphaMode::Blend,
+            gltf::material::AlphaMode::Mask => {
+                let cutoff = m.alpha_cutoff().unwrap_or(0.5);
+                if !(cutoff.is_finite() && cutoff >= 0.0) {
+                    return Err(self.err(
+                        format!("{loc}.alphaCutoff"),
+                        format!("material '{name}': alphaCutoff must be a non-negative number, got {cutoff}"),
+                    ));
+                }
+                AlphaMode::Mask(cutoff)
+            }
+        })
+    }
+
+    /// A material's `normalTexture` (the gltf crate reads no extensions on it, so its
+    /// `KHR_texture_transform` comes from the JSON).
+    fn normal_texture(
+        &mut self,
+        material: usize,
+        t: &gltf::material::NormalTexture,
+        mat: &str,
+    ) -> crate::Result<TextureRef> {
+        let slot = "normalTexture";
+        let ext = self
+            .raw
+            .get("materials")
+            .and_then(|ms| ms.get(material))
+            .and_then(|m| m.get(slot))
+            .and_then(|n| n.get("extensions"))
+            .and_then(|x| x.get("KHR_texture_transform"));
+        let transform = match ext {
+            None => None,
+            Some(v) => {
+                let tt: gltf::json::extensions::texture::TextureTransform =
+                    serde_json::from_value(v.clone()).map_err(|e| {
+                        self.err(
+                            format!("materials[{material}].{slot}.extensions.KHR_texture_transform"),
+                            format!("material '{mat}': {e}"),
+                        )
+                    })?;
+                Some((tt.offset.0, tt.rotation.0, tt.scale.0, tt.tex_coord))
+            }
+        };
+        self.texture_ref(t.texture(), t.tex_coord(), transform, mat, slot)
+    }
+
     fn texture(
         &mut self,
         info: &gltf::texture::Info,
         mat: &str,
         slot: &str,
     ) -> crate::Result<TextureRef> {
-        if info.tex_coord() != 0 {
+        let transform = info
+            .texture_transform()
+            .map(|t| (t.offset(), t.rotation(), t.scale(), t.tex_coord()));
+        self.texture_ref(info.texture(), info.tex_coord(), transform, mat, slot)
+    }
+
+    /// The reference of one material slot to `texture`: its image (decoded once per
+    /// image), its sampler, and its `KHR_texture_transform` (offset, rotation, scale,
+    /// texCoord override).
+    fn texture_ref(
+        &mut self,
+        texture: gltf::Texture,
+        tex_coord: u32,
+        transform: Option<([f32; 2], f32, [f32; 2], Option<u32>)>,
+        mat: &str,
+        slot: &str,
+    ) -> crate::Result<TextureRef> {
+        let tex_coord = transform.and_then(|t| t.3).unwrap_or(tex_coord);
+        if tex_coord != 0 {
             self.warn(format!(
-                "material '{mat}' {slot}: TEXCOORD_{} not supported, TEXCOORD_0 used",
-                info.tex_coord()
+                "material '{mat}' {slot}: TEXCOORD_{tex_coord} not supported, TEXCOORD_0 used"
             ));
         }
-        let image = info.texture().source();
+        let transform = match transform {
+            None => None,
+            Some((offset, rotation, scale, _)) => {
+                if !offset.iter().chain(&scale).chain([&rotation]).all(|v| v.is_finite()) {
+                    return Err(self.err(
+                        format!("textures[{}]", texture.index()),
+                        format!("material '{mat}' {slot}: KHR_texture_transform values must be finite"),
+                    ));
+                }
+                Some(uv_transform(offset, rotation, scale))
+            }
+        };
+        let sampler = texture.sampler();
+        let wrap = |m: gltf::texture::WrappingMode| match m {
+            gltf::texture::WrappingMode::Repeat => Wrap::Repeat,
+            gltf::texture::WrappingMode::ClampToEdge => Wrap::ClampToEdge,
+            gltf::texture::WrappingMode::MirroredRepeat => Wrap::MirroredRepeat,
+        };
+        let sampling = TextureSampling {
+            wrap_s: wrap(sampler.wrap_s()),
+            wrap_t: wrap(sampler.wrap_t()),
+            nearest: sampler.mag_filter() == Some(gltf::texture::MagFilter::Nearest),
+        };
+        let reference = |t: usize| TextureRef {
+            texture: t,
+            sampling,
+            transform,
+        };
+        let image = texture.source();
         let ii = image.index();
         if let Some(&t) = self.image_cache.get(&ii) {
-            return Ok(TextureRef { texture: t });
+            return Ok(reference(t));
         }
         let loc = format!("images[{ii}]");
         let what = format!("{slot} of material '{mat}'");
@@ -863,7 +1038,7 @@ impl<'a> Ctx<'a> {
         self.scene.textures.push(tex);
         let t = self.scene.textures.len() - 1;
         self.image_cache.insert(ii, t);
-        Ok(TextureRef { texture: t })
+        Ok(reference(t))
     }
 
     // ---------------------------------------------------------------- nodes
@@ -1227,6 +1402,7 @@ impl<'a> Ctx<'a> {
             .iter()
             .map(|p| world.transform_point3(Vec3::from_array(*p)))
             .collect();
+        let mut local_normals = None;
         let normals = match prim.get(&gltf::Semantic::Normals) {
             None => None,
             Some(acc) => {
@@ -1248,6 +1424,7 @@ impl<'a> Ctx<'a> {
                     ));
                     None
                 } else {
+                    local_normals = Some(nl);
                     Some(out)
                 }
             }
@@ -1271,6 +1448,10 @@ impl<'a> Ctx<'a> {
                 }
                 Some(t.into_iter().map(Vec2::from_array).collect())
             }
+        };
+        let colors = match prim.get(&gltf::Semantic::Colors(0)) {
+            None => None,
+            Some(acc) => Some(self.vertex_colors(&acc, n, &format!("{loc}.attributes.COLOR_0"))?),
         };
         let flat: Vec<u32> = match prim.indices() {
             Some(acc) => self.read_indices(&acc, &format!("{loc}.indices"))?,
@@ -1331,14 +1512,156 @@ impl<'a> Ctx<'a> {
             .name()
             .map(str::to_string)
             .unwrap_or_else(|| format!("mesh{}", mesh.index()));
-        Ok(Some(Mesh {
+        let mut out = Mesh {
             name,
             positions,
             normals,
             uvs,
+            colors,
+            tangents: None,
             indices,
             material,
-        }))
+        };
+        if self.scene.materials[material].normal_texture.is_some() {
+            let local = LocalGeometry {
+                positions: &local_pos,
+                normals: local_normals.as_deref(),
+                world,
+                flip,
+            };
+            self.tangents(prim, &loc, &mut out, &local)?;
+        }
+        Ok(Some(out))
+    }
+
+    /// `COLOR_0` as linear RGBA (vec3 or vec4; float or normalized unsigned byte/short).
+    fn vertex_colors(
+        &mut self,
+        acc: &gltf::Accessor,
+        n: usize,
+        loc: &str,
+    ) -> crate::Result<Vec<[f32; 4]>> {
+        use gltf::accessor::{DataType, Dimensions};
+        if matches!(acc.data_type(), DataType::I8 | DataType::I16) {
+            return Err(self.err(
+                format!("{loc} (accessors[{}])", acc.index()),
+                "vertex colours must be float or normalized unsigned byte/short",
+            ));
+        }
+        let colors: Vec<[f32; 4]> = match acc.dimensions() {
+            Dimensions::Vec3 => self
+                .read_floats::<3>(acc, true, loc)?
+                .into_iter()
+                .map(|[r, g, b]| [r, g, b, 1.0])
+                .collect(),
+            _ => self.read_floats::<4>(acc, true, loc)?,
+        };
+        if colors.len() != n {
+            return Err(self.err(loc, format!("{} colours for {n} vertices", colors.len())));
+        }
+        if let Some(v) = colors
+            .iter()
+            .position(|c| !c.iter().all(|x| x.is_finite() && *x >= 0.0))
+        {
+            return Err(self.err(
+                loc,
+                format!("vertex {v} colour is negative, NaN or infinite"),
+            ));
+        }
+        Ok(colors)
+    }
+
+    /// World-space tangents of a mesh whose material has a normal texture: the
+    /// primitive's `TANGENT`, else MikkTSpace's (the tangent space glTF specifies for
+    /// normal textures when the file has none). MikkTSpace runs on the primitive's own
+    /// coordinates and winding, with V flipped so that its bitangent points up in the
+    /// image, which is glTF's +Y of a normal texel; it may split vertices whose faces
+    /// disagree on the tangent.
+    fn tangents(
+        &mut self,
+        prim: &gltf::Primitive,
+        loc: &str,
+        mesh: &mut Mesh,
+        local: &LocalGeometry,
+    ) -> crate::Result<()> {
+        let n = mesh.positions.len();
+        let Some(uvs) = mesh.uvs.clone() else {
+            self.warn(format!(
+                "{loc}: the material's normalTexture needs TEXCOORD_0, which the primitive lacks; not applied"
+            ));
+            return Ok(());
+        };
+        let m3 = Mat3::from_mat4(*local.world);
+        let handedness = if local.flip { -1.0 } else { 1.0 };
+        let to_world = |t: [f32; 4]| -> [f32; 4] {
+            let v = (m3 * Vec3::new(t[0], t[1], t[2])).normalize_or_zero();
+            let v = if v.is_finite() { v } else { Vec3::ZERO };
+            let w = if t[3] < 0.0 { -handedness } else { handedness };
+            [v.x, v.y, v.z, w]
+        };
+        if let Some(acc) = prim.get(&gltf::Semantic::Tangents) {
+            let tl = self.read_floats::<4>(&acc, false, &format!("{loc}.attributes.TANGENT"))?;
+            if tl.len() != n {
+                return Err(self.err(
+                    format!("{loc}.attributes.TANGENT"),
+                    format!("{} tangents for {n} vertices", tl.len()),
+                ));
+            }
+            mesh.tangents = Some(tl.into_iter().map(to_world).collect());
+            return Ok(());
+        }
+        // The triangles in the file's winding.
+        let faces: Vec<[u32; 3]> = mesh
+            .indices
+            .iter()
+            .map(|&[a, b, c]| if local.flip { [a, c, b] } else { [a, b, c] })
+            .collect();
+        let mut geometry = MikkGeometry {
+            faces: &faces,
+            positions: local.positions,
+            normals: local.normals,
+            uvs: &uvs,
+            tangents: vec![[[0.0; 4]; 3]; faces.len()],
+        };
+        if !mikktspace::generate_tangents(&mut geometry) {
+            self.warn(format!(
+                "{loc}: MikkTSpace could not generate tangents; normalTexture not applied"
+            ));
+            return Ok(());
+        }
+        // One vertex per distinct (vertex, tangent): faces that share a vertex but not a
+        // tangent get copies of it.
+        let mut welded: HashMap<(u32, [u32; 4]), u32> = HashMap::new();
+        let mut source: Vec<u32> = Vec::new();
+        let mut tangents: Vec<[f32; 4]> = Vec::new();
+        let mut indices = Vec::with_capacity(faces.len());
+        for (face, corners) in faces.iter().zip(&geometry.tangents) {
+            let mut tri = [0u32; 3];
+            for k in 0..3 {
+                let t = to_world(corners[k]);
+                let key = (face[k], t.map(f32::to_bits));
+                tri[k] = *welded.entry(key).or_insert_with(|| {
+                    source.push(face[k]);
+                    tangents.push(t);
+                    (source.len() - 1) as u32
+                });
+            }
+            indices.push(if local.flip {
+                [tri[0], tri[2], tri[1]]
+            } else {
+                tri
+            });
+        }
+        fn gather<T: Copy>(v: &[T], source: &[u32]) -> Vec<T> {
+            source.iter().map(|&i| v[i as usize]).collect()
+        }
+        mesh.positions = gather(&mesh.positions, &source);
+        mesh.normals = mesh.normals.as_deref().map(|v| gather(v, &source));
+        mesh.uvs = Some(gather(&uvs, &source));
+        mesh.colors = mesh.colors.as_deref().map(|v| gather(v, &source));
+        mesh.indices = indices;
+        mesh.tangents = Some(tangents);
+        Ok(())
     }
 }
 

@@ -5,7 +5,7 @@
 //! radiometric quantities are photometric and absolute: emission and sky in cd/m² per
 //! linear Rec.709 channel, point/spot intensity in candela, directional illuminance in lux.
 
-use glam::{Mat4, Vec2, Vec3};
+use glam::{Affine2, Mat4, Vec2, Vec3};
 use std::path::{Path, PathBuf};
 
 pub mod gltf;
@@ -23,6 +23,13 @@ pub struct Mesh {
     pub normals: Option<Vec<Vec3>>,
     /// Optional per-vertex texture coordinates (glTF convention: origin top-left).
     pub uvs: Option<Vec<Vec2>>,
+    /// Optional per-vertex linear RGBA colours (glTF `COLOR_0`; alpha 1 for RGB): they
+    /// multiply the base colour, and the alpha the coverage.
+    pub colors: Option<Vec<[f32; 4]>>,
+    /// Optional per-vertex tangents for normal mapping (world space, unit length; `w` = ±1
+    /// is the handedness: bitangent = w · normal × tangent). Only meshes whose material has
+    /// a normal texture carry them (from glTF `TANGENT`, else generated with MikkTSpace).
+    pub tangents: Option<Vec<[f32; 4]>>,
     /// Triangles as vertex indices (all checked `< positions.len()` by the loader).
     pub indices: Vec<[u32; 3]>,
     /// Index into [`SceneDesc::materials`].
@@ -66,12 +73,29 @@ pub struct Material {
     pub emission_cd_m2: [f32; 3],
     /// Emission texture (sRGB-encoded), multiplied with `emission_cd_m2`.
     pub emission_texture: Option<TextureRef>,
+    /// Tangent-space normal texture (linear; RGB = (n + 1)/2), glTF `normalTexture`.
+    pub normal_texture: Option<TextureRef>,
+    /// `normalTexture.scale`: multiplies the texture normal's X and Y.
+    pub normal_scale: f32,
     /// Two-sided emission (glTF `doubleSided`); reflection is always two-sided.
     pub double_sided: bool,
-    /// `alphaMode: MASK` cutoff; `None` for opaque.
-    pub alpha_cutoff: Option<f32>,
-    /// Base colour alpha factor (used with `alpha_cutoff`).
+    /// How the alpha coverage (`alpha` × base colour texture alpha × vertex colour alpha)
+    /// decides where the surface exists.
+    pub alpha_mode: AlphaMode,
+    /// Base colour alpha factor.
     pub alpha: f32,
+}
+
+/// glTF `alphaMode`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum AlphaMode {
+    /// The surface exists everywhere; alpha is ignored.
+    Opaque,
+    /// The surface exists where the coverage is at least the cutoff (`alphaCutoff`).
+    Mask(f32),
+    /// The surface exists with probability equal to the coverage (stochastic
+    /// transparency: on average, partial coverage).
+    Blend,
 }
 
 /// The specular layer of a [`Material`].
@@ -123,8 +147,10 @@ impl Default for Material {
             transmission_texture: None,
             emission_cd_m2: [0.0; 3],
             emission_texture: None,
+            normal_texture: None,
+            normal_scale: 1.0,
             double_sided: false,
-            alpha_cutoff: None,
+            alpha_mode: AlphaMode::Opaque,
             alpha: 1.0,
         }
     }
@@ -145,17 +171,58 @@ impl Material {
             self.specular_color_texture,
             self.transmission_texture,
             self.emission_texture,
+            self.normal_texture,
         ]
         .into_iter()
         .flatten()
     }
 }
 
-/// A reference to a texture plus the UV set it uses (only TEXCOORD_0 is supported).
+/// A reference to a texture as one material slot reads it: the image, the sampler's
+/// addressing and filtering, and the UV transform (the UV set is always TEXCOORD_0).
 #[derive(Debug, Clone, Copy)]
 pub struct TextureRef {
     /// Index into [`SceneDesc::textures`].
     pub texture: usize,
+    /// How texel coordinates outside the image and between texels are read.
+    pub sampling: TextureSampling,
+    /// `KHR_texture_transform`, applied to the UV before the lookup; `None` = identity.
+    pub transform: Option<Affine2>,
+}
+
+impl TextureRef {
+    /// Texture `texture` with glTF's default sampler (repeat, bilinear) and no transform.
+    pub fn new(texture: usize) -> Self {
+        TextureRef {
+            texture,
+            sampling: TextureSampling::default(),
+            transform: None,
+        }
+    }
+}
+
+/// A glTF sampler as far as it changes a lookup.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct TextureSampling {
+    /// Wrap mode along U (`wrapS`).
+    pub wrap_s: Wrap,
+    /// Wrap mode along V (`wrapT`).
+    pub wrap_t: Wrap,
+    /// `magFilter: NEAREST`: the texel under the coordinate instead of the bilinear blend
+    /// of the four around it.
+    pub nearest: bool,
+}
+
+/// A sampler wrap mode (OpenGL's definitions, which glTF uses).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Wrap {
+    /// REPEAT (10497): the texture tiles.
+    #[default]
+    Repeat,
+    /// CLAMP_TO_EDGE (33071): coordinates outside read the edge texels.
+    ClampToEdge,
+    /// MIRRORED_REPEAT (33648): the texture tiles, every other tile mirrored.
+    MirroredRepeat,
 }
 
 /// An 8-bit RGBA texture, stored as encoded (sRGB for colour), decoded at lookup.
@@ -411,6 +478,8 @@ impl SceneDesc {
             for (what, len) in [
                 ("normals", m.normals.as_ref().map(|v| v.len())),
                 ("uvs", m.uvs.as_ref().map(|v| v.len())),
+                ("colors", m.colors.as_ref().map(|v| v.len())),
+                ("tangents", m.tangents.as_ref().map(|v| v.len())),
             ] {
                 if let Some(len) = len {
                     if len != m.positions.len() {

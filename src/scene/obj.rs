@@ -245,6 +245,7 @@ fn load_inner(path: &Path, options: &ObjOptions) -> crate::Result<SceneDesc> {
             uvs,
             indices,
             material,
+            ..Mesh::default()
         });
     }
     if let Some(w) = degenerate_warning(dropped) {
@@ -334,9 +335,7 @@ fn material(
         let t = decode_texture(&bytes, file.to_string())
             .map_err(|e| Error::scene(obj, format!("texture '{file}' ({what}): {e}")))?;
         scene.textures.push(t);
-        mat.base_color_texture = Some(TextureRef {
-            texture: scene.textures.len() - 1,
-        });
+        mat.base_color_texture = Some(TextureRef::new(scene.textures.len() - 1));
     }
     Ok(mat)
 }

@@ -24,6 +24,8 @@ pub fn quad(name: &str, a: Vec3, b: Vec3, c: Vec3, d: Vec3, material: usize) -> 
         positions: vec![a, b, c, d],
         normals: None,
         uvs: None,
+        colors: None,
+        tangents: None,
         indices: vec![[0, 1, 2], [0, 2, 3]],
         material,
     }
