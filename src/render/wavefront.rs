@@ -524,9 +524,70 @@ mod tests {
             intensity_cd: [50.0, 40.0, 30.0],
         });
         assert_irradiance_batches_match(&default, 8, 64);
+        let details = with_surface_details(scene::load(&manifest("scenes/default.gltf")).unwrap());
+        assert_irradiance_batches_match(&details, 8, 64);
         let stairs = scene::load(&manifest("../shared/scenes/staircase/staircase.glb"))
             .expect("../shared/scenes/staircase/staircase.glb");
         assert_irradiance_batches_match(&stairs, 8, 100);
+    }
+
+    /// The default scene with every surface detail that changes what a hit computes: a
+    /// blended box, a masked box cut by its vertex alphas, a vertex-coloured, textured,
+    /// normal-mapped sphere (texture transform, clamped and mirrored sampler) and a
+    /// blended lamp.
+    fn with_surface_details(mut d: SceneDesc) -> SceneDesc {
+        use crate::scene::{AlphaMode, Material, Texture, TextureRef, TextureSampling, Wrap};
+        let find = |d: &SceneDesc, name: &str| d.meshes.iter().position(|m| m.name == name);
+        let variant = |d: &mut SceneDesc, name: &str, f: &dyn Fn(&mut Material)| {
+            let mesh = find(d, name).expect(name);
+            let mut m = d.materials[d.meshes[mesh].material].clone();
+            f(&mut m);
+            d.materials.push(m);
+            d.meshes[mesh].material = d.materials.len() - 1;
+            mesh
+        };
+        d.textures.push(Texture {
+            name: "normals".into(),
+            width: 2,
+            height: 2,
+            rgba8: vec![[200, 90, 230, 255], [128, 128, 255, 255], [60, 160, 220, 255], [128, 200, 200, 90]],
+        });
+        let t = d.textures.len() - 1;
+        let reference = TextureRef {
+            texture: t,
+            sampling: TextureSampling {
+                wrap_s: Wrap::ClampToEdge,
+                wrap_t: Wrap::MirroredRepeat,
+                nearest: false,
+            },
+            transform: Some(glam::Affine2::from_scale_angle_translation(
+                glam::Vec2::new(2.0, 0.5),
+                0.3,
+                glam::Vec2::new(0.1, 0.2),
+            )),
+        };
+        variant(&mut d, "tall_box", &|m| {
+            m.alpha_mode = AlphaMode::Blend;
+            m.alpha = 0.5;
+        });
+        let short = variant(&mut d, "short_box", &|m| m.alpha_mode = AlphaMode::Mask(0.5));
+        let m = &mut d.meshes[short];
+        m.colors = Some((0..m.positions.len()).map(|i| [1.0, 0.8, 0.6, (i % 2) as f32]).collect());
+        let sphere = variant(&mut d, "matte_sphere", &|m| {
+            m.normal_texture = Some(reference);
+            m.normal_scale = 0.7;
+            m.base_color_texture = Some(reference);
+        });
+        let m = &mut d.meshes[sphere];
+        let p = m.positions.clone();
+        m.uvs = Some(p.iter().map(|p| glam::Vec2::new(p.x * 3.0, p.z * 3.0)).collect());
+        m.colors = Some(p.iter().map(|p| [p.x.fract().abs(), p.y.fract().abs(), 0.5, 1.0]).collect());
+        m.tangents = Some(vec![[1.0, 0.0, 0.0, 1.0]; p.len()]);
+        variant(&mut d, "ceiling_light", &|m| {
+            m.alpha_mode = AlphaMode::Blend;
+            m.alpha = 0.7;
+        });
+        d
     }
 
     fn manifest(rel: &str) -> std::path::PathBuf {
@@ -564,6 +625,8 @@ mod tests {
             },
         ]);
         assert_batches_match(&default, 8, 64);
+        let details = with_surface_details(scene::load(&manifest("scenes/default.gltf")).unwrap());
+        assert_batches_match(&details, 8, 64);
         // Textured, large: the staircase from ../shared.
         let stairs = scene::load(&manifest("../shared/scenes/staircase/staircase.glb"))
             .expect("../shared/scenes/staircase/staircase.glb");
