@@ -2,7 +2,7 @@
 //!
 //! Convention (the render issue): every RGB channel is in cd/m² and
 //! Y = 0.2126 R + 0.7152 G + 0.0722 B is luminance in cd/m². The weights below are the
-//! exact ones colour science derives for Rec.709/D65 (OPERATORS.md §0); they round to the
+//! exact ones colour science derives for Rec.709/D65 (docs/operators.md); they round to the
 //! four-digit ones.
 
 /// Rec.709 luminance weight of red.

@@ -89,7 +89,7 @@ fn light_strength_firefly_vs_searchlight() {
         assert!(a < 0.05, "{name}: firefly mean display {a} not dark");
         assert!(b > 0.2, "{name}: searchlight mean display {b} not bright");
     }
-    // Tumblin–Rushmeier 1993 (OPERATORS.md §9a constants, per channel): measured 0.0051
+    // Tumblin–Rushmeier 1993 (docs/operators.md's constants, per channel): measured 0.0051
     // (firefly) and 0.0115 (searchlight): the searchlight is brighter, but both are dark. Not
     // the survey's claim for our render: at L_wa ≈ 2·10⁵ cd/m² the quadratic β(L_wa) of
     // Stevens' model (fitted for ordinary adaptation levels) is −4.1 against β_d = +6.0, so
@@ -237,7 +237,7 @@ fn plate3_black_box() {
     assert!(la / lb > 10.0, "Lmin fell only x{}", la / lb);
     // p = M·(Lmax − Lmin)/(Lmin·(N − M)), M = 1, N = 256, clamped to ≥ 1: the bright room
     // spans less than 256:1, so p = 1; with the box it jumps to Lmax/(255·Lmin_box) ≈ 14.
-    // "Explodes": at least ×4 (OPERATORS.md §12 shows 1.0 → 4.1 for its synthetic box). The
+    // "Explodes": at least ×4 (a synthetic 16×16 room with a one-pixel box went 1.0 → 4.1). The
     // minimum pixel is noisy (p's seed-to-seed CV is ~0.5 at 16 spp, `tonemeter stability`),
     // so the threshold sits well below the measured ×14.
     assert!(

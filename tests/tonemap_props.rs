@@ -1,6 +1,6 @@
 //! Properties of the operators: monotonicity, scale (in)variance, the min-info-loss search
-//! against brute force, errors for invalid parameters and images; §12's claims as
-//! direction tests on small synthetic images.
+//! against brute force, errors for invalid parameters and images; the survey's section 4
+//! claims as direction tests on small synthetic images.
 
 use proptest::prelude::*;
 use tonemeter::image::{RadianceImage, Units};
@@ -260,7 +260,7 @@ fn black_and_nan_images_are_errors() {
     }
 }
 
-// ---- §12 direction tests on small synthetic rooms ----
+// ---- the survey's claims as direction tests on small synthetic rooms ----
 
 /// A 16×16 Lambertian "room": albedos 0.2–0.8 (deterministic pattern) tinted (1, 0.9, 0.7)
 /// under illuminance E lux: L = ρE/π.

@@ -1,4 +1,7 @@
-//! OPERATORS.md §11 test vectors: the 1×8 grey image, intermediates, colour/unit cases.
+//! The operators' test vectors (docs/operators.md, "Test vectors"): the 1×8 grey image,
+//! intermediates, colour and unit cases. They were computed from the operators' formulas and
+//! published sources independently of this code; `scripts/operator_vectors.py` recomputes
+//! them from docs/operators.md's formulas in plain Python.
 
 use tonemeter::image::{RadianceImage, Units};
 use tonemeter::tonemap::ops::{ferwerda96 as fw, *};
@@ -203,7 +206,7 @@ fn min_info_loss_row() {
 }
 
 #[test]
-// The row as OPERATORS.md prints it: 0.78540 is π/4 by the formula (m·L = π/200 · 50).
+// The row as docs/operators.md prints it: 0.78540 is π/4 by the formula (m·L = π/200 · 50).
 #[allow(clippy::approx_constant)]
 fn incident_row() {
     let img = grey(1.0);

@@ -124,7 +124,8 @@ pub struct LuminanceStats {
     pub max: f64,
     /// Arithmetic mean over all pixels (zeros included).
     pub mean: f64,
-    /// Log average exp(mean ln Y) over pixels with Y > 1e-7 (OPERATORS.md §0); 0 if none.
+    /// Log average exp(mean ln Y) over pixels with Y > 1e-7 cd/m² (Radiance pcond's lower
+    /// limit; docs/operators.md); 0 if none.
     pub log_mean: f64,
     /// Median over all pixels (mean of the two middle values for an even count).
     pub median: f64,

@@ -1,4 +1,5 @@
-//! The display model (OPERATORS.md §0; pcond's `ldmax`/`lddyn`) and the final encoding.
+//! The display model (docs/operators.md; Radiance pcond's `ldmax`/`lddyn`) and the final
+//! encoding.
 
 use serde::Serialize;
 

@@ -4,17 +4,17 @@
 //! [`log2`] is within 3·10⁻¹¹ (absolute) of the exact value for every positive normal
 //! f64 (every positive f32 widened to f64 is one); [`exp2`] within 3·10⁻¹³ relative for
 //! |y| ≤ 1000; so [`pow`] is within ~10⁻¹⁰ relative for the exponents and luminances of
-//! tone mapping — five orders inside the 1e-5 of OPERATORS.md's test vectors. No table.
+//! tone mapping — five orders inside the 1e-5 of the operators' test vectors. No table.
 //!
 //! The f32 functions for the per-pixel loops take `fused`: their multiply-adds go through
 //! [`madd`], one rounding each. With `fused` (the AVX2 and AVX-512 kernels, whose CPUs
 //! all have FMA) that is the FMA instruction; without it (the SSE2 fallback) it is
 //! [`fma_exact`], the same correctly rounded result from f64 arithmetic, so the output
-//! bits are the same on every CPU. FMA took tumblin-rushmeier93 from 30.5 to 25.0 ms on
-//! one Zen 3 core (−18 %). The fallback pays for the exactness: forced on that machine,
-//! tumblin-rushmeier93 took 409 ms against 30 ms with separate multiplies and adds. libm's
-//! `fmaf` would have kept the bits as well, but its software form (for CPUs without FMA)
-//! switches the rounding mode twice a call: 23 ns a call measured, ten times slower.
+//! bits are the same on every CPU. FMA shortens the power laws' dependent chains; the
+//! fallback pays for the exactness (it serves only CPUs without AVX2). libm's `fmaf` would
+//! have kept the bits as well, but its software form (for CPUs without FMA) switches the
+//! rounding mode twice a call, which is far slower still. docs/performance.md has the
+//! figures.
 
 const SQRT2: f64 = std::f64::consts::SQRT_2;
 /// 1.5·2^52: adding and subtracting it rounds an |y| < 2^51 to the nearest integer.
@@ -55,7 +55,7 @@ pub fn log2(x: f64) -> f64 {
 pub fn exp2(y: f64) -> f64 {
     let y = y.clamp(-1022.0, 1023.0);
     // Round to nearest by the 1.5·2^52 trick: `f64::round` is a libm call without SSE4.1
-    // (the baseline x86-64 target), measured at ~2.5 % of the whole tonemap bench.
+    // (the baseline x86-64 target).
     let n = (y + ROUND_MAGIC) - ROUND_MAGIC;
     let t = (y - n) * std::f64::consts::LN_2;
     // Σ t^i/i!, i = 0..=11, Horner from the top (1/11!, 1/10!, …, 1).
@@ -99,9 +99,8 @@ pub fn pow(x: f64, r: f64) -> f64 {
 /// borrows from the exponent exactly when m < √½), then log2 m = s·Q(s²),
 /// s = (m−1)/(m+1), |s| ≤ 0.1716, Q a degree-2 Chebyshev fit (mpmath `chebyfit`) of
 /// `2·atanh(s)/(s·ln 2)` on [0, 0.1716²]: fit error < 6·10⁻⁸, so f32 rounding (a few ulps
-/// of |s·Q| ≤ 0.5) dominates. Two Horner steps and the compare-selects fewer than the
-/// previous s⁹ series with a [1, 2) reduction (with the exp2 fit below:
-/// tumblin-rushmeier93 77 → 60 instructions a pixel in callgrind).
+/// of |s·Q| ≤ 0.5) dominates: two Horner steps, and fewer compare-selects than an s⁹
+/// series with a [1, 2) reduction would need.
 #[inline(always)]
 pub fn log2_f32(x: f32, fused: bool) -> f32 {
     const SQRT_HALF_BITS: u32 = 0x3f35_04f3;
@@ -130,8 +129,8 @@ pub fn log2_f32(x: f32, fused: bool) -> f32 {
 /// error < 8·10⁻⁸ on [−½, ½], i.e. < 1.2·10⁻⁷ relative) plus f32 rounding. Branch-free.
 /// The polynomial goes in Estrin's form (three independent linear terms, then two steps
 /// in f²), not Horner's: half the dependent chain, which is what limits these loops on a
-/// CPU with a small scheduler (tumblin-rushmeier93 36.4 → 34.7 ms on 2 Zen 1 cores). The
-/// last bits differ from Horner's; the bound is the same (tested below).
+/// CPU with a small scheduler (Zen 1). The last bits differ from Horner's; the bound is
+/// the same (tested below).
 #[inline(always)]
 pub fn exp2_f32(y: f32, fused: bool) -> f32 {
     let y = if y > -126.0 { y } else { -126.0 };
@@ -139,7 +138,7 @@ pub fn exp2_f32(y: f32, fused: bool) -> f32 {
     // z = 1.5·2^23 + n holds n (two's complement) in its low mantissa bits, so 2^n's bits
     // are z's bits + 127 shifted into the exponent field: `n as i32` instead is a
     // saturating conversion that LLVM scalarises on SSE2 (4× cvttss2si plus fix-ups per
-    // vector, the top lines of tumblin-rushmeier93's profile).
+    // vector).
     let z = y + ROUND_MAGIC_F32;
     let f = y - (z - ROUND_MAGIC_F32);
     let f2 = f * f;

@@ -1,23 +1,22 @@
 //! The per-pixel mapping loops of [`super::Prepared::apply_rgb_into`], in f32.
 //!
-//! Profiled (perf, `benches/tonemap.rs`): the previous f64 per-pixel closures with the
-//! colour-mode branch inside the loop ran at 3–37× the streaming floor; the hot lines
-//! were f64 `exp2` (13 % of the bench), libm `floor`/`round` calls (the baseline x86-64
-//! target has no SSE4.1) and per-pixel f64↔f32 conversions. Here each colour mode has
-//! its own loop, the curve is an f32 closure inlined into it, and the work goes in
-//! blocks of [`BLOCK`] pixels whose inner loops are branch-free, so LLVM vectorises them.
+//! Why this shape: f64 per-pixel closures with the colour-mode branch inside the loop pay
+//! for f64 `exp2`, libm `floor`/`round` calls (the baseline x86-64 target has no SSE4.1)
+//! and per-pixel f64↔f32 conversions, and do not vectorise. Here each colour mode has its
+//! own loop, the curve is an f32 closure inlined into it, and the work goes in blocks of
+//! [`BLOCK`] pixels whose inner loops are branch-free, so LLVM vectorises them.
+//! docs/performance.md has the measurements behind this module's choices.
 //!
 //! Accuracy: display values are n ∈ [0, 1]; f32 arithmetic and the f32 log2/exp2 of
 //! [`super::fastmath`] keep them within ~2·10⁻⁶ of the f64 reference
 //! ([`super::Prepared::map_pixel`]), far below 8-bit display resolution (2·10⁻³) and
-//! inside the 1e-5 of OPERATORS.md's vectors (checked by a unit test in `mod.rs`).
+//! inside the 1e-5 of the operators' test vectors (checked by a unit test in `mod.rs`).
 //!
 //! Vector width: every task runs through pulp's runtime dispatch
 //! ([`OnWidestSimd`]), which compiles the same loops for AVX-512 and AVX2 and picks the
 //! widest the CPU has, with the x86-64 baseline (SSE2) as the fallback; the `unsafe` of
-//! calling target-feature code stays inside pulp. On this machine (AVX-512) that took
-//! tumblin-rushmeier93 from 44.5 to ~23 ms at 3840×2160 on 2 threads, and the streaming
-//! floor of `benches/tonemap.rs` goes through the same dispatch.
+//! calling target-feature code stays inside pulp. The streaming floor of
+//! `benches/tonemap.rs` goes through the same dispatch.
 //!
 //! Determinism: each output pixel depends on its input pixel only; the clipped count is
 //! an integer sum. Every operation is rounded alike on every ISA: separate multiplies and
@@ -31,14 +30,11 @@ use rayon::prelude::*;
 
 /// Pixels per parallel task.
 const TASK: usize = 16 * 1024;
-/// Pixels per inner block (its scratch arrays live on the stack). 32 measured best on a
-/// 2-core AMD EPYC (Zen 1, AVX2; `benches/tonemap.rs`): against the previous 64,
-/// exponential 20.2 → 17.0 ms, ferwerda96 20.0 → 17.6 ms, tumblin-rushmeier99 24.5 →
-/// 20.5 ms; 8, 16 and 128 were slower.
+/// Pixels per inner block (its scratch arrays live on the stack). 32 measured best of 8,
+/// 16, 32, 64 and 128 on Zen 1 (docs/performance.md).
 const BLOCK: usize = 32;
-/// How many blocks ahead [`run_task`] touches the source: 8 blocks of 32 px keep the
-/// 3 KB distance measured on the AVX-512 Xeon with 64-px blocks (2–4 of those alike); on
-/// Zen 1, 2–8 blocks measured alike.
+/// How many blocks ahead [`run_task`] touches the source: 8 blocks of 32 px keep the 3 KB
+/// distance chosen on the AVX-512 Xeon (nearby distances measured alike there and on Zen 1).
 const AHEAD: usize = 8;
 
 /// `clamp(x, lo, hi)` as two compare-selects (NaN → lo).
@@ -100,9 +96,8 @@ pub fn f32_at_least(x: f64) -> f32 {
 
 /// A block's per-channel flags (0, or nonzero with bit 0 set), with two elements of
 /// padding for [`pixels_flagged`]; the elements past a short block stay 0. The channel
-/// kernel's are `u32`: its compare masks then need no packing to bytes
-/// (tumblin-rushmeier93 31.6–32.2 → 29.9–31.0 ms on one Zen 3 core); Ferwerda's stay
-/// bytes, which measured 10–25 % faster there.
+/// kernel's are `u32`: its compare masks then need no packing to bytes. Ferwerda's stay
+/// bytes, which measured faster there (docs/performance.md).
 type Flags<T> = [T; 3 * BLOCK + 2];
 
 /// 1 at each element of [`Flags`] that starts a pixel.
@@ -117,8 +112,8 @@ const PIXEL_STARTS: [u32; 3 * BLOCK] = {
 };
 
 /// How many pixels of a block have a flagged channel: the OR of each element with the
-/// next two, kept where a pixel starts, summed. Unlike the per-pixel OR over triples (a
-/// scalar loop, 5 instructions a pixel), every step is a vector operation.
+/// next two, kept where a pixel starts, summed. Unlike a per-pixel OR over triples (a
+/// scalar loop), every step is a vector operation.
 #[inline(always)]
 fn pixels_flagged<T: Copy + std::ops::BitOr<Output = T> + Into<u32>>(flag: &Flags<T>) -> usize {
     let mut n = 0u32;
@@ -148,10 +143,9 @@ trait Kernel: Sync {
 
 /// One task: the blocks in order, each after reading one value per 64-byte line of the
 /// block [`AHEAD`] blocks on. Those loads start the next cache misses while this block
-/// computes; the hardware prefetcher alone left the two apart (one thread at 3840×2160:
-/// tumblin-rushmeier93 39.8 ms against 19.0 ms for linear-max; with the touch, on 2
-/// threads, best of four alternating runs, 19.2–21.8 → 15.4–17.1 ms). The touched values
-/// only feed `black_box`.
+/// computes; with the hardware prefetcher alone, the memory stream and the arithmetic of
+/// the slow operators add up instead of overlapping. The touched values only feed
+/// `black_box`.
 #[inline(always)]
 fn run_task<K: Kernel>(kernel: &K, src: &[[f32; 3]], out: &mut [[f32; 3]], fused: bool) -> usize {
     const FLOATS_PER_LINE: usize = 64 / std::mem::size_of::<f32>();
@@ -205,15 +199,13 @@ fn par_tasks<K: Kernel>(out: &mut [[f32; 3]], src: &[[f32; 3]], kernel: &K) -> u
 /// Why two loops: a power law is log2, then exp2, one dependent chain of ~40 operations.
 /// On a CPU with a small floating-point scheduler (AMD Zen 1, whose 256-bit operations
 /// also issue as two halves) the chain of one vector fills the window, so the next vector's
-/// independent work cannot start. On such a CPU `scripts/pow_chain.c` measured 65 cycles
-/// per 8 values for the fused loop against 45 for two loops over a 64-value scratch array;
-/// `benches/tonemap.rs` there, tumblin-rushmeier93 46.6 → 36.7 ms and tumblin-rushmeier99
-/// 27.8 → 24.5 ms. The split changes no operation, so the bits are the same (tested).
+/// independent work cannot start; as two loops over the block, consecutive vectors' chains
+/// overlap (`scripts/pow_chain.c` measures both forms; docs/performance.md has the figures).
+/// The split changes no operation, so the bits are the same (tested).
 pub trait Stages: Sync {
     /// Whether `outer` does work of its own. The channel kernel runs a one-stage curve in
-    /// one loop, since a second loop over the scratch array only costs there (interactive
-    /// 14.9 → 17.5 ms); the ratio kernel always splits, as its gain division is a second
-    /// stage of its own (exponential 21.0 → 20.2 ms).
+    /// one loop, since a second loop over the scratch array only costs there; the ratio
+    /// kernel always splits, as its gain division is a second stage of its own.
     const TWO: bool;
     fn inner(&self, x: f32, fused: bool) -> f32;
     fn outer(&self, x: f32, t: f32, fused: bool) -> f32;
@@ -293,8 +285,7 @@ impl<F: Stages, const WINDOW: bool> Kernel for Channel<F, WINDOW> {
             } else {
                 f.inner(x, fused)
             };
-            // The compare's all-ones mask as it is (`pixels_flagged` keeps bit 0): no `& 1`
-            // (callgrind: tumblin-rushmeier93 31.4 → 30.7 instructions a pixel, −2.4 %).
+            // The compare's all-ones mask as it is (`pixels_flagged` keeps bit 0): no `& 1`.
             *fl = 0u32.wrapping_sub(((v > 1.0) | (WINDOW & (x < lo))) as u32);
             *o = clip01(v);
         }
@@ -308,9 +299,8 @@ impl<F: Stages, const WINDOW: bool> Kernel for Channel<F, WINDOW> {
 /// Every loop below runs over whole arrays (the tail of a short block holds Y = 0, which
 /// maps to gain 0 and no clip), so each is a plain vector loop; the clip test uses the
 /// largest channel, `max_c(C_c·g) = max_c(C_c)·g` exactly for g ≥ 0 (rounding is
-/// monotone) and no channel exceeds 1 for g < 0. Compared with the previous per-pixel
-/// loop over `[f32; 3]` (scalar on SSE2), exponential and tumblin-rushmeier99 ran about
-/// 40 % fewer instructions.
+/// monotone) and no channel exceeds 1 for g < 0. A per-pixel loop over `[f32; 3]` would
+/// be scalar on SSE2.
 pub fn ratio<F: Stages>(out: &mut [[f32; 3]], src: &[[f32; 3]], f: F, lo: f32) -> usize {
     par_tasks(out, src, &Ratio { f, lo })
 }
@@ -355,7 +345,7 @@ impl<F: Stages> Kernel for Ratio<F> {
 }
 
 /// Ferwerda 1996's colour formula `n_c = a·C_c + b·V`, a = mp/Ldmax, b = k·ms/Ldmax,
-/// V the scotopic luminance (OPERATORS.md §10, computed in f32).
+/// V the scotopic luminance (computed in f32).
 pub fn ferwerda(out: &mut [[f32; 3]], src: &[[f32; 3]], a: f32, b: f32) -> usize {
     par_tasks(out, src, &Ferwerda { a, b })
 }
@@ -374,8 +364,8 @@ impl Kernel for Ferwerda {
             *sc = b * scotopic_f32([c[0].pos(), c[1].pos(), c[2].pos()]);
         }
         // Then, as in the ratio kernel, the scotopic term spread to the three channels and
-        // one flat loop: the per-pixel loop over `[f32; 3]` with its `||` did not
-        // vectorise (ferwerda96 21.3 → 20.0 ms on 2 Zen 1 cores).
+        // one flat loop: a per-pixel loop over `[f32; 3]` with its `||` does not
+        // vectorise.
         let sc3 = spread3(&sc);
         let (sf, of) = (sb.as_flattened(), ob.as_flattened_mut());
         let mut flag: Flags<u8> = [0; 3 * BLOCK + 2];

@@ -6,7 +6,8 @@
 //! exact formula per pixel, parallel over rows) → linear display values n ∈ [0, 1] →
 //! [`Display::encode`] as a separate last step (e.g. [`crate::image::png::write_srgb8`]).
 //!
-//! The formulas, defaults and test vectors are OPERATORS.md's.
+//! docs/operators.md gives each operator's formulas as implemented here, its defaults and
+//! references, and the test vectors `tests/tonemap_vectors.rs` checks.
 
 use crate::image::RadianceImage;
 use crate::{Error, Result};
@@ -22,7 +23,7 @@ pub mod stats;
 pub use display::{Display, Encoding};
 pub use stats::{ImageStats, LogHistogram, StatsOptions};
 
-/// How a curve on luminance is applied to colour (OPERATORS.md §0).
+/// How a curve on luminance is applied to colour (docs/operators.md, "Colour modes").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ColourMode {
@@ -154,7 +155,7 @@ impl Curve {
             }
             Curve::Exponential { lave } => 1.0 - (-x / lave).exp(),
             Curve::Ferwerda { mp, ms, k, ldmax } => {
-                // Grey: V = 2.5729·Y for D65 white (OPERATORS.md §10).
+                // Grey: V = 2.5729·Y for D65 white.
                 let v = stats::scotopic_luminance([1.0, 1.0, 1.0])
                     / stats::luminance64([1.0, 1.0, 1.0])
                     * x;
@@ -620,7 +621,8 @@ pub const ALL_OPERATOR_NAMES: &[&str] = &[
     "ferwerda96",
 ];
 
-/// Build an operator by name with `params` (unset fields take OPERATORS.md's defaults).
+/// Build an operator by name with `params` (unset fields take the defaults of
+/// docs/operators.md).
 pub fn by_name(name: &str, params: &Params) -> Result<Box<dyn ToneMapper>> {
     use ops::*;
     let cm = params.colour_mode;
@@ -764,8 +766,9 @@ mod tests {
     use crate::image::Units;
 
     /// The f32 kernels of `apply` agree with the f64 reference `map_pixel` to 1e-5 (the
-    /// tolerance of OPERATORS.md's vectors) and on the clipped count, for every operator
-    /// and colour mode, on pixels spanning 10 decades with zeros and saturated colours.
+    /// tolerance of the test vectors in `tests/tonemap_vectors.rs`) and on the clipped count,
+    /// for every operator and colour mode, on pixels spanning 10 decades with zeros and
+    /// saturated colours.
     #[test]
     fn apply_matches_map_pixel() {
         let mut rnd = test_uniforms(0x2545_f491_4f6c_dd1d);

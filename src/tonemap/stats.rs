@@ -2,9 +2,9 @@
 //! (Radiance's `tmAddHisto` stage).
 //!
 //! Parallel but deterministic: floating-point sums are taken over fixed chunks of
-//! [`CHUNK`] pixels, collected by index and added sequentially (CRATES.md: rayon float
-//! sums depend on the thread count); maxima, minima and integer histogram counts do not
-//! depend on the order.
+//! [`CHUNK`] pixels, collected by index and added sequentially (a rayon float reduction's
+//! grouping, and so its rounding, depends on the thread count); maxima, minima and integer
+//! histogram counts do not depend on the order.
 
 use super::fastmath;
 use crate::image::{RadianceImage, Units, LOG_AVERAGE_MIN_CD_M2};
@@ -15,12 +15,13 @@ use rayon::prelude::*;
 pub const CHUNK: usize = 4096;
 /// Pixels whose ln Y [`fused_pass`] computes ahead of the rest of their statistics.
 const LN_BLOCK: usize = 64;
-/// Octaves covered by the base-2 log histogram below the largest component (OPERATORS.md §4).
+/// Octaves covered by the base-2 log histogram below the largest component (docs/operators.md,
+/// min-info-loss).
 pub const HIST_OCTAVES: f64 = 30.0;
 /// A pixel counts as self-emitting when any of its samples' first hits was an emitter. Not
 /// "most samples": a pixel on the edge of a 20 000 cd/m² bulb that sees it in 30 % of its
 /// samples is still ~6000 cd/m², far above every lit surface, and would set `Lmax` for the
-/// non-emitting variant (measured on `scenes/lamp-visible.gltf`: the image stayed 99.6 % dark).
+/// non-emitting variant and leave the image dark (`scenes/lamp-visible.gltf`).
 pub const EMITTER_FRACTION_THRESHOLD: f32 = 0.0;
 
 /// Width of one histogram bin in log2 units (thesis example d = 0.005).
@@ -30,7 +31,7 @@ pub const HIST_BINS: usize = 6001;
 /// Radiance `pfilt`'s "hot" threshold, 100 W/sr/m² × 179 lm/W ≈ 17 900 cd/m².
 pub const DEFAULT_HOT_CD_M2: f64 = 17_900.0;
 
-/// OPERATORS.md §0's luminance weights in f32, for the display-value loops (f32 sums
+/// The luminance weights of [`luminance64`] in f32, for the display-value loops (f32 sums
 /// of them differ from 1 by ~1e-7 relative, far below display resolution).
 pub const W_R: f32 = 0.212_639;
 /// Green weight, see [`W_R`].
@@ -38,14 +39,14 @@ pub const W_G: f32 = 0.71516868;
 /// Blue weight, see [`W_R`].
 pub const W_B: f32 = 0.07219232;
 
-/// Luminance Y in f64 with OPERATORS.md §0's weights (f32 weights would not sum to 1 in
+/// Luminance Y in f64 with the Rec.709/D65 weights (f32 weights would not sum to 1 in
 /// f32 arithmetic, and a grey pixel would not have Y = L).
 #[inline]
 pub fn luminance64(c: [f32; 3]) -> f64 {
     0.21263901 * c[0] as f64 + 0.71516868 * c[1] as f64 + 0.07219232 * c[2] as f64
 }
 
-/// Rec.709 RGB → CIE XYZ (OPERATORS.md §0).
+/// Rec.709 RGB → CIE XYZ (D65).
 pub fn rgb_to_xyz(c: [f32; 3]) -> [f64; 3] {
     let (r, g, b) = (c[0] as f64, c[1] as f64, c[2] as f64);
     [
@@ -55,7 +56,8 @@ pub fn rgb_to_xyz(c: [f32; 3]) -> [f64; 3] {
     ]
 }
 
-/// Scotopic luminance `V = Y·[1.33·(1 + (Y+Z)/X) − 1.68]` (OPERATORS.md §10); 0 if X ≤ 0.
+/// Scotopic luminance `V = Y·[1.33·(1 + (Y+Z)/X) − 1.68]` (docs/operators.md, ferwerda96);
+/// 0 if X ≤ 0.
 #[inline]
 pub fn scotopic_luminance(c: [f32; 3]) -> f64 {
     let [x, y, z] = rgb_to_xyz(c);
@@ -81,7 +83,8 @@ pub fn median(values: &[f64]) -> Option<f64> {
     })
 }
 
-/// The base-2 log histogram of OPERATORS.md §4, for the component and the pixel unit.
+/// The base-2 log histogram of min-info-loss (docs/operators.md), for the component and the
+/// pixel unit.
 #[derive(Debug, Clone)]
 pub struct LogHistogram {
     /// Lower end `lo = top·2^-30`; values ≤ lo (zeros included) go to bin 0.
@@ -127,7 +130,7 @@ impl LogHistogram {
     }
 }
 
-/// Bin of `x` (OPERATORS.md §4): `clamp(floor((log2 max(x,lo) − log2 lo)/d + 0.5), 0, K−1)`.
+/// Bin of `x`: `clamp(floor((log2 max(x,lo) − log2 lo)/d + 0.5), 0, K−1)`.
 #[inline]
 pub fn bin_of(x: f64, lo: f64, log2_lo: f64, d: f64, bins: usize) -> usize {
     if !(x > lo) {
@@ -272,8 +275,8 @@ impl Partial {
     }
 }
 
-/// `max` without NaN handling (a single `maxss`; `f32::max`'s NaN rule costs a blend,
-/// f32.rs in the profile). NaN never reaches it: non-finite pixels are rejected first.
+/// `max` without NaN handling (a single `maxss`; `f32::max`'s NaN rule costs a blend). NaN
+/// never reaches it: non-finite pixels are rejected first.
 #[inline(always)]
 fn fmax(a: f32, b: f32) -> f32 {
     if a > b {
@@ -329,7 +332,7 @@ impl ImageStats {
     }
 
     /// Statistics of `img`. Fails for an empty image, a size mismatch, or NaN/infinite
-    /// pixels (negative channels are clamped to 0, OPERATORS.md §0).
+    /// pixels (negative channels are clamped to 0).
     pub fn from_image_with(img: &RadianceImage, opts: &StatsOptions) -> Result<Self> {
         let n = img.rgb.len();
         if n == 0 || n != img.width * img.height {
@@ -506,8 +509,8 @@ fn max_component_checked(rgb: &[[f32; 3]]) -> std::result::Result<f64, usize> {
 
 /// The largest of some values (at least 0) and whether any is non-finite, in [`LANES`]
 /// independent lanes, compiled for the widest vector ISA by pulp's dispatch. One running
-/// maximum was a chain of dependent `maxss`, three a pixel: 26 % of the statistics pass in
-/// `perf`, at a fraction of the memory bandwidth.
+/// maximum would be a chain of dependent `maxss`, three a pixel, which runs at a fraction of
+/// the memory bandwidth (docs/performance.md).
 struct MaxAndFinite<'a>(&'a [f32]);
 
 /// Lanes of [`MaxAndFinite`] (one AVX-512 vector).
@@ -543,16 +546,16 @@ const BUCKET_BITS: u32 = 9;
 /// f64 bits → bucket index: the exponent and the top [`BUCKET_BITS`] mantissa bits.
 const BUCKET_SHIFT: u32 = 52 - BUCKET_BITS;
 
-/// [`bin_of`] by table, identical to it for every input (the profile's top cost was four
-/// f64 log2 a pixel, three of them for the component bins, plus the guard-band test that
-/// kept the fast log2 exact).
+/// [`bin_of`] by table, identical to it for every input, instead of four f64 log2 a pixel
+/// (three of them for the component bins) plus the guard-band test a fast log2 would need to
+/// stay exact.
 ///
 /// `bin_of` is a non-decreasing step function of x (log2, then monotone f64 operations), so
 /// it is fixed by its boundaries: `thresholds[k − 1]` is the smallest f64 with bin ≥ k,
 /// found by bisection on the f64 bit patterns (ordered like the values for x > 0) with
 /// `bin_of` itself. A bucket of the f64 bit patterns stores the bin at its start and the
-/// one boundary inside it (NaN if none): bin = `k0 + (x ≥ boundary)`. About 1.5 ms per image
-/// (6000 bisections, 15 log2 each, in parallel), ~16 k buckets of 10 bytes.
+/// one boundary inside it (NaN if none): bin = `k0 + (x ≥ boundary)`. Building it takes 6000
+/// bisections of 15 log2 each, in parallel; ~16 k buckets of 10 bytes.
 pub struct BinTable {
     lo: f64,
     first_bucket: u64,
@@ -666,8 +669,8 @@ fn fused_pass(
         hc: vec![0u64; 3 * k],
         hy: vec![0u64; k],
     };
-    // The pixel unit's (klo, khi) per pixel, packed: a dense O(N) store instead of the
-    // previous hash-map insert per pixel (10 % of the bench in the profile).
+    // The pixel unit's (klo, khi) per pixel, packed: a dense O(N) store, not a hash-map
+    // insert per pixel.
     let mut pixel_bins = vec![0u32; rgb.len()];
     let acc = rgb
         .par_chunks(CHUNK)
@@ -683,9 +686,9 @@ fn fused_pass(
             let vars = var.map_or(&ZEROS[..chunk.len()], |v| &v[range.clone()]);
             let emitter = mask.map_or(&ZEROS[..chunk.len()], |m| &m[range]);
             // ln Y first, for a block of pixels: one pixel's log2 is a dependent chain of a
-            // division and six multiply-adds, which in the fused loop below left the next
-            // pixel's work waiting on a CPU with a small scheduler (Zen 1: 70 % of the
-            // pass's samples on that chain). Apart, consecutive pixels' chains overlap.
+            // division and six multiply-adds, which in the fused loop below would leave the
+            // next pixel's work waiting on a CPU with a small scheduler (Zen 1,
+            // docs/performance.md). Apart, consecutive pixels' chains overlap.
             // The same function on the same Y, used in the same order: the same sums.
             let blocks = chunk
                 .chunks(LN_BLOCK)
@@ -717,7 +720,7 @@ fn fused_pass(
                             p.var_hot += vi;
                         }
                     }
-                    // Compare-selects, not a branch per channel (36 instructions a pixel).
+                    // Compare-selects, not a branch per channel.
                     let nz = |v: f32| if v > 0.0 { v } else { f32::INFINITY };
                     p.min_c = fmin64(p.min_c, fmin(fmin(nz(c[0]), nz(c[1])), nz(c[2])) as f64);
                     p.sum_y += y;
@@ -728,7 +731,7 @@ fn fused_pass(
                     }
                     // V ≤ 7.19·Y for non-negative Rec.709 RGB ((Y+Z)/X is largest, 5.67, for
                     // pure blue), so a pixel with 8·Y ≤ max V cannot raise the maximum: skip
-                    // its division (the maximum is unchanged; 20 instructions a pixel).
+                    // its division (the maximum is unchanged).
                     if 8.0 * y > p.max_v {
                         p.max_v = fmax64(p.max_v, scotopic_luminance(c));
                     }
@@ -739,8 +742,8 @@ fn fused_pass(
                         p.max_c_ne = fmax64(p.max_c_ne, mc);
                         p.max_y_ne = fmax64(p.max_y_ne, y);
                     }
-                    // Written out: `c.map(..)` was an out-of-line call with a Vec-backed
-                    // drop guard (10 % of the pass in callgrind).
+                    // Written out: `c.map(..)` compiles to an out-of-line call with a
+                    // Vec-backed drop guard.
                     let b = [
                         table.bin(c[0] as f64),
                         table.bin(c[1] as f64),

@@ -38,7 +38,7 @@ fn default_gamma() -> f64 {
 }
 
 /// One operator with its parameters and the display: everything that decides the PNG.
-/// `None` fields take the operator's defaults (OPERATORS.md). Unknown keys are errors.
+/// `None` fields take the operator's defaults (docs/operators.md). Unknown keys are errors.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ViewParams {

@@ -1,4 +1,4 @@
-//! Exponential mapping [FERS94] (OPERATORS.md §8): `n = 1 − exp(−L/Lave)`.
+//! Exponential mapping [FERS94] (survey §3.2; docs/operators.md): `n = 1 − exp(−L/Lave)`.
 
 use crate::tonemap::{
     check_colour_mode, ColourMode, Curve, Derived, Display, ImageStats, Prepared, ToneMapper,

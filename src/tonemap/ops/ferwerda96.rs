@@ -1,5 +1,5 @@
-//! Ferwerda, Pattanaik, Shirley & Greenberg 1996, model of visual adaptation
-//! (OPERATORS.md §10): photopic and scotopic TVI scale factors, mesopic blend, optional
+//! Ferwerda, Pattanaik, Shirley & Greenberg 1996, model of visual adaptation (survey §3.4;
+//! docs/operators.md): photopic and scotopic TVI scale factors, mesopic blend, optional
 //! acuity blur and time course.
 
 use crate::tonemap::{
@@ -47,7 +47,8 @@ pub const MESOPIC_BOTTOM: f64 = 5.62e-3;
 /// Top of the mesopic range, cd/m².
 pub const MESOPIC_TOP: f64 = 5.62;
 
-/// Mesopic k: 1 at the bottom of the mesopic range, 0 at the top, linear in log10 (L).
+/// Mesopic k: 1 at the bottom of the mesopic range, 0 at the top, linear in log10 (our
+/// choice: the paper only says k falls from 1 to 0 across the range).
 pub fn mesopic_k(lwa: f64) -> f64 {
     ((MESOPIC_TOP.log10() - lwa.log10()) / (MESOPIC_TOP.log10() - MESOPIC_BOTTOM.log10()))
         .clamp(0.0, 1.0)
@@ -58,7 +59,7 @@ pub fn acuity_cycles_per_degree(la: f64) -> f64 {
     17.25 * (1.4 * la.log10() + 0.35).atan() + 25.72
 }
 
-/// Gaussian σ in pixels whose response falls to ½ at the acuity cutoff (our choice, L):
+/// Gaussian σ in pixels whose response falls to ½ at the acuity cutoff (our choice):
 /// `exp(−2π²σ²f²) = ½`, f in cycles/pixel. `None` when the cutoff is at or above Nyquist.
 pub fn acuity_sigma_pixels(la: f64, pixels_per_degree: f64) -> Option<f64> {
     let f = acuity_cycles_per_degree(la) / pixels_per_degree;
@@ -117,7 +118,8 @@ pub fn gaussian_blur(width: usize, height: usize, rgb: &[[f32; 3]], sigma: f64) 
     out
 }
 
-/// State of the adaptation time course (Pattanaik et al. 2000 stand-in, OPERATORS.md §10, L).
+/// State of the adaptation time course: the model of Pattanaik et al. 2000, standing in for
+/// the paper's measured light- and dark-adaptation curves.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AdaptationState {
     /// Filtered cone adaptation luminance, cd/m² (feed as L_wa).
@@ -182,9 +184,9 @@ pub fn adaptation_time_course(seq: &[(f64, f64)], dt: f64) -> Vec<AdaptationStat
 pub enum Adaptation {
     /// The paper: L_wa = ½ max(Y), L_wa,s = ½ max(V).
     HalfMax,
-    /// The log average; L_wa,s = 2.5729·L_wa (D65 V/Y, L).
+    /// The log average; L_wa,s = 2.5729·L_wa (grey's V/Y, our choice).
     LogAverage,
-    /// Given L_wa (cd/m²); L_wa,s = 2.5729·L_wa (D65 V/Y, L).
+    /// Given L_wa (cd/m²); L_wa,s = 2.5729·L_wa (grey's V/Y, our choice).
     Given(f64),
     /// Given photopic and scotopic (e.g. from [`adaptation_time_course`]).
     GivenBoth(f64, f64),

@@ -1,6 +1,6 @@
-//! Incident light metering [NEUM97] (OPERATORS.md §5): `n = c_atm·(π/Ẽ)·C`.
+//! Incident light metering [NEUM97] (survey §2.4; docs/operators.md): `n = c_atm·(π/Ẽ)·C`.
 //!
-//! Deviation from the survey's text (§13.2): the survey writes `n = m·L` with m the
+//! Deviation from the survey's text: the survey writes `n = m·L` with m the
 //! median irradiance, which is dimensionally wrong; the thesis' intent is `m = π/Ẽ`
 //! (a white Lambertian diffusor under Ẽ has luminance Ẽ/π and displays as 1).
 

@@ -1,4 +1,4 @@
-//! Interactive calibration [MATK96] (OPERATORS.md §3): clip to [s, e], `n = C/e`.
+//! Interactive calibration [MATK96] (survey §2.2; docs/operators.md): clip to [s, e], `n = C/e`.
 
 use crate::tonemap::{
     check_colour_mode, finite, ColourMode, Curve, Derived, Display, ImageStats, Prepared,
@@ -16,8 +16,8 @@ pub struct Interactive {
     pub contrast: Option<f64>,
     /// Exponent x of the non-linear form (None: linear `n = C/e`).
     pub exponent: Option<f64>,
-    /// With an exponent: the thesis' affine map of `C^x` onto [1/C_d, 1] (reconstructed, L)
-    /// instead of the survey's `n' = n^x`.
+    /// With an exponent: the thesis' affine map of `C^x` onto [1/C_d, 1] (reconstructed from
+    /// its text) instead of the survey's `n' = n^x`.
     pub thesis_affine: bool,
     /// Colour mode (default channel: each channel is clipped to [s, e]).
     pub colour_mode: ColourMode,
@@ -69,8 +69,8 @@ impl ToneMapper for Interactive {
                     )));
                 }
                 if self.thesis_affine {
-                    // [T node32] reconstructed (OPERATORS.md §3, L): n = u·C^x + v maps
-                    // [s, e] onto [d_min, 1], d_min = 1/C_d.
+                    // The thesis' form, reconstructed from its text (its equation images are
+                    // lost): n = u·C^x + v maps [s, e] onto [d_min, 1], d_min = 1/C_d.
                     let dmin = 1.0 / display.contrast;
                     let u = (1.0 - dmin) / (e.powf(x) - s.powf(x));
                     let v = 1.0 - u * e.powf(x);

@@ -1,4 +1,4 @@
-//! Linear max-to-1 and "largest non-self-emitting pixel to 1" (OPERATORS.md §1).
+//! Linear max-to-1 and "largest non-self-emitting pixel to 1" (survey §2; docs/operators.md).
 //!
 //! Standard errors: none. Lmax is a maximum of noisy pixels, which has no delta-method
 //! estimate, so every derived value's `std_error` is `None`; the `stability` command
@@ -51,7 +51,7 @@ impl ToneMapper for LinearMax {
         } else {
             stats.max_component_non_emitting
         };
-        // Every pixel an emitter (or no mask): fall back to all pixels (§1).
+        // Every pixel an emitter (or no mask): fall back to all pixels.
         let (lmax, fallback) = match (self.non_emitting, masked) {
             (true, Some(m)) if m > 0.0 => (m, false),
             (true, _) => (all, true),

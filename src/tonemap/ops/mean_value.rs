@@ -1,4 +1,4 @@
-//! Mean value mapping (OPERATORS.md §2): `n = clip(0.5·C/Lave)`.
+//! Mean value mapping (survey §2.1; docs/operators.md): `n = clip(0.5·C/Lave)`.
 
 use crate::tonemap::{
     check_colour_mode, ColourMode, Curve, Derived, Display, ImageStats, Prepared, ToneMapper,

@@ -1,5 +1,6 @@
-//! Minimum information loss [NEUM96] (OPERATORS.md §4): the window [A, B = c·A] on the
-//! base-2 log histogram that loses the fewest entries, found in linear time.
+//! Minimum information loss [NEUM96] (survey §2.3; docs/operators.md): the window
+//! [A, B = c·A] on the base-2 log histogram that loses the fewest entries, found in linear
+//! time.
 //!
 //! Standard errors: none. The interval is the argmin over histogram windows, a
 //! discontinuous function of the pixels with no delta-method estimate, so `std_error`

@@ -1,4 +1,4 @@
-//! One file per operator of the survey (OPERATORS.md §1–§10). Each maps
+//! One file per operator (docs/operators.md: formulas, defaults and references). Each maps
 //! (`ImageStats`, `Display`) to a [`super::Prepared`] curve and never touches pixels.
 
 pub mod exponential;

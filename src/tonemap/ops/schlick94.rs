@@ -1,4 +1,5 @@
-//! Schlick 1994 rational quantisation (OPERATORS.md §7): `n = p t/((p−1)t + 1)`, t = L/Lmax.
+//! Schlick 1994 rational quantisation (survey §3.1; docs/operators.md): `n = p t/((p−1)t + 1)`,
+//! t = L/Lmax.
 //!
 //! Standard errors: none. The automatic p rests on Lmax and Lmin (extremes of noisy
 //! pixels), which have no delta-method estimate, so `std_error` is `None`; the

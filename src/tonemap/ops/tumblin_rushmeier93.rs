@@ -1,8 +1,10 @@
-//! Tumblin & Rushmeier 1993 (OPERATORS.md §9a): Stevens brightness model, lamberts inside.
+//! Tumblin & Rushmeier 1993 (survey §3.3; docs/operators.md): Stevens brightness model,
+//! lamberts inside.
 //!
 //! `Ld = Lw^(αw/αd)·10^((βw − βd)/αd)` (all in lamberts, 1 cd/m² = π·10⁻⁴ L); we return
 //! `n_lin = Ld/Ldmax − 1/Cmax` clipped — the survey's `^(1/γd)` is the display encoding.
-//! α, β depend on the adaptation luminances, not on the pixel (survey typo §13.3).
+//! α, β depend on the adaptation luminances, not on the pixel (the survey's "depending on
+//! L" is loose).
 
 use crate::tonemap::{
     check_colour_mode, delta_se, positive, ColourMode, Curve, Derived, Display, ImageStats,

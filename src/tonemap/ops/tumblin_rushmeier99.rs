@@ -1,4 +1,4 @@
-//! Revised Tumblin–Rushmeier (Tumblin, Hodgins, Guenter 1999; OPERATORS.md §9b).
+//! Revised Tumblin–Rushmeier (Tumblin, Hodgins, Guenter 1999; docs/operators.md).
 
 use crate::tonemap::{
     check_colour_mode, delta_se, positive, ColourMode, Curve, Derived, Display, ImageStats,
@@ -23,8 +23,8 @@ pub struct TumblinRushmeier99 {
     pub cmax: f64,
     /// Display adaptation L_da, cd/m² (default 20).
     pub display_adaptation_cd_m2: f64,
-    /// World adaptation override, cd/m² (default: the log average of OPERATORS.md §0 —
-    /// the §11 vector uses it; colour-hdri's `exp(mean ln(L + 2.3e-5))` is not the default).
+    /// World adaptation override, cd/m² (default: the log average over Y > 1e-7 cd/m², which
+    /// the test vectors use; colour-hdri's `exp(mean ln(L + 2.3e-5))` is not the default).
     pub adaptation_cd_m2: Option<f64>,
     /// Natural log in γ_wd (colour-hdri / HDR Toolbox / RenderPark) instead of log10.
     pub natural_log: bool,

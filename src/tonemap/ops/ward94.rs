@@ -1,6 +1,6 @@
-//! Ward 1994 contrast-based scalefactor (OPERATORS.md §6).
+//! Ward 1994 contrast-based scalefactor (survey §2.5; docs/operators.md).
 //!
-//! Deviation from the survey's printed formula (§13.1): `(Ldmax/2)` must be
+//! Deviation from the survey's printed formula: `(Ldmax/2)` must be
 //! `(Ldmax/2)^0.4`, as in Ward's Radiance `sf.cal`.
 
 use crate::tonemap::{
