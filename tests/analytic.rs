@@ -1,35 +1,18 @@
-//! Analytic tests of the path tracer in absolute units (the render issue's (a), (b), (c)).
-//! Each checks the measured mean against the closed-form answer within 1 % and within
-//! 3 standard errors (the tolerance is whichever is larger: the estimate must be both
-//! unbiased and precise enough for the 1 % claim to be meaningful).
+//! Analytic tests of the path tracer in absolute units (the render issue's (a), (b), (c)),
+//! each scene written as a glTF file and loaded through the loader. Each checks the measured
+//! mean against the closed-form answer within 1 % and within 3 standard errors (the
+//! tolerance is whichever is larger: the estimate must be both unbiased and precise enough
+//! for the 1 % claim to be meaningful).
 
 mod common;
 use common::*;
-use glam::Vec3;
+use glam::DVec3;
 use tonemeter::render::{render, NoProgress, RenderSettings};
-
-fn assert_close(what: &str, measured: f64, se: f64, expected: f64) {
-    let tol = (0.01 * expected).max(3.0 * se);
-    assert!(
-        (measured - expected).abs() <= tol,
-        "{what}: measured {measured:.6} ± {se:.6}, expected {expected:.6} (tol {tol:.6})"
-    );
-    assert!(
-        3.0 * se <= 0.01 * expected.abs() + 1e-12,
-        "{what}: standard error {se} too large for a 1 % check"
-    );
-}
 
 #[test]
 fn closed_emissive_box_renders_le_over_one_minus_rho() {
-    let (rho, le) = (0.5f32, 10.0f32);
-    let mut desc = scene(
-        inward_box(1.0, 0),
-        vec![lambert(rho, le, true)],
-        vec![],
-        camera(Vec3::ZERO, Vec3::new(0.0, 0.0, -1.0), 90.0),
-    );
-    desc.cameras[0].name = "inside".into();
+    let (rho, le) = (0.5, 10.0);
+    let desc = closed_emissive_box(rho, le).load("analytic-box");
     let s = RenderSettings {
         spp: 64,
         width: 32,
@@ -39,23 +22,25 @@ fn closed_emissive_box_renders_le_over_one_minus_rho() {
         ..RenderSettings::default()
     };
     let out = render(&desc, &[], &s, &NoProgress).unwrap();
-    let (m, se) = region_mean(&out.image, 0, 0, 32, 32);
-    assert_close("closed box", m, se, (le / (1.0 - rho)) as f64);
+    let (m, se) = image_mean(&out.image);
+    assert_close("closed box", m, se, le / (1.0 - rho), 0.01);
 }
 
-#[test]
-fn lambertian_plane_under_point_light() {
-    let (rho, intensity, height) = (0.6f32, 100.0f32, 2.0f32);
-    let light = point_light(Vec3::new(0.0, height, 0.0), intensity);
-    // Camera straight above, off to the side of the light so it does not block; a narrow view
-    // of the point below the light, where cos θ = 1 and d = height.
-    let cam = camera(Vec3::new(0.0, 1.0, 0.0), Vec3::new(0.0, 0.0, 0.0), 1.0);
-    let desc = scene(
-        vec![floor_plane(10.0, 0)],
-        vec![lambert(rho, 0.0, false)],
-        vec![light],
-        cam,
-    );
+/// A Lambertian plane of albedo `rho` (half-size 10 m) under a point light, seen by a
+/// narrow camera from `eye` straight down at `target`.
+fn plane_under_point_light(
+    rho: f64,
+    light: [f64; 3],
+    cd: f64,
+    eye: [f64; 3],
+    target: [f64; 3],
+) -> f64 {
+    let mut g = Gltf::default();
+    let floor = g.material(&Pbr::lambert("floor", rho));
+    g.floor_plane(10.0, floor);
+    g.point_light("point", light, cd);
+    g.camera("narrow", &View::look_at(eye, target, 1.0));
+    let desc = g.load("analytic-plane");
     let s = RenderSettings {
         spp: 4,
         width: 8,
@@ -66,37 +51,45 @@ fn lambertian_plane_under_point_light() {
     };
     let out = render(&desc, &[], &s, &NoProgress).unwrap();
     let (m, se) = region_mean(&out.image, 3, 3, 5, 5);
-    let expected = rho as f64 * intensity as f64 / (std::f64::consts::PI * (height as f64).powi(2));
-    assert_close("point light at normal incidence", m, se, expected);
+    let what = format!("point light, view of {target:?}");
+    let x = target[0] - light[0];
+    let (h, d2) = (light[1], light[1] * light[1] + x * x);
+    let expected = rho * cd * (h / d2.sqrt()) / (std::f64::consts::PI * d2);
+    assert_close(&what, m, se, expected, 0.01);
+    m
+}
 
-    // Oblique: a view of the point x = 2 m off-axis: cos θ = h/d, d² = h² + x².
-    let x = 2.0f32;
-    let cam = camera(Vec3::new(x, 0.5, 0.0), Vec3::new(x, 0.0, 0.0), 1.0);
-    let desc = scene(
-        vec![floor_plane(10.0, 0)],
-        vec![lambert(rho, 0.0, false)],
-        vec![point_light(Vec3::new(0.0, height, 0.0), intensity)],
-        cam,
+#[test]
+fn lambertian_plane_under_point_light() {
+    let (rho, intensity, height) = (0.6, 100.0, 2.0);
+    // Camera straight above, off to the side of the light so it does not block; a narrow view
+    // of the point below the light, where cos θ = 1 and d = height.
+    plane_under_point_light(
+        rho,
+        [0.0, height, 0.0],
+        intensity,
+        [0.0, 1.0, 0.0],
+        [0.0; 3],
     );
-    let out = render(&desc, &[], &s, &NoProgress).unwrap();
-    let (m, se) = region_mean(&out.image, 3, 3, 5, 5);
-    let d2 = (height * height + x * x) as f64;
-    let expected =
-        rho as f64 * intensity as f64 * (height as f64 / d2.sqrt()) / (std::f64::consts::PI * d2);
-    assert_close("point light oblique", m, se, expected);
+    // Oblique: a view of the point x = 2 m off-axis: cos θ = h/d, d² = h² + x².
+    plane_under_point_light(
+        rho,
+        [0.0, height, 0.0],
+        intensity,
+        [2.0, 0.5, 0.0],
+        [2.0, 0.0, 0.0],
+    );
 }
 
 #[test]
 fn up_facing_plane_under_uniform_sky() {
-    let (rho, ls) = (0.7f32, 1000.0f32);
-    let cam = camera(Vec3::new(0.0, 1.0, 0.0), Vec3::ZERO, 10.0);
-    let mut desc = scene(
-        vec![floor_plane(5.0, 0)],
-        vec![lambert(rho, 0.0, false)],
-        vec![],
-        cam,
-    );
-    desc.sky_cd_m2 = Some([ls; 3]);
+    let (rho, ls) = (0.7, 1000.0);
+    let mut g = Gltf::default();
+    let floor = g.material(&Pbr::lambert("floor", rho));
+    g.floor_plane(5.0, floor);
+    g.sky(ls);
+    g.camera("down", &View::look_at([0.0, 1.0, 0.0], [0.0; 3], 10.0));
+    let desc = g.load("analytic-sky");
     let s = RenderSettings {
         spp: 256,
         width: 16,
@@ -106,30 +99,24 @@ fn up_facing_plane_under_uniform_sky() {
         ..RenderSettings::default()
     };
     let out = render(&desc, &[], &s, &NoProgress).unwrap();
-    let (m, se) = region_mean(&out.image, 0, 0, 16, 16);
-    assert_close("plane under sky", m, se, (rho * ls) as f64);
+    let (m, se) = image_mean(&out.image);
+    assert_close("plane under sky", m, se, rho * ls, 0.01);
 }
 
 #[test]
 fn same_pixels_with_one_and_two_threads() {
-    let cam = camera(Vec3::new(0.0, 0.0, 0.9), Vec3::new(0.0, 0.0, -1.0), 70.0);
-    let mut meshes = inward_box(1.0, 0);
-    meshes.push(quad(
+    let mut g = Gltf::default();
+    let wall = g.material(&Pbr::lambert("wall", 0.6));
+    let lamp = g.material(&Pbr::emissive_lambert("lamp", 0.0, 50.0, false));
+    g.inward_box([-1.0; 3], [1.0; 3], wall);
+    g.quad(
         "lamp",
-        Vec3::new(-0.3, 0.99, -0.3),
-        Vec3::new(0.3, 0.99, -0.3),
-        Vec3::new(0.3, 0.99, 0.3),
-        Vec3::new(-0.3, 0.99, 0.3),
-        1,
-    ));
-    let mut lamp = lambert(0.0, 50.0, false);
-    lamp.name = "lamp".into();
-    let desc = scene(
-        meshes,
-        vec![lambert(0.6, 0.0, false), lamp],
-        vec![point_light(Vec3::new(0.5, 0.5, 0.0), 3.0)],
-        cam,
+        quad_facing(DVec3::new(0.0, 0.99, 0.0), DVec3::NEG_Y, DVec3::X, 0.3, 0.3),
+        lamp,
     );
+    g.point_light("point", [0.5, 0.5, 0.0], 3.0);
+    g.camera("c", &View::look_at([0.0, 0.0, 0.9], [0.0, 0.0, -1.0], 70.0));
+    let desc = g.load("analytic-threads");
     let base = RenderSettings {
         spp: 8,
         width: 40,
@@ -137,7 +124,7 @@ fn same_pixels_with_one_and_two_threads() {
         max_depth: 8,
         ..RenderSettings::default()
     };
-    let (one, two) = render_one_and_two_threads(&desc, &[], &base);
+    let (one, two) = render_one_and_two_threads(&desc, &base);
     let bits = |o: &tonemeter::render::RenderOutput| {
         o.image
             .rgb

@@ -1,11 +1,13 @@
-//! Virtual diffusors with analytic answers (the diffusor issue), through the public API.
-//! Tolerances: within 1 % and 3 standard errors of the closed form, as in tests/analytic.rs.
+//! Virtual diffusors with analytic answers (the diffusor issue), through the public API:
+//! each scene, its diffusors included, is written as a glTF file and loaded through the
+//! loader. Tolerances: within 1 % and 3 standard errors of the closed form, as in
+//! tests/analytic.rs.
 
 mod common;
 use common::*;
-use glam::Vec3;
-use tonemeter::render::{render, NoProgress, RenderSettings};
-use tonemeter::scene::Light;
+use glam::DVec3;
+use std::f64::consts::PI;
+use tonemeter::render::{render, NoProgress, RenderOutput, RenderSettings};
 
 fn settings() -> RenderSettings {
     RenderSettings {
@@ -27,44 +29,53 @@ fn check(name: &str, e: f64, se: f64, expected: f64) {
     );
 }
 
+/// Write and load `g` as `diffusors-NAME.gltf` and render it with `s`.
+fn render_file(g: &Gltf, name: &str, s: &RenderSettings) -> RenderOutput {
+    let desc = g.load(&format!("diffusors-{name}"));
+    render(&desc, &[], s, &NoProgress).unwrap()
+}
+
+/// A black 0.2 m square far from the diffusors (geometry for the accelerator, no light
+/// reflected towards them) and a camera looking at it.
+fn almost_empty_scene() -> Gltf {
+    let mut g = Gltf::default();
+    let black = g.material(&Pbr::lambert("black", 0.0));
+    g.floor_plane(0.1, black);
+    g.camera("c", &View::look_at([0.0, 5.0, 5.0], [0.0; 3], 40.0));
+    g
+}
+
 #[test]
 fn point_light_gives_i_cos_over_d2() {
-    let (i, h, x) = (250.0f32, 2.0f32, 1.5f32);
-    // A floor far below so there is a little indirect light from nothing: no geometry at
-    // all except a tiny plane behind the camera, so the reading is direct light only.
-    let desc = scene(
-        vec![floor_plane(0.1, 0)],
-        vec![lambert(0.0, 0.0, false)],
-        vec![point_light(Vec3::new(0.0, h, 0.0), i)],
-        camera(Vec3::new(0.0, 5.0, 5.0), Vec3::ZERO, 40.0),
-    );
-    let ds = [
-        diffusor("below", Vec3::new(0.0, 0.5, 0.0), Vec3::Y),
-        diffusor("oblique", Vec3::new(x, 0.5, 0.0), Vec3::Y),
-        diffusor("tilted", Vec3::new(x, 0.5, 0.0), Vec3::new(-1.0, 1.0, 0.0)),
-    ];
-    let out = render(&desc, &ds, &settings(), &NoProgress).unwrap();
-    let dh = (h - 0.5) as f64;
+    let (i, h, x) = (250.0, 2.0, 1.5);
+    // No geometry but a tiny black square, so the reading is direct light only.
+    let mut g = almost_empty_scene();
+    g.point_light("point", [0.0, h, 0.0], i);
+    g.diffusor("below", [0.0, 0.5, 0.0], [0.0, 1.0, 0.0]);
+    g.diffusor("oblique", [x, 0.5, 0.0], [0.0, 1.0, 0.0]);
+    g.diffusor("tilted", [x, 0.5, 0.0], [-1.0, 1.0, 0.0]);
+    let out = render_file(&g, "point", &settings());
+    let dh = h - 0.5;
     check(
         "below",
         out.diffusors[0].illuminance_lux,
         out.diffusors[0].std_error_lux,
-        i as f64 / (dh * dh),
+        i / (dh * dh),
     );
-    let d2 = dh * dh + (x as f64).powi(2);
+    let d2 = dh * dh + x * x;
     check(
         "oblique",
         out.diffusors[1].illuminance_lux,
         out.diffusors[1].std_error_lux,
-        i as f64 * (dh / d2.sqrt()) / d2,
+        i * (dh / d2.sqrt()) / d2,
     );
-    let to_light = glam::DVec3::new(-(x as f64), dh, 0.0).normalize();
-    let cos_t = to_light.dot(glam::DVec3::new(-1.0, 1.0, 0.0).normalize());
+    let to_light = DVec3::new(-x, dh, 0.0).normalize();
+    let cos_t = to_light.dot(DVec3::new(-1.0, 1.0, 0.0).normalize());
     check(
         "tilted",
         out.diffusors[2].illuminance_lux,
         out.diffusors[2].std_error_lux,
-        i as f64 * cos_t / d2,
+        i * cos_t / d2,
     );
     assert!(
         (out.diffusors[2].irradiance_rgb[0] - out.diffusors[2].illuminance_lux).abs()
@@ -75,28 +86,16 @@ fn point_light_gives_i_cos_over_d2() {
 
 #[test]
 fn uniform_sky_gives_pi_ls() {
-    let ls = 500.0f32;
-    let mut desc = scene(
-        vec![floor_plane(5.0, 0)],
-        vec![lambert(0.5, 0.0, false)],
-        vec![],
-        camera(Vec3::new(0.0, 3.0, 3.0), Vec3::ZERO, 40.0),
-    );
-    desc.sky_cd_m2 = Some([ls; 3]);
-    let out = render(
-        &desc,
-        &[diffusor("up", Vec3::new(0.0, 0.0, 0.0), Vec3::Y)],
-        &settings(),
-        &NoProgress,
-    )
-    .unwrap();
+    let ls = 500.0;
+    let mut g = Gltf::default();
+    let floor = g.material(&Pbr::lambert("floor", 0.5));
+    g.floor_plane(5.0, floor);
+    g.sky(ls);
+    g.camera("c", &View::look_at([0.0, 3.0, 3.0], [0.0; 3], 40.0));
+    g.diffusor("up", [0.0; 3], [0.0, 1.0, 0.0]);
+    let out = render_file(&g, "sky", &settings());
     let r = &out.diffusors[0];
-    check(
-        "sky",
-        r.illuminance_lux,
-        r.std_error_lux,
-        std::f64::consts::PI * ls as f64,
-    );
+    check("sky", r.illuminance_lux, r.std_error_lux, PI * ls);
     assert!(
         r.warning.is_none(),
         "on-surface placement is offset, not blocked: {:?}",
@@ -106,49 +105,29 @@ fn uniform_sky_gives_pi_ls() {
 
 #[test]
 fn inside_closed_emissive_box() {
-    let (rho, le) = (0.5f32, 10.0f32);
-    let desc = scene(
-        inward_box(1.0, 0),
-        vec![lambert(rho, le, true)],
-        vec![],
-        camera(Vec3::ZERO, Vec3::new(0.0, 0.0, -1.0), 90.0),
-    );
-    let ds = [
-        diffusor("centre", Vec3::ZERO, Vec3::new(0.3, 1.0, -0.2)),
-        diffusor("on_floor", Vec3::new(0.2, -1.0, 0.1), Vec3::Y),
-    ];
-    let out = render(&desc, &ds, &settings(), &NoProgress).unwrap();
+    let (rho, le) = (0.5, 10.0);
+    let mut g = closed_emissive_box(rho, le);
+    g.diffusor("centre", [0.0; 3], [0.3, 1.0, -0.2]);
+    g.diffusor("on_floor", [0.2, -1.0, 0.1], [0.0, 1.0, 0.0]);
+    let out = render_file(&g, "box", &settings());
+    assert_eq!(out.diffusors.len(), 2);
     for r in &out.diffusors {
         check(
             &r.name,
             r.illuminance_lux,
             r.std_error_lux,
-            std::f64::consts::PI * (le / (1.0 - rho)) as f64,
+            PI * le / (1.0 - rho),
         );
     }
 }
 
 #[test]
 fn spot_light_outside_its_cone_gives_zero() {
-    let spot = Light::Spot {
-        name: "spot".into(),
-        position: Vec3::new(0.0, 3.0, 0.0),
-        direction: Vec3::NEG_Y,
-        intensity_cd: [1000.0; 3],
-        inner_cone_rad: 0.2,
-        outer_cone_rad: 0.3,
-    };
-    let desc = scene(
-        vec![floor_plane(0.1, 0)],
-        vec![lambert(0.0, 0.0, false)],
-        vec![spot],
-        camera(Vec3::new(0.0, 5.0, 5.0), Vec3::ZERO, 40.0),
-    );
-    let ds = [
-        diffusor("inside", Vec3::new(0.0, 1.0, 0.0), Vec3::Y),
-        diffusor("outside", Vec3::new(3.0, 1.0, 0.0), Vec3::Y),
-    ];
-    let out = render(&desc, &ds, &settings(), &NoProgress).unwrap();
+    let mut g = almost_empty_scene();
+    g.spot_light("spot", [0.0, 3.0, 0.0], [0.0, -1.0, 0.0], 1000.0, 0.2, 0.3);
+    g.diffusor("inside", [0.0, 1.0, 0.0], [0.0, 1.0, 0.0]);
+    g.diffusor("outside", [3.0, 1.0, 0.0], [0.0, 1.0, 0.0]);
+    let out = render_file(&g, "spot", &settings());
     check(
         "inside cone",
         out.diffusors[0].illuminance_lux,
@@ -164,25 +143,22 @@ fn facing_away_from_the_only_light_gets_only_indirect_light() {
     // reflection. Floor irradiance at distance r from the foot point: I·h/(h²+r²)^1.5;
     // a down-facing receiver at height z over an infinite Lambertian floor of albedo ρ
     // receives ∫ (ρ E_floor/π) cos dω, which is strictly between 0 and ρ·E_floor(0).
-    let (rho, i, h) = (0.5f32, 100.0f32, 2.0f32);
-    let desc = scene(
-        vec![floor_plane(50.0, 0)],
-        vec![lambert(rho, 0.0, false)],
-        vec![point_light(Vec3::new(0.0, h, 0.0), i)],
-        camera(Vec3::new(0.0, 5.0, 5.0), Vec3::ZERO, 40.0),
-    );
-    let ds = [
-        diffusor("down", Vec3::new(0.0, 1.0, 0.0), Vec3::NEG_Y),
-        diffusor("up", Vec3::new(0.0, 1.0, 0.0), Vec3::Y),
-    ];
-    let out = render(&desc, &ds, &settings(), &NoProgress).unwrap();
+    let (rho, i, h) = (0.5, 100.0, 2.0);
+    let mut g = Gltf::default();
+    let floor = g.material(&Pbr::lambert("floor", rho));
+    g.floor_plane(50.0, floor);
+    g.point_light("point", [0.0, h, 0.0], i);
+    g.camera("c", &View::look_at([0.0, 5.0, 5.0], [0.0; 3], 40.0));
+    g.diffusor("down", [0.0, 1.0, 0.0], [0.0, -1.0, 0.0]);
+    g.diffusor("up", [0.0, 1.0, 0.0], [0.0, 1.0, 0.0]);
+    let out = render_file(&g, "floor", &settings());
     let (down, up) = (&out.diffusors[0], &out.diffusors[1]);
-    let e_floor = (i / (h * h)) as f64;
+    let e_floor = i / (h * h);
     assert!(
         down.illuminance_lux > 10.0 * down.std_error_lux,
         "indirect light must be measurable: {down:?}"
     );
-    assert!(down.illuminance_lux < rho as f64 * e_floor, "{down:?}");
+    assert!(down.illuminance_lux < rho * e_floor, "{down:?}");
     // Numerical reference: integrate the floor's radiance over the lower hemisphere.
     let z = 1.0f64;
     let mut e_ref = 0.0;
@@ -190,10 +166,10 @@ fn facing_away_from_the_only_light_gets_only_indirect_light() {
     for k in 0..n {
         let r = (k as f64 + 0.5) / n as f64 * 200.0;
         let dr = 200.0 / n as f64;
-        let e_at = i as f64 * h as f64 / (h as f64 * h as f64 + r * r).powf(1.5);
-        let l = rho as f64 * e_at / std::f64::consts::PI;
+        let e_at = i * h / (h * h + r * r).powf(1.5);
+        let l = rho * e_at / PI;
         // dω·cos for a ring of radius r seen from height z: cos²·… = z²/(z²+r²)² · 2πr dr
-        e_ref += l * z * z / (z * z + r * r).powi(2) * 2.0 * std::f64::consts::PI * r * dr;
+        e_ref += l * z * z / (z * z + r * r).powi(2) * 2.0 * PI * r * dr;
     }
     check(
         "down (indirect only)",
@@ -205,27 +181,30 @@ fn facing_away_from_the_only_light_gets_only_indirect_light() {
         "up (direct)",
         up.illuminance_lux,
         up.std_error_lux,
-        i as f64 / ((h - 1.0) as f64).powi(2),
+        i / ((h - 1.0) * (h - 1.0)),
     );
+}
+
+/// A grey room lit by a point light, with `diffusors` on its floor (or none).
+fn room_with_floor_diffusors(diffusors: usize) -> Gltf {
+    let mut g = Gltf::default();
+    let wall = g.material(&Pbr::lambert("wall", 0.5));
+    g.inward_box([-1.0; 3], [1.0; 3], wall);
+    g.point_light("point", [0.2, 0.5, 0.1], 5.0);
+    g.camera("c", &View::look_at([0.0, 0.0, 0.9], [0.0, 0.0, -1.0], 70.0));
+    for k in 0..diffusors {
+        g.diffusor(
+            &format!("d{k}"),
+            [-0.8 + 0.4 * k as f64, -0.999, 0.0],
+            [0.0, 1.0, 0.0],
+        );
+    }
+    g
 }
 
 #[test]
 fn readings_identical_with_one_and_two_threads_and_image_unchanged() {
-    let desc = scene(
-        inward_box(1.0, 0),
-        vec![lambert(0.5, 0.0, false)],
-        vec![point_light(Vec3::new(0.2, 0.5, 0.1), 5.0)],
-        camera(Vec3::new(0.0, 0.0, 0.9), Vec3::new(0.0, 0.0, -1.0), 70.0),
-    );
-    let ds: Vec<_> = (0..5)
-        .map(|k| {
-            diffusor(
-                &format!("d{k}"),
-                Vec3::new(-0.8 + 0.4 * k as f32, -0.999, 0.0),
-                Vec3::Y,
-            )
-        })
-        .collect();
+    let desc = room_with_floor_diffusors(5).load("diffusors-threads-with");
     let base = RenderSettings {
         spp: 4,
         width: 24,
@@ -234,10 +213,11 @@ fn readings_identical_with_one_and_two_threads_and_image_unchanged() {
         diffusor_spp: 2048,
         ..RenderSettings::default()
     };
-    let (one, two) = render_one_and_two_threads(&desc, &ds, &base);
+    let (one, two) = render_one_and_two_threads(&desc, &base);
+    assert_eq!(one.diffusors.len(), 5);
     assert_eq!(one.diffusors, two.diffusors);
     let none = render(
-        &desc,
+        &room_with_floor_diffusors(0).load("diffusors-threads-without"),
         &[],
         &RenderSettings { threads: 2, ..base },
         &NoProgress,
@@ -252,33 +232,27 @@ fn readings_identical_with_one_and_two_threads_and_image_unchanged() {
 #[test]
 fn diffusors_inside_objects_or_facing_into_surfaces_are_flagged() {
     // A room with a small closed box (outward-facing walls) inside it.
-    let mut meshes = inward_box(1.0, 0);
-    meshes.extend(inward_box(0.1, 0).into_iter().map(|mut q| {
-        q.indices.iter_mut().for_each(|t| t.swap(1, 2));
-        q
-    }));
-    let desc = scene(
-        meshes,
-        vec![lambert(0.5, 0.0, false)],
-        vec![point_light(Vec3::new(0.5, 0.5, 0.5), 5.0)],
-        camera(Vec3::new(0.0, 0.0, 0.9), Vec3::new(0.0, 0.0, -1.0), 70.0),
-    );
-    let ds = [
-        diffusor("buried", Vec3::new(0.0, 0.0, 0.0), Vec3::Y),
-        diffusor("facing_floor", Vec3::new(0.5, -0.999, 0.0), Vec3::NEG_Y),
-        diffusor("free", Vec3::new(0.5, 0.0, 0.0), Vec3::Y),
-        diffusor("on_floor", Vec3::new(0.5, -1.0, 0.3), Vec3::Y),
-    ];
-    let out = render(
-        &desc,
-        &ds,
+    let mut g = Gltf::default();
+    let wall = g.material(&Pbr::lambert("wall", 0.5));
+    g.inward_box([-1.0; 3], [1.0; 3], wall);
+    for (name, mut quad) in inward_box([-0.1; 3], [0.1; 3]) {
+        quad.reverse();
+        g.quad(&format!("small_{name}"), quad, wall);
+    }
+    g.point_light("point", [0.5, 0.5, 0.5], 5.0);
+    g.camera("c", &View::look_at([0.0, 0.0, 0.9], [0.0, 0.0, -1.0], 70.0));
+    g.diffusor("buried", [0.0; 3], [0.0, 1.0, 0.0]);
+    g.diffusor("facing_floor", [0.5, -0.999, 0.0], [0.0, -1.0, 0.0]);
+    g.diffusor("free", [0.5, 0.0, 0.0], [0.0, 1.0, 0.0]);
+    g.diffusor("on_floor", [0.5, -1.0, 0.3], [0.0, 1.0, 0.0]);
+    let out = render_file(
+        &g,
+        "flagged",
         &RenderSettings {
             diffusor_spp: 256,
             ..settings()
         },
-        &NoProgress,
-    )
-    .unwrap();
+    );
     let w = |i: usize| out.diffusors[i].warning.clone().unwrap_or_default();
     assert!(
         w(0).contains("inside a closed object"),
