@@ -6,7 +6,7 @@ use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use tonemeter::color::luminance;
-use tonemeter::scene::{self, DiffusorSource, Light, SceneDesc};
+use tonemeter::scene::{self, DiffusorSource, Light, SceneDesc, Specular};
 
 /// CI layout: the repo clone with `shared/` beside it (`../shared`). A git worktree under
 /// `/work/wt/NAME` has it one level further up, so fall back to `../../shared`.
@@ -115,7 +115,8 @@ fn staircase_glb_loads() {
     assert!(
         s.warnings
             .iter()
-            .any(|w| w.contains("transmission ignored")),
+            .any(|w| w.contains("materials[21].extensions.KHR_materials_volume 'Glass'")
+                && w.contains("thin wall")),
         "{:?}",
         s.warnings
     );
@@ -623,13 +624,7 @@ fn gltf_materials_emission_strength_alpha_and_texture() {
     let glassy = &s.materials[1];
     assert!(!glassy.is_emissive() && !glassy.double_sided && glassy.alpha_cutoff.is_none());
     assert_eq!(glassy.base_color, [1.0; 3]);
-    assert!(
-        s.warnings
-            .iter()
-            .any(|w| w.contains("transmission ignored, rendered opaque")),
-        "{:?}",
-        s.warnings
-    );
+    assert_eq!(glassy.transmission, 1.0);
     assert!(
         s.warnings.iter().any(|w| w.contains("BLEND")),
         "{:?}",
@@ -933,7 +928,7 @@ fn obj_materials_units_uvs_and_auto_sidecar() {
     assert_eq!(s.triangle_count(), 4);
     let shiny = s.materials.iter().find(|m| m.name == "shiny").unwrap();
     assert_eq!(shiny.base_color, [0.2, 0.3, 0.4]);
-    assert_eq!(shiny.specular, Some([0.04; 3]));
+    assert_eq!(shiny.specular, Specular::Constant([0.04; 3]));
     assert_eq!(shiny.metallic, 0.0);
     assert!(
         (shiny.roughness - 0.02f32.sqrt().sqrt()).abs() < 1e-6,
@@ -943,7 +938,7 @@ fn obj_materials_units_uvs_and_auto_sidecar() {
     assert!(shiny.base_color_texture.is_some());
     let lamp = s.materials.iter().find(|m| m.name == "lamp").unwrap();
     assert_eq!(lamp.emission_cd_m2, [10.0, 5.0, 0.0]);
-    assert!(lamp.specular.is_none());
+    assert_eq!(lamp.specular, Specular::NONE);
     let quad = s
         .meshes
         .iter()
