@@ -28,14 +28,8 @@ pub const MAX_TEXTURE_TEXELS: u64 = 1 << 26;
 /// Deepest node hierarchy accepted (guards against stack-like blow-ups on hostile files).
 const MAX_NODE_DEPTH: usize = 1024;
 
-/// Extensions that may appear in `extensionsRequired`.
-pub const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] = &[
-    "KHR_lights_punctual",
-    "KHR_materials_emissive_strength",
-    "KHR_materials_ior",
-    "KHR_materials_specular",
-    "KHR_materials_transmission",
-];
+/// Extensions that may appear in `extensionsRequired`: the ones tonemeter implements.
+pub const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] = super::gltf_check::SUPPORTED_EXTENSIONS;
 
 /// Load a glTF or GLB file.
 pub fn load(path: &Path) -> crate::Result<SceneDesc> {
@@ -191,8 +185,8 @@ fn load_bytes(path: &Path, bytes: &[u8]) -> crate::Result<SceneDesc> {
                     path,
                     "extensionsRequired",
                     format!(
-                        "the file requires glTF extension '{ext}', which tonemeter does not support (supported: {})",
-                        SUPPORTED_REQUIRED_EXTENSIONS.join(", ")
+                        "the file requires glTF extension '{ext}', which tonemeter does not support{}",
+                        super::gltf_check::required_hint(ext)
                     ),
                 ));
             }
@@ -238,6 +232,9 @@ fn load_bytes(path: &Path, bytes: &[u8]) -> crate::Result<SceneDesc> {
         default_material: None,
         degenerate: (0, 0),
     };
+    for w in super::gltf_check::check_document(&raw) {
+        ctx.warn(w);
+    }
     for m in document.materials() {
         let mat = ctx.material(&m)?;
         ctx.scene.materials.push(mat);
@@ -1087,9 +1084,11 @@ impl<'a> Ctx<'a> {
             Value::Bool(false) => return Ok(()),
             Value::Bool(true) => (default_name(), y_axis),
             Value::Object(o) => {
-                for k in o.keys().filter(|k| *k != "name" && *k != "normal") {
+                const KEYS: &[&str] = &["name", "normal"];
+                for k in o.keys().filter(|k| !KEYS.contains(&k.as_str())) {
                     self.warn(format!(
-                        "{loc}: unknown key '{k}' ignored (expected 'name', 'normal')"
+                        "{loc}.{k}: unknown key ignored{}",
+                        super::names::hint(k, KEYS)
                     ));
                 }
                 let name = match o.get("name") {
@@ -1149,11 +1148,12 @@ impl<'a> Ctx<'a> {
         let Some(obj) = tm.as_object() else {
             return Err(self.err(loc, "must be an object"));
         };
-        for k in obj
-            .keys()
-            .filter(|k| *k != "sky_luminance_cd_m2" && *k != "sky_color")
-        {
-            self.warn(format!("{loc}: unknown key '{k}' ignored"));
+        const KEYS: &[&str] = &["sky_luminance_cd_m2", "sky_color"];
+        for k in obj.keys().filter(|k| !KEYS.contains(&k.as_str())) {
+            self.warn(format!(
+                "{loc}.{k}: unknown key ignored{}",
+                super::names::hint(k, KEYS)
+            ));
         }
         let color = match obj.get("sky_color") {
             None => [1.0; 3],

@@ -9,6 +9,8 @@ use glam::{Mat4, Vec2, Vec3};
 use std::path::{Path, PathBuf};
 
 pub mod gltf;
+mod gltf_check;
+mod names;
 pub mod obj;
 pub mod sidecar;
 

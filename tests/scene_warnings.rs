@@ -1,0 +1,408 @@
+//! Nothing in a scene file that changes the result is ignored silently: each kind of warning
+//! the glTF loader gives for what they do not honour (unsupported extensions,
+//! unknown or misspelt keys and statements), with its JSON path or file:line and the
+//! suggested name, through `tonemeter::scene::load` on files written to a temp dir; and the
+//! shipped scenes load with only the warnings they deserve.
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+use tonemeter::scene::{self, SceneDesc, Specular};
+
+/// A fresh scratch folder for one test.
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!(
+        "tonemeter-scene-warnings-{}-{name}",
+        std::process::id()
+    ));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A 1×1 white PNG as a data URI.
+fn png_uri() -> String {
+    let img = image::RgbaImage::from_raw(1, 1, vec![255; 4]).unwrap();
+    let mut out = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut out, image::ImageFormat::Png).unwrap();
+    let bytes = out.into_inner();
+    const A: &[u8] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut s = String::from("data:image/png;base64,");
+    for c in bytes.chunks(3) {
+        let n = c
+            .iter()
+            .enumerate()
+            .fold(0u32, |n, (i, &b)| n | u32::from(b) << (16 - 8 * i));
+        for k in 0..4 {
+            s.push(if k <= c.len() {
+                A[(n >> (18 - 6 * k)) as usize & 63] as char
+            } else {
+                '='
+            });
+        }
+    }
+    s
+}
+
+/// A glTF with one triangle per material (material i on primitive i), the given nodes after
+/// the mesh node, and `extra` merged into the document. The buffer holds the positions
+/// (0,0,0), (1,0,0), (0,1,0) as little-endian f32, base64-encoded.
+fn write_gltf(dir: &Path, name: &str, materials: Value, extra: Value) -> PathBuf {
+    let n = materials.as_array().map_or(0, Vec::len);
+    let prims: Vec<Value> = (0..n.max(1))
+        .map(|i| {
+            let mut p = json!({"attributes": {"POSITION": 0}});
+            if n > 0 {
+                p["material"] = json!(i);
+            }
+            p
+        })
+        .collect();
+    let mut doc = json!({
+        "asset": {"version": "2.0"},
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": prims}],
+        "materials": materials,
+        "buffers": [{"byteLength": 36, "uri": "data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAA"}],
+        "bufferViews": [{"buffer": 0, "byteLength": 36}],
+        "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
+                       "min": [0.0, 0.0, 0.0], "max": [1.0, 1.0, 0.0]}],
+        "images": [{"uri": png_uri()}],
+        "textures": [{"source": 0}]
+    });
+    for (k, v) in extra.as_object().unwrap() {
+        if k == "nodes" {
+            let nodes = doc["nodes"].as_array_mut().unwrap();
+            let first = nodes.len();
+            nodes.extend(v.as_array().unwrap().iter().cloned());
+            doc["scenes"][0]["nodes"] = json!((0..nodes.len()).collect::<Vec<_>>());
+            assert_eq!(first, 1);
+        } else {
+            doc[k] = v.clone();
+        }
+    }
+    let p = dir.join(name);
+    std::fs::write(&p, serde_json::to_vec_pretty(&doc).unwrap()).unwrap();
+    p
+}
+
+/// The warnings without the file prefix each starts with (`<file>: `).
+fn bare(s: &SceneDesc, file: &Path) -> Vec<String> {
+    let prefix = format!("{}: ", file.display());
+    s.warnings
+        .iter()
+        .map(|w| {
+            w.strip_prefix(&prefix)
+                .unwrap_or_else(|| panic!("warning does not start with the file: {w}"))
+                .to_string()
+        })
+        .collect()
+}
+
+/// `warnings` holds exactly `want` (each once), in any order.
+fn assert_warnings(warnings: &[String], want: &[&str]) {
+    for w in want {
+        assert_eq!(
+            warnings.iter().filter(|x| x == w).count(),
+            1,
+            "wanted once: {w}\nall: {warnings:#?}"
+        );
+    }
+    assert_eq!(warnings.len(), want.len(), "{warnings:#?}");
+}
+
+// ------------------------------------------------------------------ shipped scenes
+
+const SHARED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/scenes");
+
+/// Every shipped scene loads, and gives exactly the warnings listed here: real ones only (no
+/// valid glTF key or extension such as `extras`, `doubleSided`, `KHR_materials_ior` warned
+/// about).
+#[test]
+fn shipped_scenes_warn_only_about_what_they_lose() {
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut files: Vec<PathBuf> = std::fs::read_dir(repo.join("scenes"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "gltf"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 10, "{files:?}");
+    for f in &files {
+        let s = scene::load(f).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+        assert!(s.warnings.is_empty(), "{}: {:#?}", f.display(), s.warnings);
+    }
+    let thin_glass = |i: usize| {
+        format!("materials[{i}].extensions.KHR_materials_volume 'Glass': refraction inside the volume is not modelled; each surface transmits as a thin wall")
+    };
+    let dropped = |n: usize| {
+        format!("dropped {n} degenerate triangle(s): 0 with a repeated index, {n} with zero area")
+    };
+    for (rel, want) in [
+        ("staircase/staircase.glb", [thin_glass(21), dropped(155)]),
+        (
+            "living-room/living-room.glb",
+            [thin_glass(17), dropped(190)],
+        ),
+    ] {
+        let f = Path::new(SHARED).join(rel);
+        let s = scene::load(&f).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+        let want: Vec<&str> = want.iter().map(String::as_str).collect();
+        assert_warnings(&bare(&s, &f), &want);
+    }
+}
+
+// ------------------------------------------------------------------ glTF
+
+#[test]
+fn gltf_misspelt_extension_in_material_and_extensions_used() {
+    let dir = tmp("ext-misspelt");
+    let f = write_gltf(
+        &dir,
+        "a.gltf",
+        json!([{"name": "lamp", "emissiveFactor": [1.0, 0.5, 0.0],
+                "extensions": {"KHR_materials_emissive_strenght": {"emissiveStrength": 40.0}}}]),
+        json!({"extensionsUsed": ["KHR_materials_emissive_strenght"]}),
+    );
+    let s = scene::load(&f).unwrap();
+    assert_warnings(
+        &bare(&s, &f),
+        &[
+            "extensionsUsed[0]: unknown extension 'KHR_materials_emissive_strenght' ignored (did you mean 'KHR_materials_emissive_strength'?)",
+            "materials[0].extensions: unknown extension 'KHR_materials_emissive_strenght' ignored (did you mean 'KHR_materials_emissive_strength'?)",
+        ],
+    );
+    // The strength is not applied: the emission is emissiveFactor alone.
+    assert_eq!(s.materials[0].emission_cd_m2, [1.0, 0.5, 0.0]);
+}
+
+#[test]
+fn gltf_unsupported_and_unknown_extensions_used() {
+    let dir = tmp("ext-used");
+    let f = write_gltf(
+        &dir,
+        "a.gltf",
+        json!([
+            {"extensions": {"KHR_materials_clearcoat": {"clearcoatFactor": 1.0}}},
+            {"extensions": {"KHR_materials_sheen": {"sheenColorFactor": [1.0, 1.0, 1.0]},
+                            "KHR_texture_transform": {}}}
+        ]),
+        json!({"extensionsUsed": ["KHR_materials_clearcoat", "ACME_glow", "KHR_materials_specular",
+                                  "KHR_texture_transform", "KHR_materials_volume", "KHR_xmp_json_ld"]}),
+    );
+    let s = scene::load(&f).unwrap();
+    assert_warnings(
+        &bare(&s, &f),
+        &[
+            // declared: said once, at extensionsUsed
+            "extensionsUsed[0]: extension 'KHR_materials_clearcoat' not supported, ignored: the clear-coat layer (a second specular reflection over the material) is not rendered",
+            "extensionsUsed[1]: unknown extension 'ACME_glow' ignored",
+            // not declared: said where it is used
+            "materials[1].extensions: extension 'KHR_materials_sheen' not supported, ignored: the sheen layer (the grazing-angle reflection of cloth) is not rendered",
+            "materials[1].extensions: extension 'KHR_texture_transform' does not belong here; ignored",
+        ],
+    );
+}
+
+#[test]
+fn gltf_required_extension_misspelt_is_an_error_with_a_suggestion() {
+    let dir = tmp("ext-required");
+    let f = write_gltf(
+        &dir,
+        "a.gltf",
+        json!([]),
+        json!({"extensionsUsed": ["KHR_materials_specullar"], "extensionsRequired": ["KHR_materials_specullar"]}),
+    );
+    let msg = scene::load(&f).err().expect("an error").to_string();
+    assert!(
+        msg.contains("a.gltf")
+            && msg.contains("extensionsRequired")
+            && msg.contains("'KHR_materials_specullar'")
+            && msg.contains("(did you mean 'KHR_materials_specular'?)"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn gltf_unknown_material_keys_name_the_path_and_the_nearest_key() {
+    let dir = tmp("keys");
+    let f = write_gltf(
+        &dir,
+        "a.gltf",
+        json!([
+            {"name": "a", "baseColourFactor": [1.0, 0.0, 0.0, 1.0], "doubleSided": true,
+             "alphaMode": "OPAQUE", "alphaCutoff": 0.5, "emissiveFactor": [0.0, 0.0, 0.0], "extras": {"x": 1},
+             "pbrMetallicRoughness": {"baseColourFactor": [1.0, 0.0, 0.0, 1.0], "metalicFactor": 0.0}},
+            {"roughnessFactor": 0.2, "shininess": 3,
+             "extensions": {
+                 "KHR_materials_specular": {"specularFactr": 0.0, "specularColorFactor": [1.0, 1.0, 1.0]},
+                 "KHR_materials_ior": {"IOR": 1.0},
+                 "KHR_materials_transmission": {"transmision": 1.0},
+                 "KHR_materials_emissive_strength": {"strength": 5.0},
+                 "KHR_materials_volume": {"thickness": 1.0, "attenuationDistance": 0.5}}}
+        ]),
+        json!({}),
+    );
+    let s = scene::load(&f).unwrap();
+    let valid = "name, extensions, extras, pbrMetallicRoughness, normalTexture, occlusionTexture, emissiveTexture, emissiveFactor, alphaMode, alphaCutoff, doubleSided";
+    let shininess = format!("materials[1].shininess: unknown key ignored (valid: {valid})");
+    assert_warnings(
+        &bare(&s, &f),
+        &[
+            "materials[0].baseColourFactor: unknown key ignored (did you mean 'pbrMetallicRoughness.baseColorFactor'?)",
+            "materials[0].pbrMetallicRoughness.baseColourFactor: unknown key ignored (did you mean 'baseColorFactor'?)",
+            "materials[0].pbrMetallicRoughness.metalicFactor: unknown key ignored (did you mean 'metallicFactor'?)",
+            "materials[1].roughnessFactor: unknown key ignored (did you mean 'pbrMetallicRoughness.roughnessFactor'?)",
+            &shininess,
+            "materials[1].extensions.KHR_materials_specular.specularFactr: unknown key ignored (did you mean 'specularFactor'?)",
+            "materials[1].extensions.KHR_materials_ior.IOR: unknown key ignored (did you mean 'ior'?)",
+            "materials[1].extensions.KHR_materials_transmission.transmision: unknown key ignored (did you mean 'transmissionFactor'?)",
+            "materials[1].extensions.KHR_materials_emissive_strength.strength: unknown key ignored (did you mean 'emissiveStrength'?)",
+            "materials[1].extensions.KHR_materials_volume.thickness: unknown key ignored (did you mean 'thicknessFactor'?)",
+        ],
+    );
+    // What the misspelt keys would have set is left at the glTF defaults.
+    assert_eq!(s.materials[0].base_color, [1.0; 3]);
+    assert_eq!(s.materials[0].metallic, 1.0);
+    assert_eq!(s.materials[1].transmission, 0.0);
+    assert_eq!(
+        s.materials[1].specular,
+        Specular::Dielectric {
+            ior: 1.5,
+            factor: 1.0,
+            color: [1.0; 3]
+        }
+    );
+}
+
+#[test]
+fn gltf_texture_info_keys_and_their_extensions() {
+    let dir = tmp("texinfo");
+    let f = write_gltf(
+        &dir,
+        "a.gltf",
+        json!([{
+            "pbrMetallicRoughness": {
+                "baseColorTexture": {"index": 0, "texcoord": 0,
+                                     "extensions": {"KHR_texture_transform": {"offest": [0.5, 0.0]},
+                                                    "KHR_texture_transfrom": {}}},
+                "metallicRoughnessTexture": {"index": 0, "scale": 2.0}},
+            "normalTexture": {"index": 0, "scale": 1.0, "scael": 2.0},
+            "emissiveTexture": {"index": 0, "texCoord": 0, "strenght": 1.0},
+            "extensions": {"KHR_materials_specular": {"specularTexture": {"index": 0, "idx": 0}}}
+        }]),
+        json!({}),
+    );
+    let s = scene::load(&f).unwrap();
+    let valid = "index, texCoord, extensions, extras";
+    let mr = format!(
+        "materials[0].pbrMetallicRoughness.metallicRoughnessTexture.scale: unknown key ignored (valid: {valid})"
+    );
+    let idx = "materials[0].extensions.KHR_materials_specular.specularTexture.idx: unknown key ignored (did you mean 'index'?)";
+    assert_warnings(
+        &bare(&s, &f),
+        &[
+            "materials[0].pbrMetallicRoughness.baseColorTexture.texcoord: unknown key ignored (did you mean 'texCoord'?)",
+            "materials[0].pbrMetallicRoughness.baseColorTexture.extensions.KHR_texture_transform.offest: unknown key ignored (did you mean 'offset'?)",
+            "materials[0].pbrMetallicRoughness.baseColorTexture.extensions: unknown extension 'KHR_texture_transfrom' ignored (did you mean 'KHR_texture_transform'?)",
+            &mr,
+            "materials[0].normalTexture.scael: unknown key ignored (did you mean 'scale'?)",
+            "materials[0].emissiveTexture.strenght: unknown key ignored (valid: index, texCoord, extensions, extras)",
+            idx,
+        ],
+    );
+}
+
+#[test]
+fn gltf_occlusion_texture_warned_once_for_the_file() {
+    let dir = tmp("occlusion");
+    let occ = json!({"occlusionTexture": {"index": 0, "strength": 0.5}});
+    let f = write_gltf(&dir, "a.gltf", json!([{}, occ, occ, occ]), json!({}));
+    let s = scene::load(&f).unwrap();
+    assert_warnings(
+        &bare(&s, &f),
+        &["materials[1].occlusionTexture: ignored by design: a path tracer computes the occlusion of light, so a painted ambient-occlusion map would darken twice (and 2 more materials)"],
+    );
+}
+
+#[test]
+fn gltf_volume_attenuation_is_warned_under_transmission() {
+    let dir = tmp("volume");
+    let vol = |t: f64| {
+        json!({"extensions": {
+            "KHR_materials_transmission": {"transmissionFactor": t},
+            "KHR_materials_volume": {"thicknessFactor": 0.01, "attenuationDistance": 0.2,
+                                     "attenuationColor": [1.0, 0.5, 0.5]}}})
+    };
+    // No attenuationDistance (infinite): nothing absorbed, nothing lost.
+    let clear = json!({"extensions": {
+        "KHR_materials_transmission": {"transmissionFactor": 1.0},
+        "KHR_materials_volume": {"thicknessFactor": 0.01}}});
+    let f = write_gltf(
+        &dir,
+        "a.gltf",
+        json!([vol(1.0), vol(0.0), clear]),
+        json!({}),
+    );
+    let s = scene::load(&f).unwrap();
+    assert_warnings(
+        &bare(&s, &f),
+        &[
+            "materials[0].extensions.KHR_materials_volume.attenuationDistance: absorption inside the volume (Beer's law) is not modelled; the material transmits as if attenuationDistance were infinite",
+            "materials[0].extensions.KHR_materials_volume 'material0': refraction inside the volume is not modelled; each surface transmits as a thin wall",
+            "materials[2].extensions.KHR_materials_volume 'material2': refraction inside the volume is not modelled; each surface transmits as a thin wall",
+        ],
+    );
+}
+
+#[test]
+fn gltf_near_misses_of_diffusor_and_tonemeter_extras() {
+    let dir = tmp("extras");
+    let f = write_gltf(
+        &dir,
+        "a.gltf",
+        json!([]),
+        json!({
+            "scenes": [{"nodes": [0, 1, 2, 3, 4], "extras": {"toneMeter": {"sky_luminance_cd_m2": 100.0}}}],
+            "nodes": [
+                {"name": "probe", "extras": {"difusor": true}},
+                {"extras": {"Diffusor": true}},
+                {"name": "other", "extras": {"other": 1, "diffusion": 2, "author": "x"}},
+                {"name": "p2", "extras": {"diffusor": {"name": "p2", "normall": [1.0, 0.0, 0.0], "colour": 1}}}
+            ]
+        }),
+    );
+    let s = scene::load(&f).unwrap();
+    assert_warnings(
+        &bare(&s, &f),
+        &[
+            "nodes[1].extras.difusor (node 'probe'): key ignored, it places no diffusor (did you mean 'diffusor'?)",
+            "nodes[2].extras.Diffusor: key ignored, it places no diffusor (did you mean 'diffusor'?)",
+            "scenes[0].extras.toneMeter: key ignored, no sky is read from it (did you mean 'tonemeter'?)",
+            "nodes[4].extras.diffusor.normall: unknown key ignored (did you mean 'normal'?)",
+            "nodes[4].extras.diffusor.colour: unknown key ignored (valid: name, normal)",
+        ],
+    );
+    // Only the correctly spelt one is a diffusor, with the default normal (the node's +Y).
+    assert_eq!(s.diffusors.len(), 1);
+    assert_eq!(s.diffusors[0].name, "p2");
+    assert_eq!(s.diffusors[0].normal, glam::Vec3::Y);
+    assert_eq!(s.sky_cd_m2, None);
+}
+
+#[test]
+fn gltf_misspelt_sky_key() {
+    let dir = tmp("sky");
+    let f = write_gltf(
+        &dir,
+        "a.gltf",
+        json!([]),
+        json!({"scenes": [{"nodes": [0], "extras": {"tonemeter": {"sky_luminance": 100.0, "sky_luminance_cd_m2": 5.0}}}]}),
+    );
+    let s = scene::load(&f).unwrap();
+    assert_warnings(
+        &bare(&s, &f),
+        &["scenes[0].extras.tonemeter.sky_luminance: unknown key ignored (did you mean 'sky_luminance_cd_m2'?)"],
+    );
+    assert_eq!(s.sky_cd_m2, Some([5.0; 3]));
+}
