@@ -1,5 +1,5 @@
 //! Nothing in a scene file that changes the result is ignored silently: each kind of warning
-//! the glTF loader gives for what they do not honour (unsupported extensions,
+//! the glTF and OBJ/MTL loaders give for what they do not honour (unsupported extensions,
 //! unknown or misspelt keys and statements), with its JSON path or file:line and the
 //! suggested name, through `tonemeter::scene::load` on files written to a temp dir; and the
 //! shipped scenes load with only the warnings they deserve.
@@ -150,6 +150,13 @@ fn shipped_scenes_warn_only_about_what_they_lose() {
         let want: Vec<&str> = want.iter().map(String::as_str).collect();
         assert_warnings(&bare(&s, &f), &want);
     }
+    // The Cornell box's light is marked the old way (Ka 20 20 20, no Ke); its sidecar
+    // (scenes/cornell_box.toml) gives it an emitter, which takes the warning away.
+    let f = Path::new(SHARED).join("cornell_box/cornell_box.obj");
+    let s = scene::load(&f).unwrap();
+    let mtl = std::fs::canonicalize(f.with_extension("mtl")).unwrap();
+    let ka = format!("{}:22: material 'light': Ka above 1 (old exporters' emission) is not treated as emission; give it an [[emitter]] in a sidecar or a Ke", mtl.display());
+    assert_warnings(&s.warnings, &[&ka]);
 }
 
 // ------------------------------------------------------------------ glTF
@@ -405,4 +412,80 @@ fn gltf_misspelt_sky_key() {
         &["scenes[0].extras.tonemeter.sky_luminance: unknown key ignored (did you mean 'sky_luminance_cd_m2'?)"],
     );
     assert_eq!(s.sky_cd_m2, Some([5.0; 3]));
+}
+
+// ------------------------------------------------------------------ OBJ/MTL
+
+const TRIANGLE_OBJ: &str = "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl a\nf 1 2 3\n";
+
+/// `m.mtl` and `t.obj` (the OBJ text given) in a fresh folder; the loaded scene and the two
+/// paths.
+fn load_obj(name: &str, obj: &str, mtl: &str) -> (SceneDesc, PathBuf, PathBuf) {
+    let dir = tmp(name);
+    let (o, m) = (dir.join("t.obj"), dir.join("m.mtl"));
+    std::fs::write(&o, obj).unwrap();
+    std::fs::write(&m, mtl).unwrap();
+    let s = scene::load(&o).unwrap();
+    (s, o, m)
+}
+
+#[test]
+fn mtl_statements_not_used_are_warned_with_their_lines() {
+    let mtl = "# exported\nKd 1 0 0\nnewmtl a\nKd 0.5 0.5 0.5\nNi 1.5\nillum 7\nmap_Bump -bm 0.5 bump.png\nTr 0.3\nd 1\nTf 1 1 1\nkd 0.2 0.2 0.2\nPr 0.5\nfoo 1\nillum 2\n";
+    let (s, _, m) = load_obj("mtl-ignored", TRIANGLE_OBJ, mtl);
+    let at = |l: usize, w: &str| format!("{}:{l}: {w}", m.display());
+    let want = [
+        at(2, "'Kd 1 0 0' ignored (before the first newmtl, it belongs to no material)"),
+        at(5, "'Ni 1.5' ignored (index of refraction: MTL materials get no Fresnel term and no refraction; the Ks lobe reflects the same at every angle)"),
+        at(6, "'illum 7' ignored (refraction and Fresnel reflection are not modelled; rendered as illum 2 (Kd plus an opaque Ks lobe))"),
+        at(7, "'map_Bump -bm 0.5 bump.png' ignored (bump map: shading normals come from the geometry)"),
+        at(8, "'Tr 0.3' ignored (transparency 0.3, that is d 0.7: transparency is not modelled; rendered opaque)"),
+        at(10, "'Tf 1 1 1' ignored (transmission filter colour: transparency is not modelled)"),
+        at(11, "'kd 0.2 0.2 0.2' ignored (unknown MTL statement; did you mean 'Kd'?)"),
+        at(12, "'Pr 0.5' ignored (PBR roughness: the roughness comes from Ns)"),
+        at(13, "'foo 1' ignored (unknown MTL statement)"),
+    ];
+    let want: Vec<&str> = want.iter().map(String::as_str).collect();
+    assert_warnings(&s.warnings, &want);
+    assert_eq!(s.materials[0].base_color, [0.5; 3]);
+}
+
+#[test]
+fn mtl_illum_without_specular_and_kd_plus_ks_above_one() {
+    // illum 1 means no specular: Ks is not used (said so). Blender's default Ks 0.5 over a
+    // Kd 0.8 with illum 2 is a glossy lobe reflecting 1.3 in all: warned.
+    let mtl = "newmtl matte\nKd 0.5 0.5 0.5\nKs 0.5 0.5 0.5\nillum 1\n\nnewmtl blender\nNs 250\nKd 0.8 0.8 0.8\nKs 0.5 0.5 0.5\nillum 2\n\nnewmtl red\nKd 0.9 0.1 0.1\nKs 0.2 0.2 0.2\n";
+    let obj = "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl matte\nf 1 2 3\nusemtl blender\nf 1 2 3\nusemtl red\nf 1 2 3\n";
+    let (s, _, m) = load_obj("mtl-illum", obj, mtl);
+    let at = |l: usize, w: &str| format!("{}:{l}: {w}", m.display());
+    let want = [
+        at(3, "material 'matte': Ks 0.5 0.5 0.5 not used: illum 1 means no specular reflection (Kd only); write illum 2 for a glossy lobe"),
+        at(6, "material 'blender': Kd + Ks is above 1 (red 0.8 + 0.5 = 1.3, green 0.8 + 0.5 = 1.3, blue 0.8 + 0.5 = 1.3): the surface reflects more light than it receives"),
+        at(12, "material 'red': Kd + Ks is above 1 (red 0.9 + 0.2 = 1.1): the surface reflects more light than it receives"),
+    ];
+    let want: Vec<&str> = want.iter().map(String::as_str).collect();
+    assert_warnings(&s.warnings, &want);
+    let mat = |n: &str| s.materials.iter().find(|m| m.name == n).unwrap();
+    assert_eq!(mat("matte").specular, Specular::NONE);
+    assert_eq!(mat("blender").specular, Specular::Constant([0.5; 3]));
+}
+
+#[test]
+fn obj_statements_not_used_are_warned_with_their_lines() {
+    let obj = "# a\nmtllib m.mtl\ng box\ns 1\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvp 0.5\nusemat a\nusemtl a\ncstype bspline\nf 1 2 3\nxyz 1\n";
+    let (s, o, _) = load_obj("obj-ignored", obj, "newmtl a\nKd 0.5 0.5 0.5\n");
+    let at = |l: usize, w: &str| format!("{}:{l}: {w}", o.display());
+    let want = [
+        at(4, "'s 1' ignored (smoothing groups are not turned into normals; without vn the faces are flat-shaded)"),
+        at(8, "'vp 0.5' ignored (free-form curves and surfaces are not supported)"),
+        at(9, "'usemat a' ignored (unknown OBJ statement; did you mean 'usemtl'?)"),
+        at(11, "'cstype bspline' ignored (free-form curves and surfaces are not supported)"),
+        at(13, "'xyz 1' ignored (unknown OBJ statement)"),
+    ];
+    let want: Vec<&str> = want.iter().map(String::as_str).collect();
+    assert_warnings(&s.warnings, &want);
+    // With normals, smoothing groups say nothing tonemeter does not do.
+    let with_vn = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\ns 1\nf 1//1 2//1 3//1\n";
+    let (s, ..) = load_obj("obj-smooth", with_vn, "");
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
 }

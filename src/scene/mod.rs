@@ -12,6 +12,7 @@ pub mod gltf;
 mod gltf_check;
 mod names;
 pub mod obj;
+mod obj_check;
 pub mod sidecar;
 
 /// A triangle mesh in world space with one material.

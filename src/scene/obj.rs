@@ -4,6 +4,7 @@
 //! so on an error the text is re-scanned with a simple tokenizer ([`find_bad_line`]) to name
 //! the first line that looks wrong. OBJ has no cameras or lights: those come from a sidecar.
 use super::gltf::{decode_texture, degenerate_warning, keep_triangle, resolve_in_folder};
+use super::obj_check::{check_mtl, check_obj, MtlBlock};
 use super::{Material, Mesh, SceneDesc, Specular, TextureRef};
 use crate::Error;
 use glam::{Vec2, Vec3};
@@ -26,10 +27,20 @@ impl Default for ObjOptions {
 }
 
 /// One `mtllib` as tobj asked for it: the resolved file, how many materials it gave, or
-/// why it failed.
+/// why it failed, and what the re-reading of its text found.
 struct MtlRecord {
     file: PathBuf,
     result: Result<usize, String>,
+    scan: MtlScan,
+}
+
+/// An MTL text read again for line numbers ([`check_mtl`]).
+#[derive(Default)]
+struct MtlScan {
+    /// Each material's statement lines, in tobj's order.
+    blocks: Vec<MtlBlock>,
+    /// (line, message) for each statement not used.
+    warnings: Vec<(usize, String)>,
 }
 
 /// Load an OBJ file and its MTL files.
@@ -45,8 +56,9 @@ pub fn load(path: &Path, options: &ObjOptions) -> crate::Result<SceneDesc> {
 /// into `[f32; 3]` (found by the `obj` fuzz target; regression file
 /// `tests/malformed/obj-fuzz-mtl-short-kd.obj`). Such a line becomes a MaterialParseError,
 /// the error tobj gives for a malformed number on the same line.
-fn load_mtl_checked(full: &Path) -> tobj::MTLLoadResult {
+fn load_mtl_checked(full: &Path, scan: &mut MtlScan) -> tobj::MTLLoadResult {
     let bytes = std::fs::read(full).map_err(|_| tobj::LoadError::OpenFileFailed)?;
+    (scan.blocks, scan.warnings) = check_mtl(&String::from_utf8_lossy(&bytes));
     for line in bytes.split(|&b| b == b'\n') {
         let Ok(line) = std::str::from_utf8(line) else {
             continue; // tobj's own UTF-8 check reports this line as a ReadError
@@ -81,16 +93,22 @@ fn load_inner(path: &Path, options: &ObjOptions) -> crate::Result<SceneDesc> {
                 mtls.borrow_mut().push(MtlRecord {
                     file: folder.join(&rel),
                     result: Err(format!("MTL file '{rel}' {m}")),
+                    scan: MtlScan::default(),
                 });
                 Err(tobj::LoadError::OpenFileFailed)
             }
             Ok(full) => {
-                let r = load_mtl_checked(&full);
+                let mut scan = MtlScan::default();
+                let r = load_mtl_checked(&full, &mut scan);
                 let result = match &r {
                     Ok((mats, _)) => Ok(mats.len()),
                     Err(e) => Err(format!("MTL file '{rel}': {}", describe(e))),
                 };
-                mtls.borrow_mut().push(MtlRecord { file: full, result });
+                mtls.borrow_mut().push(MtlRecord {
+                    file: full,
+                    result,
+                    scan,
+                });
                 r
             }
         }
@@ -124,16 +142,29 @@ fn load_inner(path: &Path, options: &ObjOptions) -> crate::Result<SceneDesc> {
     };
     let warn =
         |scene: &mut SceneDesc, m: String| scene.warnings.push(format!("{}: {m}", path.display()));
-    // Material i came from the MTL whose range of indices holds i (tobj appends in order).
+    for (line, w) in check_obj(&text) {
+        scene
+            .warnings
+            .push(format!("{}:{line}: {w}", path.display()));
+    }
+    for rec in &mtls {
+        for (line, w) in &rec.scan.warnings {
+            scene
+                .warnings
+                .push(format!("{}:{line}: {w}", rec.file.display()));
+        }
+    }
+    // Material i came from the MTL whose range of indices holds i (tobj appends in order),
+    // and is the k-th `newmtl` of that file.
     let mut mtl_of = Vec::with_capacity(materials.len());
     for rec in &mtls {
-        for _ in 0..*rec.result.as_ref().unwrap_or(&0) {
-            mtl_of.push(rec.file.clone());
+        for k in 0..*rec.result.as_ref().unwrap_or(&0) {
+            mtl_of.push((rec.file.as_path(), rec.scan.blocks.get(k)));
         }
     }
     for (i, m) in materials.iter().enumerate() {
-        let mtl = mtl_of.get(i).cloned().unwrap_or_else(|| path.to_path_buf());
-        let mat = material(&mut scene, path, &mtl, m)?;
+        let (mtl, block) = mtl_of.get(i).copied().unwrap_or((path, None));
+        let mat = material(&mut scene, path, mtl, block, m)?;
         scene.materials.push(mat);
     }
     let mut default_material = None;
@@ -253,18 +284,33 @@ fn load_inner(path: &Path, options: &ObjOptions) -> crate::Result<SceneDesc> {
     Ok(scene)
 }
 
+/// One MTL material as tonemeter renders it: `Kd` (else 0.8 grey) the Lambertian base
+/// colour, `Ks` a GGX lobe of constant reflectance added to it, with its roughness from
+/// `Ns`, and `Ke` the emitted luminance. `illum 0` and `1` mean "no specular" in MTL and are
+/// honoured: `Ks` is then not used (with a warning if it is not zero). Exporters write `Ks`
+/// even when nothing glossy was meant: Blender's writes its Specular value, `Ks 0.5 0.5 0.5`
+/// by default, which gives a glossy lobe and, over a bright `Kd`, more reflected light than
+/// received (warned). `Ks 0` (or no `Ks`) is a Lambertian surface.
 fn material(
     scene: &mut SceneDesc,
     obj: &Path,
     mtl: &Path,
+    block: Option<&MtlBlock>,
     m: &tobj::Material,
 ) -> crate::Result<Material> {
     let mtl_name = mtl
         .file_name()
         .map(|f| f.to_string_lossy().to_string())
         .unwrap_or_default();
-    let warn =
-        |scene: &mut SceneDesc, s: String| scene.warnings.push(format!("{}: {s}", mtl.display()));
+    // `key`'s line in this material's block (the newmtl line if absent), for messages.
+    let at = |key: &str| {
+        block
+            .map(|b| format!(":{}", b.line_of(key)))
+            .unwrap_or_default()
+    };
+    let warn = |scene: &mut SceneDesc, line: String, s: String| {
+        scene.warnings.push(format!("{}{line}: {s}", mtl.display()))
+    };
     let name = m.name.clone();
     let finite3 = |v: Option<[f32; 3]>, what: &str| -> crate::Result<Option<[f32; 3]>> {
         match v {
@@ -284,9 +330,23 @@ fn material(
         base_color: kd.unwrap_or([0.8; 3]),
         ..Material::default()
     };
+    let ks = match (ks, m.illumination_model) {
+        (Some(k), Some(illum @ (0 | 1))) if k.iter().any(|&x| x > 0.0) => {
+            warn(
+                scene,
+                at("Ks"),
+                format!(
+                    "material '{name}': Ks {} {} {} not used: illum {illum} means no specular reflection (Kd only); write illum 2 for a glossy lobe",
+                    short(k[0]), short(k[1]), short(k[2])
+                ),
+            );
+            [0.0; 3]
+        }
+        (k, _) => k.unwrap_or([0.0; 3]),
+    };
     // MTL's `Ks` is the Phong lobe's reflectance: zero (or absent) is a Lambertian surface.
-    mat.specular = Specular::Constant(ks.unwrap_or([0.0; 3]));
-    if ks.is_some_and(|k| k.iter().any(|&x| x > 0.0)) {
+    mat.specular = Specular::Constant(ks);
+    if ks.iter().any(|&x| x > 0.0) {
         let ns = m
             .shininess
             .filter(|s| s.is_finite())
@@ -296,19 +356,30 @@ fn material(
         let alpha = (2.0 / (ns + 2.0)).sqrt();
         mat.roughness = alpha.sqrt();
     }
+    let over: Vec<String> = ["red", "green", "blue"]
+        .iter()
+        .zip(mat.base_color.iter().zip(&ks))
+        .filter(|(_, (d, s))| *d + *s > 1.0)
+        .map(|(c, (d, s))| format!("{c} {} + {} = {}", short(*d), short(*s), short(d + s)))
+        .collect();
+    if !over.is_empty() {
+        warn(
+            scene,
+            at("newmtl"),
+            format!(
+                "material '{name}': Kd + Ks is above 1 ({}): the surface reflects more light than it receives",
+                over.join(", ")
+            ),
+        );
+    }
     mat.metallic = 0.0;
     if let Some(ke) = ke {
         mat.emission_cd_m2 = ke;
     } else if ka.is_some_and(|a| a.iter().any(|&x| x > 1.0)) {
         warn(
             scene,
+            at("Ka"),
             format!("material '{name}': Ka above 1 (old exporters' emission) is not treated as emission; give it an [[emitter]] in a sidecar or a Ke"),
-        );
-    }
-    if m.dissolve.is_some_and(|d| d < 1.0) {
-        warn(
-            scene,
-            format!("material '{name}': dissolve (d) below 1 ignored, rendered opaque"),
         );
     }
     if let Some(tex) = m.diffuse_texture.as_deref() {
@@ -339,6 +410,11 @@ fn material(
         });
     }
     Ok(mat)
+}
+
+/// A number for a message: at most 4 decimals, no float noise (0.8 + 0.5 prints as 1.3).
+fn short(x: f32) -> String {
+    format!("{}", (f64::from(x) * 1e4).round() / 1e4)
 }
 
 /// tobj's error kinds in plain words.
