@@ -113,10 +113,9 @@ fn staircase_glb_loads() {
     assert_eq!(cam.aspect_ratio, Some(0.5625));
     assert!((cam.yfov_rad - 1.0217852).abs() < 1e-5);
     assert!(
-        s.warnings
-            .iter()
-            .any(|w| w.contains("materials[21].extensions.KHR_materials_volume 'Glass'")
-                && w.contains("thin wall")),
+        s.warnings.iter().any(|w| w
+            .contains("materials[21].extensions.KHR_materials_volume 'Glass'")
+            && w.contains("thin wall")),
         "{:?}",
         s.warnings
     );
