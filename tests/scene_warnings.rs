@@ -220,7 +220,7 @@ fn gltf_required_extension_misspelt_is_an_error_with_a_suggestion() {
         json!([]),
         json!({"extensionsUsed": ["KHR_materials_specullar"], "extensionsRequired": ["KHR_materials_specullar"]}),
     );
-    let msg = scene::load(&f).err().expect("an error").to_string();
+    let msg = scene::load(&f).expect_err("an error").to_string();
     assert!(
         msg.contains("a.gltf")
             && msg.contains("extensionsRequired")
@@ -412,6 +412,43 @@ fn gltf_misspelt_sky_key() {
         &["scenes[0].extras.tonemeter.sky_luminance: unknown key ignored (did you mean 'sky_luminance_cd_m2'?)"],
     );
     assert_eq!(s.sky_cd_m2, Some([5.0; 3]));
+}
+
+#[test]
+fn gltf_misspelt_keys_outside_materials() {
+    let dir = tmp("structure");
+    let f = write_gltf(
+        &dir,
+        "a.gltf",
+        json!([{}]),
+        json!({
+            "samplers": [{"wrapS": 10497, "wrap_t": 10497}],
+            "cameras": [{"type": "perspective", "perspective": {"yfov": 0.8, "znear": 0.1, "aspect": 1.5}}],
+            "nodes": [{"translaton": [0.0, 2.0, 0.0], "camera": 0},
+                      {"extensions": {"KHR_lights_punctual": {"light": 0}}}],
+            "extensionsUsed": ["KHR_lights_punctual"],
+            "extensions": {"KHR_lights_punctual": {"lights": [
+                {"type": "spot", "intesity": 100.0, "spot": {"outerConeAngel": 0.5}}]}},
+            "animation": []
+        }),
+    );
+    // The primitive's material key, misspelt: the default material instead of materials[0].
+    let text = std::fs::read_to_string(&f).unwrap();
+    std::fs::write(&f, text.replace("\"material\": 0", "\"materiel\": 0")).unwrap();
+    let s = scene::load(&f).unwrap();
+    assert_warnings(
+        &bare(&s, &f),
+        &[
+            "animation: unknown key ignored (did you mean 'animations'?)",
+            "nodes[1].translaton: unknown key ignored (did you mean 'translation'?)",
+            "samplers[0].wrap_t: unknown key ignored (did you mean 'wrapT'?)",
+            "meshes[0].primitives[0].materiel: unknown key ignored (did you mean 'material'?)",
+            "cameras[0].perspective.aspect: unknown key ignored (did you mean 'aspectRatio'?)",
+            "extensions.KHR_lights_punctual.lights[0].intesity: unknown key ignored (did you mean 'intensity'?)",
+            "extensions.KHR_lights_punctual.lights[0].spot.outerConeAngel: unknown key ignored (did you mean 'outerConeAngle'?)",
+        ],
+    );
+    assert_eq!(s.materials.last().unwrap().name, "default");
 }
 
 // ------------------------------------------------------------------ OBJ/MTL

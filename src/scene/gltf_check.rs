@@ -128,6 +128,118 @@ const TEXTURE_INFO_EXTENSIONS: &[(&str, &[&str])] = &[(
     ],
 )];
 
+/// Keys of the objects outside materials whose misspelling would change the render
+/// silently (a `translaton` leaves a node at the origin, an `intesity` a light at 1 cd):
+/// (top-level array, its elements' keys).
+const OBJECT_KEYS: &[(&str, &[&str])] = &[
+    (
+        "nodes",
+        &[
+            "camera",
+            "children",
+            "skin",
+            "matrix",
+            "mesh",
+            "rotation",
+            "scale",
+            "translation",
+            "weights",
+            "name",
+            "extensions",
+            "extras",
+        ],
+    ),
+    (
+        "meshes",
+        &["primitives", "weights", "name", "extensions", "extras"],
+    ),
+    (
+        "cameras",
+        &[
+            "orthographic",
+            "perspective",
+            "type",
+            "name",
+            "extensions",
+            "extras",
+        ],
+    ),
+    ("scenes", &["nodes", "name", "extensions", "extras"]),
+    (
+        "textures",
+        &["sampler", "source", "name", "extensions", "extras"],
+    ),
+    (
+        "samplers",
+        &[
+            "magFilter",
+            "minFilter",
+            "wrapS",
+            "wrapT",
+            "name",
+            "extensions",
+            "extras",
+        ],
+    ),
+];
+
+/// Keys of the top-level glTF object.
+const ROOT_KEYS: &[&str] = &[
+    "asset",
+    "scene",
+    "scenes",
+    "nodes",
+    "meshes",
+    "materials",
+    "accessors",
+    "bufferViews",
+    "buffers",
+    "samplers",
+    "textures",
+    "images",
+    "cameras",
+    "animations",
+    "skins",
+    "extensionsUsed",
+    "extensionsRequired",
+    "extensions",
+    "extras",
+];
+
+/// Keys of a mesh primitive.
+const PRIMITIVE_KEYS: &[&str] = &[
+    "attributes",
+    "indices",
+    "material",
+    "mode",
+    "targets",
+    "extensions",
+    "extras",
+];
+
+/// Keys of a camera's `perspective` object.
+const PERSPECTIVE_KEYS: &[&str] = &[
+    "aspectRatio",
+    "yfov",
+    "zfar",
+    "znear",
+    "extensions",
+    "extras",
+];
+
+/// Keys of a `KHR_lights_punctual` light and of its `spot` object.
+const LIGHT_KEYS: &[&str] = &[
+    "color",
+    "intensity",
+    "spot",
+    "type",
+    "range",
+    "name",
+    "extensions",
+    "extras",
+];
+const SPOT_KEYS: &[&str] = &["innerConeAngle", "outerConeAngle", "extensions", "extras"];
+
 /// Every extension name tonemeter knows, for suggestions.
 fn known_extensions() -> Vec<&'static str> {
     SUPPORTED_EXTENSIONS
@@ -145,6 +257,15 @@ fn ignored_reason(name: &str) -> Option<&'static str> {
         .iter()
         .find(|(n, _)| *n == name)
         .map(|(_, r)| *r)
+}
+
+/// `loc.key`, or `key` at the top level.
+fn join(loc: &str, key: &str) -> String {
+    if loc.is_empty() {
+        key.to_string()
+    } else {
+        format!("{loc}.{key}")
+    }
 }
 
 /// The end of the error for an unsupported extension in `extensionsRequired`: a suggestion
@@ -192,6 +313,7 @@ pub(crate) fn check_document(raw: &Value) -> Vec<String> {
             "{first}.occlusionTexture: ignored by design: a path tracer computes the occlusion of light, so a painted ambient-occlusion map would darken twice{more}"
         ));
     }
+    c.structure(raw);
     c.extras_near_misses(raw, "nodes", "diffusor", "it places no diffusor");
     c.extras_near_misses(raw, "scenes", "tonemeter", "no sky is read from it");
     c.out
@@ -234,8 +356,11 @@ impl Checker<'_> {
     ) -> Option<&'v Map<String, Value>> {
         let obj = v.as_object()?;
         for k in obj.keys().filter(|k| !valid.contains(&k.as_str())) {
-            self.out
-                .push(format!("{loc}.{k}: unknown key ignored{}", hint(k, valid)));
+            self.out.push(format!(
+                "{}: unknown key ignored{}",
+                join(loc, k),
+                hint(k, valid)
+            ));
         }
         Some(obj)
     }
@@ -355,6 +480,53 @@ impl Checker<'_> {
                 self.out.push(format!(
                     "{eloc}.attenuationDistance: absorption inside the volume (Beer's law) is not modelled; the material transmits as if attenuationDistance were infinite"
                 ));
+            }
+        }
+    }
+
+    /// The keys of the document, its nodes, meshes and primitives, cameras, scenes,
+    /// textures, samplers and punctual lights.
+    fn structure(&mut self, raw: &Value) {
+        self.keys(raw, "", ROOT_KEYS);
+        let array = |name: &str| {
+            raw.get(name)
+                .and_then(Value::as_array)
+                .map(Vec::as_slice)
+                .unwrap_or(&[])
+        };
+        for &(name, keys) in OBJECT_KEYS {
+            for (i, v) in array(name).iter().enumerate() {
+                self.keys(v, &format!("{name}[{i}]"), keys);
+            }
+        }
+        for (i, m) in array("meshes").iter().enumerate() {
+            let prims = m.get("primitives").and_then(Value::as_array);
+            for (j, p) in prims.into_iter().flatten().enumerate() {
+                self.keys(p, &format!("meshes[{i}].primitives[{j}]"), PRIMITIVE_KEYS);
+            }
+        }
+        for (i, c) in array("cameras").iter().enumerate() {
+            if let Some(p) = c.get("perspective") {
+                self.keys(p, &format!("cameras[{i}].perspective"), PERSPECTIVE_KEYS);
+            }
+        }
+        for (i, n) in array("nodes").iter().enumerate() {
+            if let Some(l) = n.pointer("/extensions/KHR_lights_punctual") {
+                let loc = format!("nodes[{i}].extensions.KHR_lights_punctual");
+                self.keys(l, &loc, &["light", "extensions", "extras"]);
+            }
+        }
+        let Some(root) = raw.pointer("/extensions/KHR_lights_punctual") else {
+            return;
+        };
+        let loc = "extensions.KHR_lights_punctual";
+        self.keys(root, loc, &["lights", "extensions", "extras"]);
+        let lights = root.get("lights").and_then(Value::as_array);
+        for (i, l) in lights.into_iter().flatten().enumerate() {
+            let lloc = format!("{loc}.lights[{i}]");
+            self.keys(l, &lloc, LIGHT_KEYS);
+            if let Some(spot) = l.get("spot") {
+                self.keys(spot, &format!("{lloc}.spot"), SPOT_KEYS);
             }
         }
     }
