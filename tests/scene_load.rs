@@ -6,7 +6,7 @@ use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use tonemeter::color::luminance;
-use tonemeter::scene::{self, DiffusorSource, Light, SceneDesc};
+use tonemeter::scene::{self, DiffusorSource, Light, SceneDesc, Specular};
 
 /// CI layout: the repo clone with `shared/` beside it (`../shared`). A git worktree under
 /// `/work/wt/NAME` has it one level further up, so fall back to `../../shared`.
@@ -116,9 +116,9 @@ fn staircase_glb_loads() {
     let glass = s.materials.iter().find(|m| m.name == "Glass").unwrap();
     assert_eq!(glass.transmission, 1.0);
     assert!(
-        s.warnings
-            .iter()
-            .any(|w| w.contains("KHR_materials_volume 'Glass'")),
+        s.warnings.iter().any(|w| w
+            .contains("materials[21].extensions.KHR_materials_volume 'Glass'")
+            && w.contains("thin wall")),
         "{:?}",
         s.warnings
     );
@@ -931,7 +931,7 @@ fn obj_materials_units_uvs_and_auto_sidecar() {
     assert_eq!(s.triangle_count(), 4);
     let shiny = s.materials.iter().find(|m| m.name == "shiny").unwrap();
     assert_eq!(shiny.base_color, [0.2, 0.3, 0.4]);
-    assert_eq!(shiny.specular, scene::Specular::Constant([0.04; 3]));
+    assert_eq!(shiny.specular, Specular::Constant([0.04; 3]));
     assert_eq!(shiny.metallic, 0.0);
     assert!(
         (shiny.roughness - 0.02f32.sqrt().sqrt()).abs() < 1e-6,
@@ -941,8 +941,7 @@ fn obj_materials_units_uvs_and_auto_sidecar() {
     assert!(shiny.base_color_texture.is_some());
     let lamp = s.materials.iter().find(|m| m.name == "lamp").unwrap();
     assert_eq!(lamp.emission_cd_m2, [10.0, 5.0, 0.0]);
-    // No `Ks`: a Lambertian surface.
-    assert_eq!(lamp.specular, scene::Specular::NONE);
+    assert_eq!(lamp.specular, Specular::NONE);
     let quad = s
         .meshes
         .iter()

@@ -9,7 +9,10 @@ use glam::{Affine2, Mat4, Vec2, Vec3};
 use std::path::{Path, PathBuf};
 
 pub mod gltf;
+mod gltf_check;
+mod names;
 pub mod obj;
+mod obj_check;
 pub mod sidecar;
 
 /// A triangle mesh in world space with one material.
