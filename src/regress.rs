@@ -287,7 +287,7 @@ fn to_json<T: serde::Serialize>(v: &T) -> Result<Vec<u8>> {
 }
 
 /// Tone mapping values (scalefactors, curve parameters: every derived value of each of the
-/// case's operators, with the operator defaults of OPERATORS.md and the default display).
+/// case's operators, with the operator defaults of docs/operators.md and the default display).
 /// Statistics are computed once for all operators.
 pub fn tonemap_values(
     case: &Case,

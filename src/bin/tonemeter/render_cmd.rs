@@ -67,7 +67,7 @@ pub struct RenderArgs {
     pub diffusor_rel_error: Option<f64>,
     /// Tone map with these operators (comma-separated, or `all`): writes
     /// `<stem>.<operator>.png`, a contact sheet and the histogram, and adds a `tonemap`
-    /// section to the report. Operator defaults are OPERATORS.md's.
+    /// section to the report. Operator defaults are those of docs/operators.md.
     #[arg(long, value_delimiter = ',')]
     pub tonemap: Vec<String>,
     /// Refuse scenes with more triangles than this (Embree's BVH needs ~100 bytes each).
