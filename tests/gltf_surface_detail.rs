@@ -6,13 +6,22 @@
 //! was run once with the feature's code disabled and failed as stated.
 
 mod common;
-use common::diffusor;
 use glam::Vec3;
 use serde_json::{json, Value};
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 use tonemeter::render::{render, NoProgress, RenderOutput, RenderSettings};
 use tonemeter::scene;
+
+/// A probe as `--diffusor NAME@x,y,z/nx,ny,nz` gives it to the renderer.
+fn diffusor(name: &str, p: Vec3, n: Vec3) -> scene::Diffusor {
+    scene::Diffusor {
+        name: name.into(),
+        position: p,
+        normal: n.normalize(),
+        source: scene::DiffusorSource::Cli,
+    }
+}
 
 // ------------------------------------------------------------------ glTF writing
 
