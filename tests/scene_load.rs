@@ -112,13 +112,13 @@ fn staircase_glb_loads() {
     ));
     assert_eq!(cam.aspect_ratio, Some(0.5625));
     assert!((cam.yfov_rad - 1.0217852).abs() < 1e-5);
-    // The glass is read as transmissive (thin-walled: its volume's refraction is not modelled).
+    // The glass is read as transmissive, bounding a volume (KHR_materials_volume with a
+    // thickness): its surfaces refract.
     let glass = s.materials.iter().find(|m| m.name == "Glass").unwrap();
     assert_eq!(glass.transmission, 1.0);
+    assert!(!glass.thin_walled);
     assert!(
-        s.warnings.iter().any(|w| w
-            .contains("materials[21].extensions.KHR_materials_volume 'Glass'")
-            && w.contains("thin wall")),
+        !s.warnings.iter().any(|w| w.contains("KHR_materials_volume")),
         "{:?}",
         s.warnings
     );

@@ -132,18 +132,12 @@ fn shipped_scenes_warn_only_about_what_they_lose() {
         let s = scene::load(f).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
         assert!(s.warnings.is_empty(), "{}: {:#?}", f.display(), s.warnings);
     }
-    let thin_glass = |i: usize| {
-        format!("materials[{i}].extensions.KHR_materials_volume 'Glass': refraction inside the volume is not modelled; each surface transmits as a thin wall")
-    };
     let dropped = |n: usize| {
         format!("dropped {n} degenerate triangle(s): 0 with a repeated index, {n} with zero area")
     };
     for (rel, want) in [
-        ("staircase/staircase.glb", [thin_glass(21), dropped(155)]),
-        (
-            "living-room/living-room.glb",
-            [thin_glass(17), dropped(190)],
-        ),
+        ("staircase/staircase.glb", [dropped(155)]),
+        ("living-room/living-room.glb", [dropped(190)]),
     ] {
         let f = Path::new(SHARED).join(rel);
         let s = scene::load(&f).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
@@ -352,12 +346,12 @@ fn gltf_volume_attenuation_is_warned_under_transmission() {
         json!({}),
     );
     let s = scene::load(&f).unwrap();
+    // A thickness makes a volume: its surfaces refract.
+    assert!(s.materials.iter().all(|m| !m.thin_walled));
     assert_warnings(
         &bare(&s, &f),
         &[
             "materials[0].extensions.KHR_materials_volume.attenuationDistance: absorption inside the volume (Beer's law) is not modelled; the material transmits as if attenuationDistance were infinite",
-            "materials[0].extensions.KHR_materials_volume 'material0': refraction inside the volume is not modelled; each surface transmits as a thin wall",
-            "materials[2].extensions.KHR_materials_volume 'material2': refraction inside the volume is not modelled; each surface transmits as a thin wall",
         ],
     );
 }

@@ -31,6 +31,17 @@
 //! * diffuse = (1 − metallic)·(1 − transmission)·base and T = (1 − metallic)·transmission·base.
 //! * MTL: diffuse = Kd, F0 = F90 = Ks (Phong's constant specular reflectance), Fd = 0.
 //!
+//! A transmitting surface that bounds a volume (`KHR_materials_volume` with a thickness)
+//! refracts instead: the transmission lobe is Walter et al.'s rough dielectric BTDF with the
+//! same D and separable G, around the generalised half vector m ∝ wo + η'·wi, where η' is the
+//! index of the side wi is on over the side wo is on:
+//!
+//! ```text
+//! f(wo, wi) = T · (1 − Fd(wo·m)) · D(m) · G(wo, wi) · |wi·m|·|wo·m| / (|cos_i|·cos_o·(wi·m + wo·m/η')²) / η'²
+//! ```
+//!
+//! (the 1/η'² is the change of radiance across the interface).
+//!
 //! Sampling picks one lobe (specular by the GGX distribution of visible normals, the
 //! transmission lobe by the same then mirrored, diffuse by the cosine) with probabilities
 //! from the lobes' expected weights at wo; the pdf that [`BsdfAt::eval`] returns is the
@@ -66,10 +77,13 @@ pub struct Bsdf {
     pub fd0: f32,
     /// Fd90 − Fd0: the rise of the dielectric layer's Fresnel term towards grazing.
     pub fd_rise: f32,
-    /// Thin-walled transmission: (1 − metallic)·transmission·base.
+    /// Transmission: (1 − metallic)·transmission·base.
     pub transmission: [f32; 3],
     /// GGX alpha (roughness²), ≥ [`MIN_ALPHA`].
     pub alpha: f32,
+    /// Index of refraction of the volume the surface bounds (against air outside), or 0 for
+    /// a thin-walled surface, whose transmission lobe is the mirrored specular lobe.
+    pub volume_ior: f32,
 }
 
 /// A sampled direction with its BSDF value and pdf (solid angle).
@@ -104,12 +118,14 @@ impl Bsdf {
             fd_rise: 0.0,
             transmission: [0.0; 3],
             alpha: 1.0,
+            volume_ior: 0.0,
         }
     }
 
     /// glTF metallic-roughness with the dielectric layer's F0 (already
-    /// min(F0(ior)·specular colour, 1)·specular factor) and F90 (the specular factor), and the
-    /// transmission factor.
+    /// min(F0(ior)·specular colour, 1)·specular factor) and F90 (the specular factor), the
+    /// transmission factor, and the index of refraction of the volume behind the surface
+    /// (0: thin-walled).
     pub fn gltf(
         base: [f32; 3],
         metallic: f32,
@@ -117,6 +133,7 @@ impl Bsdf {
         dielectric_f0: [f32; 3],
         dielectric_f90: f32,
         transmission: f32,
+        volume_ior: f32,
     ) -> Self {
         let m = metallic.clamp(0.0, 1.0);
         let t = transmission.clamp(0.0, 1.0);
@@ -130,6 +147,12 @@ impl Bsdf {
             fd_rise: dielectric_f90 - fd0,
             transmission: base.map(|c| c * (1.0 - m) * t),
             alpha: (roughness * roughness).max(MIN_ALPHA),
+            // An index of 1 (or infinity, ior 0) bends nothing: the thin wall's lobe.
+            volume_ior: if volume_ior > 1.0 && volume_ior.is_finite() {
+                volume_ior
+            } else {
+                0.0
+            },
         }
     }
 
@@ -150,6 +173,7 @@ impl Bsdf {
             fd_rise: 0.0,
             transmission: [0.0; 3],
             alpha: (roughness * roughness).max(MIN_ALPHA),
+            volume_ior: 0.0,
         }
     }
 
@@ -165,20 +189,21 @@ impl Bsdf {
 
     /// The BSDF with its outgoing direction `wo` (local frame) fixed: a path vertex
     /// evaluates it for the light sample and samples it for the next segment, and
-    /// everything that depends on `wo` alone is computed once here.
+    /// everything that depends on `wo` alone is computed once here. `outside`: wo is on the
+    /// surface's front (outer) side, which decides the direction of refraction.
     #[inline(always)]
-    pub fn at(&self, wo: [f32; 3]) -> BsdfAt {
-        prepare(self, wo)
+    pub fn at(&self, wo: [f32; 3], outside: bool) -> BsdfAt {
+        prepare(self, wo, outside)
     }
 
-    /// f(wo, wi) and the pdf of sampling wi.
+    /// f(wo, wi) and the pdf of sampling wi, with wo on the front side.
     pub fn eval(&self, wo: [f32; 3], wi: [f32; 3]) -> ([f32; 3], f32) {
-        self.at(wo).eval(wi)
+        self.at(wo, true).eval(wi)
     }
 
-    /// Sample an incident direction for `wo` from three uniform numbers.
+    /// Sample an incident direction for `wo` (on the front side) from three uniform numbers.
     pub fn sample(&self, wo: [f32; 3], u_lobe: f32, u: f32, v: f32) -> Option<BsdfSample> {
-        self.at(wo).sample(u_lobe, u, v)
+        self.at(wo, true).sample(u_lobe, u, v)
     }
 }
 
@@ -203,6 +228,9 @@ pub struct BsdfAt {
     pt: f32,
     /// 1/(cos_o + S(cos_o)): G1(wo)/(2·cos_o). Zero when there is no microfacet lobe.
     k_o: f32,
+    /// η': the index of refraction of the side below over the side of wo; 0 for a
+    /// thin-walled surface.
+    etap: f32,
 }
 
 /// `S(c) = √(α² + (1 − α²)·c²)`, so that G1 = 2c/(c + S) and the separable
@@ -232,7 +260,7 @@ fn schlick_weight(c: f32) -> f32 {
 
 /// [`Bsdf::at`], with every branch a select so that it runs in SIMD lanes.
 #[inline(always)]
-fn prepare(b: &Bsdf, wo: [f32; 3]) -> BsdfAt {
+fn prepare(b: &Bsdf, wo: [f32; 3], outside: bool) -> BsdfAt {
     let cos_o = wo[2];
     let valid = cos_o > 0.0;
     let a2 = b.alpha * b.alpha;
@@ -280,12 +308,22 @@ fn prepare(b: &Bsdf, wo: [f32; 3]) -> BsdfAt {
         ps: if glossy { ps } else { 0.0 },
         pt: if glossy { pt } else { 0.0 },
         k_o: if glossy { k_o } else { 0.0 },
+        etap: if outside {
+            b.volume_ior
+        } else if b.volume_ior > 0.0 {
+            1.0 / b.volume_ior
+        } else {
+            0.0
+        },
     }
 }
 
-/// [`BsdfAt::eval`] for a valid `b` (wo above the surface).
+/// [`BsdfAt::eval`] for a valid `b` (wo above the surface). `REFRACT`: some surface of the
+/// batch refracts, so the refraction lobe is computed (and selected where `etap > 0`);
+/// without it a thin wall's lobe is the only one below the surface. Either way a lane
+/// that does not refract gets the same bits.
 #[inline(always)]
-fn eval_valid(b: &BsdfAt, wi: [f32; 3]) -> ([f32; 3], f32) {
+fn eval_valid<const REFRACT: bool>(b: &BsdfAt, wi: [f32; 3]) -> ([f32; 3], f32) {
     let below = wi[2] < 0.0;
     // The transmission lobe is the specular lobe at the mirrored direction.
     let wm = [wi[0], wi[1], wi[2].abs()];
@@ -304,7 +342,7 @@ fn eval_valid(b: &BsdfAt, wi: [f32; 3]) -> ([f32; 3], f32) {
     let vndf_pdf = 0.5 * (a2_s4 * c_i * inv) * b.k_o;
     let x = schlick_weight(0.5 * s2.sqrt());
     let base_weight = 1.0 - (b.fd0 + b.fd_rise * x);
-    let f = [0, 1, 2].map(|c| {
+    let mut f = [0, 1, 2].map(|c| {
         let reflected =
             b.diffuse_f[c] * base_weight + (b.f0[c] + (b.f90[c] - b.f0[c]) * x) * dv;
         let transmitted = b.transmission[c] * base_weight * dv;
@@ -316,19 +354,74 @@ fn eval_valid(b: &BsdfAt, wi: [f32; 3]) -> ([f32; 3], f32) {
     });
     let pd = 1.0 - b.ps - b.pt;
     let pdf_above = pd * (cos_i * FRAC_1_PI) + b.ps * vndf_pdf;
-    let pdf_below = b.pt * vndf_pdf;
-    (f, if below { pdf_below } else { pdf_above })
+    let mut pdf = if below { b.pt * vndf_pdf } else { pdf_above };
+    if REFRACT {
+        let (ft, pdf_t) = refraction(b, wi);
+        let refracts = below & (b.etap > 0.0);
+        for c in 0..3 {
+            f[c] = if refracts { ft[c] } else { f[c] };
+        }
+        pdf = if refracts { pdf_t } else { pdf };
+    }
+    (f, pdf)
+}
+
+/// The refraction lobe (without its selection) at a direction `wi` below the surface:
+/// f and pdf, zero for microfacets that face away from either direction.
+#[inline(always)]
+fn refraction(b: &BsdfAt, wi: [f32; 3]) -> ([f32; 3], f32) {
+    let e = if b.etap > 0.0 { b.etap } else { 1.5 };
+    let wo = b.wo;
+    let h = [wi[0] * e + wo[0], wi[1] * e + wo[1], wi[2] * e + wo[2]];
+    let len = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
+    // Facing up: the microfacet normal, whichever way the sum points.
+    let sign = if h[2] < 0.0 { -1.0 / len } else { 1.0 / len };
+    let m = [h[0] * sign, h[1] * sign, h[2] * sign];
+    let dot_im = wi[0] * m[0] + wi[1] * m[1] + wi[2] * m[2];
+    let dot_om = wo[0] * m[0] + wo[1] * m[1] + wo[2] * m[2];
+    let facing = (dot_im < 0.0) & (dot_om > 0.0) & (len > 0.0);
+    let a2 = b.a2;
+    let dd = 1.0 + (a2 - 1.0) * m[2] * m[2];
+    let d = a2 / (PI * dd * dd);
+    let cos_i = -wi[2];
+    let denom = dot_im + dot_om / e;
+    let denom2 = denom * denom;
+    let abs_im = -dot_im;
+    // f = T·(1 − Fd)·D·G1(wo)·G1(wi)·|wi·m|·|wo·m|/(|cos_i|·cos_o·denom²)/η'², with
+    // G1(wo) = 2·cos_o·k_o and G1(wi) = 2·|cos_i|/(|cos_i| + S_i).
+    let g = 4.0 * b.k_o / (cos_i + smith_root(a2, cos_i));
+    let k = d * g * abs_im * dot_om / (denom2 * e * e);
+    let x = schlick_weight(dot_om);
+    let base_weight = 1.0 - (b.fd0 + b.fd_rise * x);
+    let f = [0, 1, 2].map(|c| {
+        let v = b.transmission[c] * base_weight * k;
+        if facing {
+            v
+        } else {
+            0.0
+        }
+    });
+    // The visible-normal pdf of m, G1(wo)·(wo·m)·D/cos_o = 2·k_o·(wo·m)·D, times
+    // dm/dwi = |wi·m|/denom².
+    let pdf = b.pt * 2.0 * b.k_o * dot_om * d * abs_im / denom2;
+    (f, if facing { pdf } else { 0.0 })
 }
 
 /// [`BsdfAt::sample_direction`]: the three lobes' directions are all computed and one
-/// is selected.
+/// is selected (with `REFRACT`, the refracted direction too, for lanes that refract).
 #[inline(always)]
 #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN directions are refused with the rest
-fn sample_direction_at(b: &BsdfAt, u_lobe: f32, u: f32, v: f32) -> ([f32; 3], bool) {
+fn sample_direction_at<const REFRACT: bool>(
+    b: &BsdfAt,
+    u_lobe: f32,
+    u: f32,
+    v: f32,
+) -> ([f32; 3], bool) {
     let wo = b.wo;
     let h = sample_ggx_vndf(wo, b.alpha, u, v);
     // reflect: 2·(wo·h)·h − wo
-    let d2 = 2.0 * (wo[0] * h[0] + wo[1] * h[1] + wo[2] * h[2]);
+    let cos_h = wo[0] * h[0] + wo[1] * h[1] + wo[2] * h[2];
+    let d2 = 2.0 * cos_h;
     let r = [d2 * h[0] - wo[0], d2 * h[1] - wo[1], d2 * h[2] - wo[2]];
     let (dx, dy) = concentric_disk_select(u, v);
     let cosine = [dx, dy, (1.0 - dx * dx - dy * dy).max(0.0).sqrt()];
@@ -342,10 +435,28 @@ fn sample_direction_at(b: &BsdfAt, u_lobe: f32, u: f32, v: f32) -> ([f32; 3], bo
     ];
     // Every lobe's direction must leave above before the transmission lobe mirrors it.
     let ok = b.valid & (wi[2] > 0.0);
-    (
-        [wi[0], wi[1], if transmitted { -wi[2] } else { wi[2] }],
-        ok,
-    )
+    let mut out = [wi[0], wi[1], if transmitted { -wi[2] } else { wi[2] }];
+    let mut ok_out = ok;
+    if REFRACT {
+        // Refraction through the sampled microfacet h (Snell: sin_t = sin_i/η').
+        let e = if b.etap > 0.0 { b.etap } else { 1.5 };
+        let sin2_t = (1.0 - cos_h * cos_h).max(0.0) / (e * e);
+        let cos_t = (1.0 - sin2_t).max(0.0).sqrt();
+        let k = cos_h / e - cos_t;
+        let t = [
+            -wo[0] / e + k * h[0],
+            -wo[1] / e + k * h[1],
+            -wo[2] / e + k * h[2],
+        ];
+        let refracts = transmitted & (b.etap > 0.0);
+        // No total internal reflection, and the direction leaves below.
+        let t_ok = b.valid & (sin2_t < 1.0) & (t[2] < 0.0) & (cos_h > 0.0);
+        for c in 0..3 {
+            out[c] = if refracts { t[c] } else { out[c] };
+        }
+        ok_out = if refracts { t_ok } else { ok };
+    }
+    (out, ok_out)
 }
 
 impl BsdfAt {
@@ -353,10 +464,11 @@ impl BsdfAt {
     /// when wi is below and nothing is transmitted).
     #[inline(always)]
     pub fn eval(&self, wi: [f32; 3]) -> ([f32; 3], f32) {
-        let (f, pdf) = eval_valid(self, wi);
-        let zero = !self.valid | (wi[2] == 0.0);
-        let keep = |v: f32| if zero { 0.0 } else { v };
-        ([keep(f[0]), keep(f[1]), keep(f[2])], keep(pdf))
+        if self.etap > 0.0 {
+            eval_checked::<true>(self, wi)
+        } else {
+            eval_checked::<false>(self, wi)
+        }
     }
 
     /// Whether the surface transmits: light samples and continuations may then be below it.
@@ -375,7 +487,11 @@ impl BsdfAt {
     /// direction does not leave the right side of the surface).
     #[inline(always)]
     pub fn sample_direction(&self, u_lobe: f32, u: f32, v: f32) -> Option<[f32; 3]> {
-        let (wi, ok) = sample_direction_at(self, u_lobe, u, v);
+        let (wi, ok) = if self.etap > 0.0 {
+            sample_direction_at::<true>(self, u_lobe, u, v)
+        } else {
+            sample_direction_at::<false>(self, u_lobe, u, v)
+        };
         ok.then_some(wi)
     }
 
@@ -383,9 +499,22 @@ impl BsdfAt {
     /// [`Self::sample_direction`].
     #[inline(always)]
     pub fn evaluate_sampled(&self, wi: [f32; 3]) -> Option<BsdfSample> {
-        let (f, pdf) = eval_valid(self, wi);
+        let (f, pdf) = if self.etap > 0.0 {
+            eval_valid::<true>(self, wi)
+        } else {
+            eval_valid::<false>(self, wi)
+        };
         (pdf > 0.0).then_some(BsdfSample { wi, f, pdf })
     }
+}
+
+/// [`BsdfAt::eval`]: zero when wo is below the surface or wi in its plane.
+#[inline(always)]
+fn eval_checked<const REFRACT: bool>(b: &BsdfAt, wi: [f32; 3]) -> ([f32; 3], f32) {
+    let (f, pdf) = eval_valid::<REFRACT>(b, wi);
+    let zero = !b.valid | (wi[2] == 0.0);
+    let keep = |v: f32| if zero { 0.0 } else { v };
+    ([keep(f[0]), keep(f[1]), keep(f[2])], keep(pdf))
 }
 
 /// Paths per set of lanes ([`super::wavefront::BATCH`]).
@@ -404,6 +533,7 @@ pub(crate) struct BsdfInputLanes {
     fd_rise: [f32; LANES],
     transmission: Lane3,
     alpha: [f32; LANES],
+    volume_ior: [f32; LANES],
 }
 
 impl Default for BsdfInputLanes {
@@ -417,6 +547,7 @@ impl Default for BsdfInputLanes {
             fd_rise: z,
             transmission: [z; 3],
             alpha: z,
+            volume_ior: z,
         }
     }
 }
@@ -434,6 +565,7 @@ impl BsdfInputLanes {
         self.fd0[i] = b.fd0;
         self.fd_rise[i] = b.fd_rise;
         self.alpha[i] = b.alpha;
+        self.volume_ior[i] = b.volume_ior;
     }
 
     /// Lane `i`'s BSDF.
@@ -448,6 +580,7 @@ impl BsdfInputLanes {
             fd_rise: self.fd_rise[i],
             transmission: g(&self.transmission),
             alpha: self.alpha[i],
+            volume_ior: self.volume_ior[i],
         }
     }
 }
@@ -470,6 +603,7 @@ pub(crate) struct BsdfLanes {
     ps: [f32; LANES],
     pt: [f32; LANES],
     k_o: [f32; LANES],
+    etap: [f32; LANES],
 }
 
 impl Default for BsdfLanes {
@@ -489,6 +623,7 @@ impl Default for BsdfLanes {
             ps: z,
             pt: z,
             k_o: z,
+            etap: z,
         }
     }
 }
@@ -512,6 +647,7 @@ impl BsdfLanes {
         self.ps[i] = b.ps;
         self.pt[i] = b.pt;
         self.k_o[i] = b.k_o;
+        self.etap[i] = b.etap;
     }
 
     /// Lane `i`'s [`BsdfAt`].
@@ -532,37 +668,49 @@ impl BsdfLanes {
             ps: self.ps[i],
             pt: self.pt[i],
             k_o: self.k_o[i],
+            etap: self.etap[i],
         }
     }
 
-    /// Lane `i` takes [`Bsdf::at`] of `b` at `wo` (local frame).
+    /// Lane `i` takes [`Bsdf::at`] of `b` at `wo` (local frame), wo `outside` or not.
     #[inline(always)]
-    pub(crate) fn set_at(&mut self, i: usize, b: &Bsdf, wo: [f32; 3]) {
-        self.set(i, &prepare(b, wo));
+    pub(crate) fn set_at(&mut self, i: usize, b: &Bsdf, wo: [f32; 3], outside: bool) {
+        self.set(i, &prepare(b, wo, outside));
     }
 
-    /// [`BsdfAt::eval`] of lane `i` at `wi` (local frame).
+    /// Whether any of lanes `0..n` refracts: the kernels then run with the refraction lobe.
+    #[inline]
+    pub(crate) fn any_refracts(&self, n: usize) -> bool {
+        self.etap[..n.min(LANES)].iter().any(|&e| e > 0.0)
+    }
+
+    /// [`BsdfAt::eval`] of lane `i` at `wi` (local frame); `REFRACT` as for
+    /// [`Self::any_refracts`] (the same bits either way for a lane that does not refract).
     #[inline(always)]
-    pub(crate) fn eval(&self, i: usize, wi: [f32; 3]) -> ([f32; 3], f32) {
-        self.get(i).eval(wi)
+    pub(crate) fn eval<const REFRACT: bool>(&self, i: usize, wi: [f32; 3]) -> ([f32; 3], f32) {
+        eval_checked::<REFRACT>(&self.get(i), wi)
     }
 
     /// `eval` without the zero test, for directions from [`Self::sample_direction`].
     #[inline(always)]
-    pub(crate) fn eval_sampled(&self, i: usize, wi: [f32; 3]) -> ([f32; 3], f32) {
-        eval_valid(&self.get(i), wi)
+    pub(crate) fn eval_sampled<const REFRACT: bool>(
+        &self,
+        i: usize,
+        wi: [f32; 3],
+    ) -> ([f32; 3], f32) {
+        eval_valid::<REFRACT>(&self.get(i), wi)
     }
 
     /// [`BsdfAt::sample_direction`] of lane `i`: the direction, and whether there is one.
     #[inline(always)]
-    pub(crate) fn sample_direction(
+    pub(crate) fn sample_direction<const REFRACT: bool>(
         &self,
         i: usize,
         u_lobe: f32,
         u: f32,
         v: f32,
     ) -> ([f32; 3], bool) {
-        sample_direction_at(&self.get(i), u_lobe, u, v)
+        sample_direction_at::<REFRACT>(&self.get(i), u_lobe, u, v)
     }
 
     /// Whether lane `i`'s surface transmits.

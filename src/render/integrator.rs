@@ -64,7 +64,7 @@ impl Vertex {
             p,
             ng: n,
             frame: Frame::new(n),
-            bsdf: Bsdf::cosine_receiver().at([0.0, 0.0, 1.0]),
+            bsdf: Bsdf::cosine_receiver().at([0.0, 0.0, 1.0], true),
         }
     }
 }
@@ -175,7 +175,8 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
     /// The second half of [`Self::vertex`], with the surface's BSDF already looked up.
     #[inline(always)]
     pub(super) fn vertex_with(&self, sp: &SurfacePoint, wo: Vec3A, bsdf: Bsdf) -> Vertex {
-        let ng = if sp.ng.dot(wo) >= 0.0 { sp.ng } else { -sp.ng };
+        let outside = sp.ng.dot(wo) >= 0.0;
+        let ng = if outside { sp.ng } else { -sp.ng };
         let ns = if sp.ns.dot(ng) >= 0.0 { sp.ns } else { -sp.ns };
         // Where interpolated normals disagree with the view, shade with the true normal.
         let n = if ns.dot(wo) > 0.0 { ns } else { ng };
@@ -184,7 +185,7 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
             p: sp.p,
             ng,
             frame,
-            bsdf: bsdf.at(frame.to_local(wo).to_array()),
+            bsdf: bsdf.at(frame.to_local(wo).to_array(), outside),
         }
     }
 

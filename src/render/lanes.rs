@@ -243,7 +243,8 @@ impl Lanes {
                 if c { a[2] } else { b[2] },
             ]
         };
-        let ng = pick(dot(sp_ng, wo) >= 0.0, sp_ng, neg(sp_ng));
+        let outside = dot(sp_ng, wo) >= 0.0;
+        let ng = pick(outside, sp_ng, neg(sp_ng));
         let ns = pick(dot(sp_ns, ng) >= 0.0, sp_ns, neg(sp_ns));
         let n = pick(dot(ns, wo) > 0.0, ns, ng);
         // `Frame::new`
@@ -260,7 +261,7 @@ impl Lanes {
         }
         let wo_local = [dot(wo, fs), dot(wo, ft), dot(wo, n)];
         let bsdf: Bsdf = self.bsdf_in.get(i);
-        self.bsdf.set_at(i, &bsdf, wo_local);
+        self.bsdf.set_at(i, &bsdf, wo_local, outside);
         // `spawn_origin`: p + ng · ray_epsilon(p); `origin_towards` below: p − ng · ε.
         let eps = RAY_EPSILON_REL * (1.0 + maxps(maxps(p[0].abs(), p[1].abs()), p[2].abs()));
         for c in 0..3 {
@@ -364,7 +365,21 @@ impl Lanes {
     /// `PathIntegrator::light_contribution` for lanes `0..n` (and up to 7 beyond, whose
     /// results nobody reads).
     pub(super) fn light_contributions(&mut self, n: usize) {
-        over_lanes!(self, n, light_contribution);
+        if self.bsdf.any_refracts(n) {
+            over_lanes!(self, n, light_contribution_refracting);
+        } else {
+            over_lanes!(self, n, light_contribution_plain);
+        }
+    }
+
+    #[inline(always)]
+    fn light_contribution_plain(&mut self, i: usize) {
+        self.light_contribution::<false>(i)
+    }
+
+    #[inline(always)]
+    fn light_contribution_refracting(&mut self, i: usize) {
+        self.light_contribution::<true>(i)
     }
 
     /// `LightSet::sample` for a triangle of constant emission, the test of
@@ -428,14 +443,14 @@ impl Lanes {
     }
 
     #[inline(always)]
-    fn light_contribution(&mut self, i: usize) {
+    fn light_contribution<const REFRACT: bool>(&mut self, i: usize) {
         let wi = get(&self.light_wi, i);
         let local = [
             dot(wi, get(&self.frame[0], i)),
             dot(wi, get(&self.frame[1], i)),
             dot(wi, get(&self.frame[2], i)),
         ];
-        let (f, pdf_bsdf) = self.bsdf.eval(i, local);
+        let (f, pdf_bsdf) = self.bsdf.eval::<REFRACT>(i, local);
         // `power_heuristic_over_pdf` with its division outside the select.
         let (pdf_l, d) = (
             self.light_pdf[i],
@@ -458,15 +473,29 @@ impl Lanes {
     /// sampled direction in the world, its pdf and the updated throughput where there is a
     /// continuation.
     pub(super) fn bounces(&mut self, n: usize) {
-        over_lanes!(self, n, bounce_lane);
+        if self.bsdf.any_refracts(n) {
+            over_lanes!(self, n, bounce_lane_refracting);
+        } else {
+            over_lanes!(self, n, bounce_lane_plain);
+        }
     }
 
     #[inline(always)]
-    fn bounce_lane(&mut self, i: usize) {
-        let (wi, sampled) = self
-            .bsdf
-            .sample_direction(i, self.u[0][i], self.u[1][i], self.u[2][i]);
-        let (f, pdf) = self.bsdf.eval_sampled(i, wi);
+    fn bounce_lane_plain(&mut self, i: usize) {
+        self.bounce_lane::<false>(i)
+    }
+
+    #[inline(always)]
+    fn bounce_lane_refracting(&mut self, i: usize) {
+        self.bounce_lane::<true>(i)
+    }
+
+    #[inline(always)]
+    fn bounce_lane<const REFRACT: bool>(&mut self, i: usize) {
+        let (wi, sampled) =
+            self.bsdf
+                .sample_direction::<REFRACT>(i, self.u[0][i], self.u[1][i], self.u[2][i]);
+        let (f, pdf) = self.bsdf.eval_sampled::<REFRACT>(i, wi);
         let (s, t, nn) = (
             get(&self.frame[0], i),
             get(&self.frame[1], i),

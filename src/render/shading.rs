@@ -167,6 +167,7 @@ struct MaterialFactors {
     roughness: f32,
     specular: Specular,
     transmission: f32,
+    thin_walled: bool,
 }
 
 impl MaterialFactors {
@@ -181,6 +182,7 @@ impl MaterialFactors {
                     f0,
                     f90,
                     self.transmission,
+                    if self.thin_walled { 0.0 } else { ior },
                 )
             }
             Specular::Constant(ks) => Bsdf::constant(self.base_color, ks, self.roughness),
@@ -199,6 +201,7 @@ impl MaterialInfo {
             roughness: m.roughness,
             specular: m.specular,
             transmission: m.transmission,
+            thin_walled: m.thin_walled,
         };
         let textured = TexturedMaterial {
             factors,

@@ -533,8 +533,8 @@ mod tests {
 
     /// The default scene with every surface detail that changes what a hit computes: a
     /// blended box, a masked box cut by its vertex alphas, a vertex-coloured, textured,
-    /// normal-mapped sphere (texture transform, clamped and mirrored sampler) and a
-    /// blended lamp.
+    /// normal-mapped sphere (texture transform, clamped and mirrored sampler), a blended
+    /// lamp, a refracting glass sphere and a thin transmitting wall.
     fn with_surface_details(mut d: SceneDesc) -> SceneDesc {
         use crate::scene::{AlphaMode, Material, Texture, TextureRef, TextureSampling, Wrap};
         let find = |d: &SceneDesc, name: &str| d.meshes.iter().position(|m| m.name == name);
@@ -586,6 +586,17 @@ mod tests {
         variant(&mut d, "ceiling_light", &|m| {
             m.alpha_mode = AlphaMode::Blend;
             m.alpha = 0.7;
+        });
+        // A glass sphere that refracts (a volume), and a thin, rough transmitting wall.
+        variant(&mut d, "glossy_sphere", &|m| {
+            m.transmission = 1.0;
+            m.thin_walled = false;
+            m.roughness = 0.1;
+            m.metallic = 0.0;
+        });
+        variant(&mut d, "wall_left", &|m| {
+            m.transmission = 0.6;
+            m.roughness = 0.4;
         });
         d
     }

@@ -801,6 +801,7 @@ impl<'a> Ctx<'a> {
             specular_color_texture: None,
             transmission: transmission_factor.min(1.0),
             transmission_texture: None,
+            thin_walled: true,
             emission_cd_m2: emission,
             emission_texture: None,
             normal_texture: None,
@@ -836,19 +837,11 @@ impl<'a> Ctx<'a> {
             mat.normal_texture = Some(self.normal_texture(idx, &t, &name)?);
         }
         mat.alpha_mode = self.alpha_mode(m, &loc, &name)?;
-        let has_ext = |e: &str| {
-            self.raw
-                .get("materials")
-                .and_then(|ms| ms.get(idx))
-                .and_then(|m| m.get("extensions"))
-                .and_then(|x| x.get(e))
-                .is_some()
-        };
-        if has_ext("KHR_materials_volume") && mat.transmission > 0.0 {
-            self.warn(format!(
-                "{loc}.extensions.KHR_materials_volume '{name}': refraction inside the volume is not modelled; each surface transmits as a thin wall"
-            ));
-        }
+        // KHR_materials_volume: a thickness above zero makes the mesh the boundary of a
+        // volume, whose surfaces refract with the material's ior; zero (or no extension)
+        // is a thin wall. (The thickness itself only serves rasterisers, which cannot
+        // trace the volume: a path tracer meets the far surface.)
+        mat.thin_walled = !m.volume().is_some_and(|v| v.thickness_factor() > 0.0);
         Ok(mat)
     }
 

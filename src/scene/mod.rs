@@ -72,6 +72,10 @@ pub struct Material {
     pub transmission: f32,
     /// `transmissionTexture` (linear; R = transmission), multiplied with `transmission`.
     pub transmission_texture: Option<TextureRef>,
+    /// Whether the transmitting surface is a thin wall (light leaves in the mirrored
+    /// direction, unbent), or bounds a volume (`KHR_materials_volume` with a thickness:
+    /// light refracts by the index of refraction of `specular`).
+    pub thin_walled: bool,
     /// Emitted luminance per channel in cd/m² (glTF emissiveFactor × emissive_strength).
     pub emission_cd_m2: [f32; 3],
     /// Emission texture (sRGB-encoded), multiplied with `emission_cd_m2`.
@@ -148,6 +152,7 @@ impl Default for Material {
             specular_color_texture: None,
             transmission: 0.0,
             transmission_texture: None,
+            thin_walled: true,
             emission_cd_m2: [0.0; 3],
             emission_texture: None,
             normal_texture: None,

@@ -19,6 +19,8 @@ struct Spec {
     specular: f64,
     specular_color: [f64; 3],
     transmission: f64,
+    /// Bounds a volume (refracts) rather than a thin wall.
+    volume: bool,
 }
 
 impl Spec {
@@ -31,6 +33,7 @@ impl Spec {
             specular: 1.0,
             specular_color: [1.0; 3],
             transmission: 0.0,
+            volume: false,
         }
     }
 
@@ -47,6 +50,7 @@ impl Spec {
             f0,
             f90,
             self.transmission as f32,
+            if self.volume { self.ior as f32 } else { 0.0 },
         )
     }
 
@@ -165,9 +169,132 @@ fn materials() -> Vec<Spec> {
             metallic: 0.2,
             ..Spec::new([0.8, 0.8, 0.8], 0.0, r)
         });
+        v.push(Spec {
+            transmission: 1.0,
+            volume: true,
+            ..Spec::new([0.9, 0.95, 1.0], 0.0, r)
+        });
     }
     v
 }
+
+/// The specification's volume transmission (KHR_materials_transmission's
+/// specular_btdf, refracting by KHR_materials_volume's ior; Walter et al. 2007's microfacet
+/// BTDF) in f64, for wo above on the side of index `eta_o` and wi below on the side of
+/// index `eta_i`: T·(1 − Fd(v·m))·D·G·|wi·m||wo·m| η_i² / (|cos_i| cos_o (η_i wi·m + η_o wo·m)²)
+/// for radiance, divided by (η_i/η_o)² across the interface.
+fn reference_refraction(m: &Spec, wo: [f64; 3], wi: [f64; 3], outside: bool) -> [f64; 3] {
+    let a2 = m.alpha() * m.alpha();
+    let (eta_o, eta_i) = if outside { (1.0, m.ior) } else { (m.ior, 1.0) };
+    let mut h = normalize([
+        eta_o * wo[0] + eta_i * wi[0],
+        eta_o * wo[1] + eta_i * wi[1],
+        eta_o * wo[2] + eta_i * wi[2],
+    ]);
+    if h[2] < 0.0 {
+        h = h.map(|x| -x);
+    }
+    let (im, om) = (dot(wi, h), dot(wo, h));
+    if im >= 0.0 || om <= 0.0 {
+        return [0.0; 3];
+    }
+    let d = a2 / (PI64 * (h[2] * h[2] * (a2 - 1.0) + 1.0).powi(2));
+    let g1 = |c: f64| 2.0 * c / (c + (a2 + (1.0 - a2) * c * c).sqrt());
+    let g = g1(wo[2]) * g1(-wi[2]);
+    let btdf = d * g * im.abs() * om.abs() * eta_i * eta_i
+        / (wi[2].abs() * wo[2] * (eta_i * im + eta_o * om).powi(2))
+        / (eta_i / eta_o).powi(2);
+    let f0_ior = ((m.ior - 1.0) / (m.ior + 1.0)).powi(2);
+    let dielectric_f0 = m.specular_color.map(|c| (f0_ior * c).min(1.0) * m.specular);
+    let w = (1.0 - om).powi(5);
+    let fmax = dielectric_f0
+        .map(|f| f + (m.specular - f) * w)
+        .iter()
+        .cloned()
+        .fold(f64::MIN, f64::max);
+    m.base
+        .map(|b| (1.0 - m.metallic) * (1.0 - fmax) * m.transmission * b * btdf)
+}
+
+/// The refracting lobe equals Walter et al.'s BTDF written out in f64, entering and leaving.
+#[test]
+fn refraction_is_the_microfacet_btdf() {
+    let mut s = Sampler::new(21, Stream::Pixel(4), 0);
+    let mut checked = 0;
+    for &r in &[1.0, 0.5, 0.2] {
+        let m = Spec {
+            transmission: 1.0,
+            volume: true,
+            ..Spec::new([0.9, 0.95, 1.0], 0.0, r)
+        };
+        let b = m.bsdf();
+        for outside in [true, false] {
+            for _ in 0..3000 {
+                let wo = random_dir(&mut s, 0.05);
+                let wi = random_dir(&mut s, -2.0);
+                if wi[2] > -0.05 {
+                    continue;
+                }
+                let (f, _) = b.at(wo, outside).eval(wi);
+                let want = reference_refraction(&m, f64v(wo), f64v(wi), outside);
+                let tol = 3e-4 + 2e-7 / m.alpha().powi(2);
+                for c in 0..3 {
+                    let err = (f[c] as f64 - want[c]).abs() / want[c].abs().max(1e-3);
+                    assert!(err < tol, "{m:?} outside {outside} {wo:?} {wi:?}: {} vs {}", f[c], want[c]);
+                }
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 5_000, "{checked}");
+}
+
+/// A smooth glass surface (roughness 0, tonemeter's α 0.01) refracts by Snell's law and
+/// passes (1 − F(θ))/η'² of the radiance (the 1/η'² of radiance crossing an interface),
+/// F = Schlick's at the incidence θ, entering (η' = 1.5) and leaving (η' = 1/1.5).
+#[test]
+fn smooth_refraction_obeys_snell_and_fresnel() {
+    let m = Spec {
+        transmission: 1.0,
+        volume: true,
+        ..Spec::new([1.0; 3], 0.0, 0.0)
+    };
+    let b = m.bsdf();
+    for (outside, eta) in [(true, 1.5f64), (false, 1.0 / 1.5)] {
+        for theta_deg in [0.0f64, 20.0, 35.0] {
+            let t = theta_deg.to_radians();
+            let wo = [t.sin() as f32, 0.0, t.cos() as f32];
+            let at = b.at(wo, outside);
+            let mut s = Sampler::new(2, Stream::Pixel(5), 0);
+            let (mut sum, mut n_t, mut n, mut n_far) = (0.0f64, 0u32, 0u32, 0u32);
+            let sin_t = t.sin() / eta;
+            for _ in 0..100_000 {
+                let (u, v) = s.next_2d();
+                n += 1;
+                let Some(bs) = at.sample(s.next_f32(), u, v) else {
+                    continue;
+                };
+                if bs.wi[2] < 0.0 {
+                    n_t += 1;
+                    // Snell, to the lobe's width (GGX has long tails: count the strays).
+                    let sin_i = ((bs.wi[0] * bs.wi[0] + bs.wi[1] * bs.wi[1]) as f64).sqrt();
+                    n_far += ((sin_i - sin_t).abs() > 0.1) as u32;
+                    sum += (bs.f[1] * bs.wi[2].abs() / bs.pdf) as f64;
+                }
+            }
+            assert!(n_t > 1000);
+            assert!(n_far * 50 < n_t, "{theta_deg}°: {n_far} of {n_t} off Snell's direction");
+            let f = 0.04 + 0.96 * (1.0 - t.cos()).powi(5);
+            let want = (1.0 - f) / (eta * eta);
+            let got = sum / n as f64;
+            assert!(
+                (got - want).abs() < 0.01 * want,
+                "outside {outside} {theta_deg}°: transmitted {got} vs (1 − F)/η'² = {want}"
+            );
+        }
+    }
+}
+
 
 /// `eval` equals the specification's formula (the prepared single-precision form and the
 /// textbook form are different code), above and below the surface.
@@ -184,7 +311,11 @@ fn eval_is_the_specification_brdf() {
                 continue;
             }
             let (f, _) = b.eval(wo, wi);
-            let r = reference(&m, f64v(wo), f64v(wi));
+            let r = if m.volume && wi[2] < 0.0 {
+                reference_refraction(&m, f64v(wo), f64v(wi), true)
+            } else {
+                reference(&m, f64v(wo), f64v(wi))
+            };
             // f32 evaluation of D near the peak loses ~ε/α² (1 − h_z² cancels), as any form.
             let tol = 2e-4 + 2e-7 / m.alpha().powi(2);
             for c in 0..3 {
@@ -214,6 +345,11 @@ fn reciprocity() {
             let wo = random_dir(&mut s, 0.05);
             let wi = random_dir(&mut s, -2.0);
             if wi[2].abs() < 0.05 {
+                continue;
+            }
+            // (glTF's weight of a refracting lobe, 1 − F at the outgoing side's v·m, is
+            // not reciprocal, and radiance changes by η'² across an interface.)
+            if m.volume && wi[2] < 0.0 {
                 continue;
             }
             let (f, _) = b.eval(wo, wi);
@@ -369,7 +505,8 @@ fn white_furnace() {
 /// The same agreement for coloured and extended materials, at one oblique view.
 #[test]
 fn sampling_matches_quadrature_for_every_material() {
-    for m in materials() {
+    // (The quadrature knows the thin wall's lobe; refraction has tests of its own.)
+    for m in materials().into_iter().filter(|m| !m.volume) {
         let b = m.bsdf();
         let wo = [0.6f64, 0.2, (1.0f64 - 0.4).sqrt()];
         let wo = normalize(wo);
@@ -426,21 +563,29 @@ fn lanes_match_scalar_bit_for_bit() {
             inputs.set(i, &b);
             assert_eq!(inputs.get(i), b);
             let wo = random_dir(&mut s, -0.3);
-            lanes.set_at(i, &b, wo);
-            scalar.push(b.at(wo));
+            let outside = (round + i) % 3 != 0;
+            lanes.set_at(i, &b, wo, outside);
+            scalar.push(b.at(wo, outside));
         }
         for (i, at) in scalar.iter().enumerate() {
             let wi = random_dir(&mut s, -2.0);
             let bits = |v: ([f32; 3], f32)| (v.0.map(f32::to_bits), v.1.to_bits());
-            assert_eq!(bits(lanes.eval(i, wi)), bits(at.eval(wi)), "eval, lane {i}");
+            assert_eq!(bits(lanes.eval::<true>(i, wi)), bits(at.eval(wi)), "eval, lane {i}");
+            if at.etap == 0.0 {
+                assert_eq!(bits(lanes.eval::<false>(i, wi)), bits(at.eval(wi)), "lane {i}");
+            }
             let (u_lobe, (u, v)) = (s.next_f32(), s.next_2d());
             let want = at.sample_direction(u_lobe, u, v);
-            let (wi_l, ok) = lanes.sample_direction(i, u_lobe, u, v);
+            let (wi_l, ok) = lanes.sample_direction::<true>(i, u_lobe, u, v);
+            if at.etap == 0.0 {
+                let (w2, ok2) = lanes.sample_direction::<false>(i, u_lobe, u, v);
+                assert_eq!((w2.map(f32::to_bits), ok2), (wi_l.map(f32::to_bits), ok));
+            }
             assert_eq!(ok, want.is_some(), "sample, lane {i}");
             if let Some(w) = want {
                 assert_eq!(wi_l.map(f32::to_bits), w.map(f32::to_bits));
                 let e = at.evaluate_sampled(w).map(|b| (b.f, b.pdf));
-                let l = lanes.eval_sampled(i, wi_l);
+                let l = lanes.eval_sampled::<true>(i, wi_l);
                 if let Some(e) = e {
                     assert_eq!(bits(l), bits(e), "eval_sampled, lane {i}");
                 }
@@ -506,18 +651,26 @@ fn chi2_test(name: &str, b: &Bsdf, wo: [f32; 3], tests: usize) {
             counts[cell(bs.wi)] += 1.0;
         }
     }
-    let at = b.at(wo);
+    let at = b.at(wo, true);
+    // Each cell is integrated over sub-steps in θ (weight sin θ), not in cos θ: a sharp
+    // lobe at a pole (a refracted one, at normal incidence) is then resolved.
     let mut expected = vec![0.0f64; nt * np];
-    let d_ct = 2.0 / (nt * sub) as f64;
     let d_phi = 2.0 * PI64 / (np * sub) as f64;
-    for t in 0..nt * sub {
-        let ct = -1.0 + (t as f64 + 0.5) * d_ct;
-        let st = (1.0 - ct * ct).max(0.0).sqrt();
-        for p in 0..np * sub {
-            let phi = (p as f64 + 0.5) * d_phi;
-            let w = [st * phi.cos(), st * phi.sin(), ct];
-            let (_, pdf) = at.eval(f32v(w));
-            expected[(t / sub) * np + p / sub] += pdf as f64 * d_ct * d_phi * n as f64;
+    let sub_t = 4 * sub;
+    for t in 0..nt {
+        let c_lo = -1.0 + 2.0 * t as f64 / nt as f64;
+        let c_hi = -1.0 + 2.0 * (t + 1) as f64 / nt as f64;
+        let (th_a, th_b) = (c_hi.clamp(-1.0, 1.0).acos(), c_lo.clamp(-1.0, 1.0).acos());
+        let d_th = (th_b - th_a) / sub_t as f64;
+        for k in 0..sub_t {
+            let th = th_a + (k as f64 + 0.5) * d_th;
+            let (st, ct) = th.sin_cos();
+            for p in 0..np * sub {
+                let phi = (p as f64 + 0.5) * d_phi;
+                let w = [st * phi.cos(), st * phi.sin(), ct];
+                let (_, pdf) = at.eval(f32v(w));
+                expected[t * np + p / sub] += pdf as f64 * st * d_th * d_phi * n as f64;
+            }
         }
     }
     // Pool low-expectation cells, in order of expectation, as pbrt does.
@@ -576,6 +729,10 @@ fn sampling_passes_chi2_per_lobe_combination() {
             Spec { transmission: 0.5, ..Spec::new([0.8; 3], 0.0, 0.6) }.bsdf(),
         ),
         ("MTL Kd + Ks", Bsdf::constant([0.5; 3], [0.3; 3], 0.5)),
+        (
+            "specular + refraction",
+            Spec { transmission: 1.0, volume: true, ..Spec::new([0.9; 3], 0.0, 0.5) }.bsdf(),
+        ),
     ];
     let views = [[0.0f32, 0.0, 1.0], [0.8, 0.0, 0.6], [0.97, 0.0, 0.243_104_9]];
     let tests = cases.len() * views.len();
