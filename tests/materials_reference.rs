@@ -615,7 +615,19 @@ fn window_wall_piece(z: (f64, f64), y: (f64, f64)) -> [DVec3; 4] {
 /// what comes straight through the window, whatever the path length), the panel outside,
 /// and, if `pane`, a glass pane in the opening: transmissionFactor 1, roughness 0, white,
 /// ior 1.5, no KHR_materials_volume (thin-walled).
-fn pane_scene(case: &PaneCase, pane: bool) -> SceneDesc {
+/// What fills the window.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Pane {
+    /// Nothing.
+    Open,
+    /// A thin wall (KHR_materials_transmission without a volume).
+    Thin,
+    /// A glass slab of this thickness (m) outside the opening, the boundary of a volume
+    /// (KHR_materials_volume thicknessFactor > 0): it refracts.
+    Slab(f64),
+}
+
+fn pane_scene(case: &PaneCase, pane: Pane) -> SceneDesc {
     let mut g = Gltf::default();
     let wall = g.material(&Pbr::lambert("black_wall", 0.0));
     for (name, quad) in inward_box(ROOM_LO, ROOM_HI) {
@@ -637,13 +649,39 @@ fn pane_scene(case: &PaneCase, pane: bool) -> SceneDesc {
     );
     g.quad("sill", window_wall_piece((-zw, zw), (0.0, y0)), wall);
     g.quad("lintel", window_wall_piece((-zw, zw), (y1, y_top)), wall);
-    if pane {
-        let glass = g.material(&Pbr {
-            transmission: Some(1.0),
-            ior: Some(1.5),
-            ..Pbr::dielectric("glass", [1.0; 3], 0.0)
-        });
-        g.quad("pane", window_wall_piece((-zw, zw), (y0, y1)), glass);
+    match pane {
+        Pane::Open => {}
+        Pane::Thin => {
+            let glass = g.material(&Pbr {
+                transmission: Some(1.0),
+                ior: Some(1.5),
+                ..Pbr::dielectric("glass", [1.0; 3], 0.0)
+            });
+            g.quad("pane", window_wall_piece((-zw, zw), (y0, y1)), glass);
+        }
+        Pane::Slab(t) => {
+            let glass = g.material(&Pbr {
+                transmission: Some(1.0),
+                ior: Some(1.5),
+                volume_thickness: Some(t),
+                ..Pbr::dielectric("glass", [1.0; 3], 0.0)
+            });
+            // A closed box over the opening, x from 0 (the wall) to t, faces outward.
+            let (yc, hy) = (0.5 * (y0 + y1), 0.5 * (y1 - y0));
+            let c = DVec3::new(0.5 * t, yc, 0.0);
+            let faces = [
+                (DVec3::NEG_X, DVec3::Z, zw, hy, 0.5 * t),
+                (DVec3::X, DVec3::Z, zw, hy, 0.5 * t),
+                (DVec3::Y, DVec3::Z, zw, 0.5 * t, hy),
+                (DVec3::NEG_Y, DVec3::Z, zw, 0.5 * t, hy),
+                (DVec3::Z, DVec3::Y, hy, 0.5 * t, zw),
+                (DVec3::NEG_Z, DVec3::Y, hy, 0.5 * t, zw),
+            ];
+            for (k, (n, u, half_u, half_v, off)) in faces.into_iter().enumerate() {
+                let name = ["slab_in", "slab_out", "slab_top", "slab_bottom", "slab_z+", "slab_z-"][k];
+                g.quad(name, quad_facing(c + n * off, n, u, half_u, half_v), glass);
+            }
+        }
     }
     let panel = g.material(&Pbr::emissive_lambert("panel", 0.0, PANEL_CD_M2, false));
     g.quad(
@@ -669,7 +707,11 @@ fn pane_scene(case: &PaneCase, pane: bool) -> SceneDesc {
     g.load(&format!(
         "pane-{}-{}",
         case.name,
-        if pane { "glass" } else { "open" }
+        match pane {
+            Pane::Open => "open".to_string(),
+            Pane::Thin => "glass".to_string(),
+            Pane::Slab(t) => format!("slab{t}"),
+        }
     ))
 }
 
@@ -678,7 +720,13 @@ fn pane_scene(case: &PaneCase, pane: bool) -> SceneDesc {
 /// cos θ)⁵ at the incidence θ on the pane (the thin wall does not bend rays). Also the
 /// smallest angle between a direction to the panel and the window's edge, seen from the
 /// diffusor, degrees. Gauss–Legendre with `panels`² panels over the panel.
-fn pane_references(case: &PaneCase, panels: usize) -> (f64, f64, f64) {
+///
+/// A slab of index 1.5 keeps directions (its faces are parallel) and passes
+/// (1 − F(θ))·(1 − F(θ_g))·Σ_k F(θ_g)^2k = (1 − F(θ))·(1 − F(θ_g))/(1 − F(θ_g)²), with θ_g
+/// the refracted angle inside (sin θ_g = sin θ/1.5): glTF's Fresnel weight at each face
+/// is taken at the cosine on the side the light leaves towards the viewer, and the internal
+/// reflections add the series.
+fn pane_references(case: &PaneCase, panels: usize, pane: Pane) -> (f64, f64, f64) {
     let rule = composite(
         -case.panel_half,
         case.panel_half,
@@ -729,9 +777,18 @@ fn pane_references(case: &PaneCase, panels: usize) -> (f64, f64, f64) {
             }
             let de = PANEL_CD_M2 * cos_d * cos_p / dist2 * ws * wt;
             let cos_pane = w.x.abs();
-            let fresnel = GLASS_F0 + (1.0 - GLASS_F0) * (1.0 - cos_pane).powi(5);
+            let fresnel = |c: f64| GLASS_F0 + (1.0 - GLASS_F0) * (1.0 - c).powi(5);
+            let transmittance = match pane {
+                Pane::Open => 1.0,
+                Pane::Thin => 1.0 - fresnel(cos_pane),
+                Pane::Slab(_) => {
+                    let cos_g = (1.0 - (1.0 - cos_pane * cos_pane) / 2.25).sqrt();
+                    let f_g = fresnel(cos_g);
+                    (1.0 - fresnel(cos_pane)) * (1.0 - f_g) / (1.0 - f_g * f_g)
+                }
+            };
             e_open += de;
-            e_glass += de * (1.0 - fresnel);
+            e_glass += de * transmittance;
         }
     }
     (e_open, e_glass, margin.to_degrees())
@@ -739,9 +796,9 @@ fn pane_references(case: &PaneCase, panels: usize) -> (f64, f64, f64) {
 
 /// E_glass = E_open × transmittance within 2 % (and 3 standard errors); E_open within 1 %
 /// of its quadrature.
-fn check_pane(case: PaneCase) {
-    let (ref_open, ref_glass, margin_deg) = pane_references(&case, 4);
-    let (coarse_open, coarse_glass, _) = pane_references(&case, 2);
+fn check_pane(case: PaneCase, pane: Pane) {
+    let (ref_open, ref_glass, margin_deg) = pane_references(&case, 4, pane);
+    let (coarse_open, coarse_glass, _) = pane_references(&case, 2, pane);
     let ref_ratio = ref_glass / ref_open;
     let ratio_error = (ref_ratio - coarse_glass / coarse_open).abs();
     // Light that the pane's α = 0.01 lobe scatters by more than the margin can leave
@@ -758,14 +815,14 @@ fn check_pane(case: PaneCase) {
         diffusor_spp: 1 << 21,
         ..RenderSettings::default()
     };
-    let read = |pane: bool| {
+    let read = |pane: Pane| {
         let out = render(&pane_scene(&case, pane), &[], &s, &NoProgress).expect("render");
         assert!(out.warnings.is_empty(), "{:?}", out.warnings);
         let r = &out.diffusors[0];
         (r.illuminance_lux, r.std_error_lux)
     };
-    let (open, se_open) = read(false);
-    let (glass, se_glass) = read(true);
+    let (open, se_open) = read(Pane::Open);
+    let (glass, se_glass) = read(pane);
     let ratio = glass / open;
     let se_ratio = ratio * ((se_glass / glass).powi(2) + (se_open / open).powi(2)).sqrt();
     let rows = [
@@ -796,7 +853,7 @@ fn check_pane(case: PaneCase) {
     ];
     print_table(
         &format!(
-            "thin glass pane, '{}': window margin {margin_deg:.1}°, lobe tail bound {:.2} %",
+            "{pane:?} glass, '{}': window margin {margin_deg:.1}°, lobe tail bound {:.2} %",
             case.name,
             100.0 * tail_bound
         ),
@@ -837,7 +894,41 @@ fn glass_pane_near_normal_incidence() {
         panel_half: 0.5,
         diffusor: DVec3::new(-1.5, 1.5, 0.0),
         diffusor_normal: DVec3::X,
-    });
+    }, Pane::Thin);
+}
+
+/// A 5 cm slab of glass (a volume: it refracts) in the window, near-normal incidence.
+#[test]
+fn glass_slab_near_normal_incidence() {
+    check_pane(
+        PaneCase {
+            name: "slab_normal",
+            panel_centre: DVec3::new(2.5, 1.5, 0.0),
+            panel_normal: DVec3::NEG_X,
+            panel_half: 0.5,
+            diffusor: DVec3::new(-1.5, 1.5, 0.0),
+            diffusor_normal: DVec3::X,
+        },
+        Pane::Slab(0.05),
+    );
+}
+
+/// A 1 cm slab at 65° incidence: refracted inside by Snell's law, out parallel again.
+#[test]
+fn glass_slab_at_65_degrees() {
+    let (s, c) = 65f64.to_radians().sin_cos();
+    let axis = DVec3::new(c, 0.0, s);
+    check_pane(
+        PaneCase {
+            name: "slab_oblique_65deg",
+            panel_centre: window_centre() + axis * 2.7,
+            panel_normal: -axis,
+            panel_half: 0.35,
+            diffusor: window_centre() - axis * 0.3,
+            diffusor_normal: axis,
+        },
+        Pane::Slab(0.01),
+    );
 }
 
 #[test]
@@ -851,5 +942,5 @@ fn glass_pane_at_65_degrees() {
         panel_half: 0.35,
         diffusor: window_centre() - axis * 0.3,
         diffusor_normal: axis,
-    });
+    }, Pane::Thin);
 }

@@ -50,6 +50,8 @@ pub struct Pbr {
     pub ior: Option<f64>,
     /// `KHR_materials_transmission` `transmissionFactor` (default 0).
     pub transmission: Option<f64>,
+    /// `KHR_materials_volume` `thicknessFactor` (absent: a thin wall).
+    pub volume_thickness: Option<f64>,
     /// Emitted luminance per channel, cd/m² (`emissiveFactor` × `emissiveStrength`).
     pub emission_cd_m2: [f64; 3],
     pub double_sided: bool,
@@ -67,6 +69,7 @@ impl Pbr {
             specular_color: None,
             ior: None,
             transmission: None,
+            volume_thickness: None,
             emission_cd_m2: [0.0; 3],
             double_sided: false,
         }
@@ -126,6 +129,13 @@ impl Pbr {
             ext.insert(
                 "KHR_materials_transmission".into(),
                 json!({ "transmissionFactor": t }),
+            );
+        }
+        if let Some(t) = self.volume_thickness {
+            used.insert("KHR_materials_volume");
+            ext.insert(
+                "KHR_materials_volume".into(),
+                json!({ "thicknessFactor": t }),
             );
         }
         // emissiveFactor is a colour in [0, 1]; the luminance goes into the strength.
