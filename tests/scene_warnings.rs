@@ -310,6 +310,8 @@ fn gltf_texture_info_keys_and_their_extensions() {
             "materials[0].normalTexture.scael: unknown key ignored (did you mean 'scale'?)",
             "materials[0].emissiveTexture.strenght: unknown key ignored (valid: index, texCoord, extensions, extras)",
             idx,
+            // The test's quad has no texture coordinates: the normal map cannot apply.
+            "meshes[0].primitives[0]: the material's normalTexture needs TEXCOORD_0, which the primitive lacks; not applied",
         ],
     );
 }
