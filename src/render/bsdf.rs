@@ -250,6 +250,13 @@ fn luminance3(v: [f32; 3]) -> f32 {
     LUMA_R * v[0] + LUMA_G * v[1] + LUMA_B * v[2]
 }
 
+/// `[f(0), f(1), f(2)]`, always inlined: `array::map` in the batch's kernels was left as
+/// a call per lane, which kept them from being vectorised.
+#[inline(always)]
+fn each3(f: impl Fn(usize) -> f32) -> [f32; 3] {
+    [f(0), f(1), f(2)]
+}
+
 /// (1 − c)⁵ for c in [0, 1] (clamped).
 #[inline(always)]
 fn schlick_weight(c: f32) -> f32 {
@@ -269,7 +276,7 @@ fn prepare(b: &Bsdf, wo: [f32; 3], outside: bool) -> BsdfAt {
     let diffuse = max3(b.diffuse) > 0.0;
     // Expected weights of the lobes at wo (the Fresnel terms at the macro-normal).
     let x = schlick_weight(cos_o);
-    let fo = [0, 1, 2].map(|c| b.f0[c] + (b.f90[c] - b.f0[c]) * x);
+    let fo = each3(|c| b.f0[c] + (b.f90[c] - b.f0[c]) * x);
     let base_weight = 1.0 - (b.fd0 + b.fd_rise * x);
     let ws = luminance3(fo);
     let wd = luminance3(b.diffuse) * base_weight;
@@ -297,7 +304,7 @@ fn prepare(b: &Bsdf, wo: [f32; 3], outside: bool) -> BsdfAt {
     BsdfAt {
         wo,
         valid,
-        diffuse_f: b.diffuse.map(|c| c * FRAC_1_PI),
+        diffuse_f: each3(|c| b.diffuse[c] * FRAC_1_PI),
         f0: b.f0,
         f90: b.f90,
         fd0: b.fd0,
@@ -342,7 +349,7 @@ fn eval_valid<const REFRACT: bool>(b: &BsdfAt, wi: [f32; 3]) -> ([f32; 3], f32) 
     let vndf_pdf = 0.5 * (a2_s4 * c_i * inv) * b.k_o;
     let x = schlick_weight(0.5 * s2.sqrt());
     let base_weight = 1.0 - (b.fd0 + b.fd_rise * x);
-    let mut f = [0, 1, 2].map(|c| {
+    let mut f = each3(|c| {
         let reflected =
             b.diffuse_f[c] * base_weight + (b.f0[c] + (b.f90[c] - b.f0[c]) * x) * dv;
         let transmitted = b.transmission[c] * base_weight * dv;
@@ -393,7 +400,7 @@ fn refraction(b: &BsdfAt, wi: [f32; 3]) -> ([f32; 3], f32) {
     let k = d * g * abs_im * dot_om / (denom2 * e * e);
     let x = schlick_weight(dot_om);
     let base_weight = 1.0 - (b.fd0 + b.fd_rise * x);
-    let f = [0, 1, 2].map(|c| {
+    let f = each3(|c| {
         let v = b.transmission[c] * base_weight * k;
         if facing {
             v
