@@ -8,22 +8,21 @@
 //! * `gltf::import_buffers` percent-decodes relative URIs with `.unwrap()` (panics on a URI
 //!   that decodes to invalid UTF-8) — guarded by [`check_buffer_uris`];
 //! * `gltf::image::Data::from_source` decodes images of any size — we decode ourselves with
-//!   a texel limit ([`MAX_TEXTURE_TEXELS`]);
+//!   a texel limit ([`super::MAX_TEXTURE_TEXELS`]);
 //! * as a last resort the whole loader runs under `catch_unwind`, and a panic becomes
 //!   "malformed glTF".
+use super::files::{folder_of, resolve_in_folder};
+use super::images::{decode_texture, read_image_file};
+use super::triangles::{degenerate_warning, keep_triangle};
 use super::{
     AlphaMode, Camera, Diffusor, DiffusorSource, Light, Material, Mesh, SceneDesc, Specular,
-    Texture, TextureRef, TextureSampling, Wrap,
+    TextureRef, TextureSampling, Wrap,
 };
 use crate::Error;
 use glam::{Affine2, Mat2, Mat3, Mat4, Vec2, Vec3};
 use serde_json::Value;
 use std::collections::HashMap;
-use std::path::{Component, Path, PathBuf};
-
-/// Default largest texture accepted, in texels (width × height); a load can raise it with
-/// [`super::LoadLimits`] (the CLI's `--max-texture-pixels`).
-pub const MAX_TEXTURE_TEXELS: u64 = 1 << 26;
+use std::path::{Path, PathBuf};
 
 /// Deepest node hierarchy accepted (guards against stack-like blow-ups on hostile files).
 const MAX_NODE_DEPTH: usize = 1024;
@@ -195,10 +194,7 @@ fn load_bytes(path: &Path, bytes: &[u8]) -> crate::Result<SceneDesc> {
     check_primitive_accessors(path, &raw)?;
     let gltf::Gltf { document, blob } =
         gltf::Gltf::from_slice(bytes).map_err(|e| gltf_error(path, e))?;
-    let folder = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
+    let folder = folder_of(path);
     check_buffer_uris(path, &folder, &document)?;
     let buffers = gltf::import_buffers(&document, Some(&folder), blob).map_err(|e| match e {
         gltf::Error::Io(io) => Error::scene(path, format!("cannot read a buffer file: {io}")),
@@ -330,81 +326,7 @@ pub(crate) fn percent_decode(uri: &str) -> Result<String, String> {
     String::from_utf8(out).map_err(|_| "percent-decodes to invalid UTF-8".into())
 }
 
-/// Resolve a relative file reference inside `folder`. Errors (as the end of a sentence that
-/// starts with the file's name): absolute, escaping the folder (lexically or through a
-/// symlink), missing, or a directory.
-pub(crate) fn resolve_in_folder(folder: &Path, rel: &str) -> Result<PathBuf, String> {
-    let p = Path::new(rel);
-    let mut depth: i64 = 0;
-    for c in p.components() {
-        match c {
-            Component::Prefix(_) | Component::RootDir => {
-                return Err(
-                    "is an absolute path; only paths relative to the scene folder are allowed"
-                        .into(),
-                )
-            }
-            Component::ParentDir => {
-                depth -= 1;
-                if depth < 0 {
-                    return Err(format!(
-                        "resolves outside the scene folder {}",
-                        folder.display()
-                    ));
-                }
-            }
-            Component::Normal(_) => depth += 1,
-            Component::CurDir => {}
-        }
-    }
-    let full = folder.join(p);
-    let canon = std::fs::canonicalize(&full).map_err(|e| {
-        if e.kind() == std::io::ErrorKind::NotFound {
-            format!("not found (looked for {})", full.display())
-        } else {
-            format!("cannot be opened ({}): {e}", full.display())
-        }
-    })?;
-    if let Ok(cf) = std::fs::canonicalize(folder) {
-        if !canon.starts_with(&cf) {
-            return Err(format!(
-                "resolves outside the scene folder {} (through a link)",
-                folder.display()
-            ));
-        }
-    }
-    if canon.is_dir() {
-        return Err(format!("is a directory, not a file ({})", full.display()));
-    }
-    Ok(canon)
-}
 
-/// Whether triangle `t` (indices already checked `< p.len()`) is kept: a repeated index
-/// counts in `dropped.0`, an exactly zero area in `dropped.1`.
-pub(crate) fn keep_triangle(p: &[Vec3], t: [u32; 3], dropped: &mut (usize, usize)) -> bool {
-    let [a, b, c] = t;
-    if a == b || b == c || a == c {
-        dropped.0 += 1;
-        return false;
-    }
-    let get = |i: u32| p.get(i as usize).copied().unwrap_or(Vec3::ZERO);
-    let (pa, pb, pc) = (get(a), get(b), get(c));
-    if (pb - pa).cross(pc - pa).length_squared() == 0.0 {
-        dropped.1 += 1;
-        return false;
-    }
-    true
-}
-
-/// The one warning for the triangles [`keep_triangle`] dropped, if any.
-pub(crate) fn degenerate_warning((rep, zero): (usize, usize)) -> Option<String> {
-    (rep + zero > 0).then(|| {
-        format!(
-            "dropped {} degenerate triangle(s): {rep} with a repeated index, {zero} with zero area",
-            rep + zero
-        )
-    })
-}
 
 /// `KHR_texture_transform` as an affine map of texture coordinates, uv' = T·R·S·uv. The
 /// rotation turns the UVs counter-clockwise as seen in UV space, whose V axis points down
@@ -446,45 +368,6 @@ pub(crate) fn base64_decode(s: &str) -> Option<Vec<u8>> {
     Some(out)
 }
 
-/// Decode an encoded image (PNG/JPEG) into an 8-bit RGBA texture, refusing images over
-/// [`MAX_TEXTURE_TEXELS`] before allocating. The error is a phrase for the caller's message.
-pub(crate) fn decode_texture(bytes: &[u8], name: String) -> Result<Texture, String> {
-    let reader = || {
-        image::ImageReader::new(std::io::Cursor::new(bytes))
-            .with_guessed_format()
-            .map_err(|e| format!("cannot read image: {e}"))
-    };
-    let (w, h) = reader()?
-        .into_dimensions()
-        .map_err(|e| format!("cannot decode image: {e}"))?;
-    let texels = u64::from(w) * u64::from(h);
-    let limit = super::texture_texel_limit();
-    if texels == 0 {
-        return Err(format!("image is {w}×{h} texels; it needs at least 1"));
-    }
-    if texels > limit {
-        return Err(format!(
-            "image is {w}×{h} = {texels} texels, more than the texture limit of {limit} texels (raise it with --max-texture-pixels)"
-        ));
-    }
-    let mut r = reader()?;
-    let mut limits = image::Limits::default();
-    limits.max_image_width = Some(w);
-    limits.max_image_height = Some(h);
-    limits.max_alloc = Some(limit.saturating_mul(16));
-    r.limits(limits);
-    let img = r
-        .decode()
-        .map_err(|e| format!("cannot decode image: {e}"))?
-        .to_rgba8();
-    let rgba8: Vec<[u8; 4]> = img.pixels().map(|p| p.0).collect();
-    Ok(Texture {
-        name,
-        width: w,
-        height: h,
-        rgba8,
-    })
-}
 
 /// A primitive's geometry in its own coordinates, for tangent generation.
 struct LocalGeometry<'p> {
@@ -987,14 +870,8 @@ impl<'a> Ctx<'a> {
             gltf::image::Source::Uri { uri, .. } => {
                 let rel = percent_decode(uri)
                     .map_err(|m| self.err(&loc, format!("texture URI '{uri}' ({what}): {m}")))?;
-                let file = resolve_in_folder(&self.folder, &rel)
-                    .map_err(|m| self.err(&loc, format!("texture file '{rel}' ({what}) {m}")))?;
-                let data = std::fs::read(&file).map_err(|e| {
-                    self.err(
-                        &loc,
-                        format!("texture file '{rel}' ({what}) cannot be read: {e}"),
-                    )
-                })?;
+                let data =
+                    read_image_file(&self.folder, &rel, &what).map_err(|m| self.err(&loc, m))?;
                 (data.into(), rel)
             }
             gltf::image::Source::View { view, .. } => {
@@ -1022,8 +899,7 @@ impl<'a> Ctx<'a> {
                 )
             }
         };
-        let tex = decode_texture(&bytes, name.clone())
-            .map_err(|m| self.err(&loc, format!("texture '{name}' ({what}): {m}")))?;
+        let tex = decode_texture(&bytes, name, &what).map_err(|m| self.err(&loc, m))?;
         self.scene.textures.push(tex);
         let t = self.scene.textures.len() - 1;
         self.image_cache.insert(ii, t);
@@ -1671,59 +1547,5 @@ mod tests {
         assert!(percent_decode("%ff%fe").is_err(), "not UTF-8");
     }
 
-    #[test]
-    fn resolve_in_folder_refuses_escapes() {
-        let here = Path::new(env!("CARGO_MANIFEST_DIR"));
-        assert!(resolve_in_folder(here, "Cargo.toml").is_ok());
-        assert!(resolve_in_folder(here, "src/../Cargo.toml").is_ok());
-        assert!(resolve_in_folder(here, "../x")
-            .unwrap_err()
-            .contains("outside"));
-        assert!(resolve_in_folder(here, "src/../../x")
-            .unwrap_err()
-            .contains("outside"));
-        assert!(resolve_in_folder(here, "/etc/passwd")
-            .unwrap_err()
-            .contains("absolute"));
-        assert!(resolve_in_folder(here, "src")
-            .unwrap_err()
-            .contains("directory"));
-        assert!(resolve_in_folder(here, "nope.png")
-            .unwrap_err()
-            .contains("not found"));
-    }
 
-    #[test]
-    fn texture_limit_checked_before_decoding() {
-        fn crc32(data: &[u8]) -> u32 {
-            let mut c = 0xFFFF_FFFFu32;
-            for &b in data {
-                c ^= u32::from(b);
-                for _ in 0..8 {
-                    c = if c & 1 != 0 {
-                        0xEDB8_8320 ^ (c >> 1)
-                    } else {
-                        c >> 1
-                    };
-                }
-            }
-            !c
-        }
-        // A valid PNG header claiming 100000 × 100000 texels: refused from the header alone.
-        let mut ihdr = b"IHDR".to_vec();
-        ihdr.extend_from_slice(&100_000u32.to_be_bytes());
-        ihdr.extend_from_slice(&100_000u32.to_be_bytes());
-        ihdr.extend_from_slice(&[8, 6, 0, 0, 0]);
-        let mut png = b"\x89PNG\r\n\x1a\n\0\0\0\x0d".to_vec();
-        png.extend_from_slice(&ihdr);
-        png.extend_from_slice(&crc32(&ihdr).to_be_bytes());
-        for chunk in [&b"IDAT"[..], &b"IEND"[..]] {
-            png.extend_from_slice(&[0, 0, 0, 0]);
-            png.extend_from_slice(chunk);
-            png.extend_from_slice(&crc32(chunk).to_be_bytes());
-        }
-        let e = decode_texture(&png, "big".into()).unwrap_err();
-        assert!(e.contains("limit"), "{e}");
-        assert!(decode_texture(b"not an image", "x".into()).is_err());
-    }
 }

@@ -8,12 +8,15 @@
 use glam::{Affine2, Mat4, Vec2, Vec3};
 use std::path::{Path, PathBuf};
 
+mod files;
 pub mod gltf;
 mod gltf_check;
+mod images;
 mod names;
 pub mod obj;
 mod obj_check;
 pub mod sidecar;
+mod triangles;
 
 /// A triangle mesh in world space with one material.
 #[derive(Debug, Clone, Default)]
@@ -387,44 +390,29 @@ impl SceneDesc {
     }
 }
 
+/// Default largest texture accepted, in texels (width × height); a load can raise it with
+/// [`LoadLimits`] (the CLI's `--max-texture-pixels`).
+pub const MAX_TEXTURE_TEXELS: u64 = 1 << 26;
+
 /// Limits a load enforces before allocating (the CLI raises them with flags).
 #[derive(Debug, Clone, Copy)]
 pub struct LoadLimits {
     /// Largest texture, in texels (width × height), checked on the image header before
-    /// decoding. Default [`gltf::MAX_TEXTURE_TEXELS`].
+    /// decoding. Default [`MAX_TEXTURE_TEXELS`].
     pub max_texture_texels: u64,
 }
 
 impl Default for LoadLimits {
     fn default() -> Self {
         LoadLimits {
-            max_texture_texels: gltf::MAX_TEXTURE_TEXELS,
+            max_texture_texels: MAX_TEXTURE_TEXELS,
         }
     }
-}
-
-thread_local! {
-    // The texel limit of the load running on this thread: loads are single-threaded, and a
-    // thread-local keeps the limit out of every loader signature between `load_with` and
-    // the texture decoder.
-    static TEXEL_LIMIT: std::cell::Cell<u64> = const { std::cell::Cell::new(gltf::MAX_TEXTURE_TEXELS) };
-}
-
-/// The texel limit of the current load.
-pub(crate) fn texture_texel_limit() -> u64 {
-    TEXEL_LIMIT.with(|c| c.get())
 }
 
 /// [`load`] with explicit [`LoadLimits`].
 pub fn load_with(path: &Path, limits: &LoadLimits) -> crate::Result<SceneDesc> {
-    struct Restore(u64);
-    impl Drop for Restore {
-        fn drop(&mut self) {
-            TEXEL_LIMIT.with(|c| c.set(self.0));
-        }
-    }
-    let _restore = Restore(TEXEL_LIMIT.with(|c| c.replace(limits.max_texture_texels)));
-    load(path)
+    images::with_texel_limit(limits.max_texture_texels, || load(path))
 }
 
 /// Load a scene: `.gltf`/`.glb` through [`gltf`], `.obj` through [`obj`] with defaults,

@@ -3,8 +3,10 @@
 //! tobj does the parsing (`triangulate` + `single_index`); its errors carry no line number,
 //! so on an error the text is re-scanned with a simple tokenizer ([`find_bad_line`]) to name
 //! the first line that looks wrong. OBJ has no cameras or lights: those come from a sidecar.
-use super::gltf::{decode_texture, degenerate_warning, keep_triangle, resolve_in_folder};
+use super::files::{folder_of, resolve_in_folder};
+use super::images::{decode_texture, read_image_file};
 use super::obj_check::{check_mtl, check_obj, MtlBlock};
+use super::triangles::{degenerate_warning, keep_triangle};
 use super::{Material, Mesh, SceneDesc, Specular, TextureRef};
 use crate::Error;
 use glam::{Vec2, Vec3};
@@ -81,10 +83,7 @@ fn load_inner(path: &Path, options: &ObjOptions) -> crate::Result<SceneDesc> {
     }
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     let text = String::from_utf8_lossy(&bytes);
-    let folder = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
+    let folder = folder_of(path);
     let mtls: RefCell<Vec<MtlRecord>> = RefCell::new(Vec::new());
     let loader = |p: &Path| {
         let rel = p.to_string_lossy().to_string();
@@ -390,21 +389,9 @@ fn material(
         } else {
             tex.trim()
         };
-        let folder = match mtl.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-            _ => PathBuf::from("."),
-        };
         let what = format!("map_Kd of material '{name}' in {mtl_name}");
-        let full = resolve_in_folder(&folder, file)
-            .map_err(|e| Error::scene(obj, format!("texture file '{file}' ({what}) {e}")))?;
-        let bytes = std::fs::read(&full).map_err(|e| {
-            Error::scene(
-                obj,
-                format!("texture file '{file}' ({what}) cannot be read: {e}"),
-            )
-        })?;
-        let t = decode_texture(&bytes, file.to_string())
-            .map_err(|e| Error::scene(obj, format!("texture '{file}' ({what}): {e}")))?;
+        let bytes = read_image_file(&folder_of(mtl), file, &what).map_err(|m| Error::scene(obj, m))?;
+        let t = decode_texture(&bytes, file.to_string(), &what).map_err(|m| Error::scene(obj, m))?;
         scene.textures.push(t);
         mat.base_color_texture = Some(TextureRef::new(scene.textures.len() - 1));
     }

@@ -7,7 +7,7 @@ use crate::color::with_luminance;
 use crate::Error;
 use glam::{Mat4, Vec3};
 use serde::Deserialize;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use toml::Spanned;
 
 #[derive(Deserialize)]
@@ -171,10 +171,7 @@ pub fn load(path: &Path) -> crate::Result<SceneDesc> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     let src = Src { path, text: &text };
     let file: File = toml::from_str(&text).map_err(|e| src.toml_err(&e))?;
-    let folder = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
+    let folder = super::files::folder_of(path);
 
     // ---- geometry
     let gspan = file.geometry.span();

@@ -75,7 +75,7 @@ pub struct RenderArgs {
     pub max_triangles: u64,
     /// Refuse textures larger than this many texels (width × height), checked on the image
     /// header before decoding; RGBA8, so 4 bytes each.
-    #[arg(long, default_value_t = tonemeter::scene::gltf::MAX_TEXTURE_TEXELS)]
+    #[arg(long, default_value_t = tonemeter::scene::MAX_TEXTURE_TEXELS)]
     pub max_texture_pixels: u64,
     /// Refuse images with more pixels than this (width × height; the film keeps ~40 bytes each).
     #[arg(long, default_value_t = 8192 * 8192)]
