@@ -10,7 +10,6 @@ use std::path::{Path, PathBuf};
 
 mod files;
 pub mod gltf;
-mod gltf_check;
 mod images;
 mod names;
 pub mod obj;

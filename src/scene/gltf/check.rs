@@ -6,7 +6,7 @@
 //!
 //! `extras` are free-form and not checked, except for names close to `diffusor` (node
 //! extras) and `tonemeter` (scene extras).
-use super::names::{did_you_mean, hint, nearest, nearest_key};
+use crate::scene::names::{did_you_mean, hint, nearest, nearest_key};
 use serde_json::{Map, Value};
 
 /// Extensions tonemeter implements; these may also appear in `extensionsRequired`.

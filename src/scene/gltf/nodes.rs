@@ -1,0 +1,335 @@
+//! The scene graph: nodes traversed from the scene's roots with their world transforms
+//! (cycles and depth refused), and what each node carries: meshes (through
+//! [`primitives`](super::primitives)), `KHR_lights_punctual` lights, perspective cameras,
+//! diffusors from node `extras`, and the sky from the scene's `extras`.
+use super::Ctx;
+use crate::scene::{Camera, Diffusor, DiffusorSource, Light};
+use glam::{Mat4, Vec3};
+use serde_json::Value;
+
+/// Deepest node hierarchy accepted (guards against stack-like blow-ups on hostile files).
+const MAX_NODE_DEPTH: usize = 1024;
+
+impl Ctx<'_> {
+    pub(super) fn traverse(&mut self) -> crate::Result<()> {
+        let doc = self.doc;
+        let scene = doc.default_scene().or_else(|| doc.scenes().next());
+        let roots: Vec<gltf::Node> = match &scene {
+            Some(s) => s.nodes().collect(),
+            None => {
+                let mut is_child = vec![false; doc.nodes().len()];
+                for n in doc.nodes() {
+                    for c in n.children() {
+                        if let Some(slot) = is_child.get_mut(c.index()) {
+                            *slot = true;
+                        }
+                    }
+                }
+                if doc.nodes().len() > 0 {
+                    self.warn("the file has no scene; rendering all root nodes");
+                }
+                doc.nodes()
+                    .filter(|n| !is_child.get(n.index()).copied().unwrap_or(false))
+                    .collect()
+            }
+        };
+        if let Some(s) = &scene {
+            self.scene_extras(s.index())?;
+        }
+        let mut visited = vec![false; doc.nodes().len()];
+        let mut stack: Vec<(gltf::Node, Mat4, usize)> = roots
+            .into_iter()
+            .rev()
+            .map(|n| (n, Mat4::IDENTITY, 0))
+            .collect();
+        while let Some((node, parent, depth)) = stack.pop() {
+            let ni = node.index();
+            let loc = format!("nodes[{ni}]");
+            match visited.get_mut(ni) {
+                Some(v) if !*v => *v = true,
+                _ => {
+                    return Err(self.err(
+                        loc,
+                        "node is reached twice (a cycle, or a node with two parents)",
+                    ))
+                }
+            }
+            if depth > MAX_NODE_DEPTH {
+                return Err(self.err(loc, format!("node hierarchy deeper than {MAX_NODE_DEPTH}")));
+            }
+            let local = Mat4::from_cols_array_2d(&node.transform().matrix());
+            if !local.is_finite() {
+                return Err(self.err(loc, "transform is NaN or infinite"));
+            }
+            let world = parent * local;
+            self.node(&node, &world)?;
+            let children: Vec<gltf::Node> = node.children().collect();
+            for c in children.into_iter().rev() {
+                stack.push((c, world, depth + 1));
+            }
+        }
+        Ok(())
+    }
+
+    fn node(&mut self, node: &gltf::Node, world: &Mat4) -> crate::Result<()> {
+        let ni = node.index();
+        if let Some(mesh) = node.mesh() {
+            let det = world.determinant();
+            if det == 0.0 || !det.is_finite() {
+                self.warn(format!(
+                    "nodes[{ni}]: transform is singular; mesh {} skipped",
+                    mesh.index()
+                ));
+            } else {
+                for prim in mesh.primitives() {
+                    if let Some(m) = self.primitive(&mesh, &prim, world, det < 0.0)? {
+                        self.scene.meshes.push(m);
+                    }
+                }
+            }
+        }
+        let origin = world.transform_point3(Vec3::ZERO);
+        let minus_z = world.transform_vector3(Vec3::NEG_Z).normalize_or_zero();
+        if let Some(light) = node.light() {
+            self.light(node, &light, origin, minus_z)?;
+        }
+        if let Some(cam) = node.camera() {
+            self.camera(node, &cam, world);
+        }
+        self.diffusor(node, world, origin)?;
+        Ok(())
+    }
+
+    fn light(
+        &mut self,
+        node: &gltf::Node,
+        light: &gltf::khr_lights_punctual::Light,
+        origin: Vec3,
+        dir: Vec3,
+    ) -> crate::Result<()> {
+        use gltf::khr_lights_punctual::Kind;
+        let li = light.index();
+        let loc = format!("extensions.KHR_lights_punctual.lights[{li}]");
+        let name = light
+            .name()
+            .or(node.name())
+            .map(str::to_string)
+            .unwrap_or_else(|| format!("light{}", self.scene.lights.len()));
+        let c = light.color();
+        let i = light.intensity();
+        if !i.is_finite() || i < 0.0 || c.iter().any(|v| !v.is_finite() || *v < 0.0) {
+            return Err(self.err(
+                loc,
+                format!("light '{name}': intensity and color must be finite and non-negative"),
+            ));
+        }
+        if dir == Vec3::ZERO && !matches!(light.kind(), Kind::Point) {
+            return Err(self.err(
+                format!("nodes[{}]", node.index()),
+                format!("light '{name}': the node's transform gives no direction"),
+            ));
+        }
+        let v = c.map(|x| x * i);
+        if light.range().is_some_and(f32::is_finite) {
+            self.warn(format!(
+                "{loc} '{name}': range ignored (lights fall off with the inverse square law only)"
+            ));
+        }
+        let l = match light.kind() {
+            Kind::Point => Light::Point {
+                name,
+                position: origin,
+                intensity_cd: v,
+            },
+            Kind::Directional => Light::Directional {
+                name,
+                direction: dir,
+                illuminance_lux: v,
+            },
+            Kind::Spot {
+                inner_cone_angle,
+                outer_cone_angle,
+            } => {
+                // The extension requires 0 ≤ inner < outer ≤ π/2; the gltf crate does not check.
+                let ok = inner_cone_angle >= 0.0
+                    && inner_cone_angle < outer_cone_angle
+                    && outer_cone_angle <= std::f32::consts::FRAC_PI_2 + 1e-6;
+                if !ok {
+                    return Err(self.err(
+                        loc,
+                        format!("spot light '{name}': need 0 ≤ innerConeAngle < outerConeAngle ≤ π/2, got {inner_cone_angle} and {outer_cone_angle}"),
+                    ));
+                }
+                Light::Spot {
+                    name,
+                    position: origin,
+                    direction: dir,
+                    intensity_cd: v,
+                    inner_cone_rad: inner_cone_angle,
+                    outer_cone_rad: outer_cone_angle,
+                }
+            }
+        };
+        self.scene.lights.push(l);
+        Ok(())
+    }
+
+    fn camera(&mut self, node: &gltf::Node, cam: &gltf::Camera, world: &Mat4) {
+        let name = cam
+            .name()
+            .or(node.name())
+            .map(str::to_string)
+            .unwrap_or_else(|| format!("camera{}", self.scene.cameras.len()));
+        match cam.projection() {
+            gltf::camera::Projection::Perspective(p) => {
+                let (_s, r, t) = world.to_scale_rotation_translation();
+                let yfov = p.yfov();
+                if !(yfov.is_finite() && yfov > 0.0 && yfov < std::f32::consts::PI) {
+                    self.warn(format!(
+                        "cameras[{}] '{name}': yfov {yfov} out of range; camera skipped",
+                        cam.index()
+                    ));
+                    return;
+                }
+                let aspect = p.aspect_ratio().filter(|a| a.is_finite() && *a > 0.0);
+                self.scene.cameras.push(Camera {
+                    name,
+                    world_from_camera: Mat4::from_rotation_translation(r.normalize(), t),
+                    yfov_rad: yfov,
+                    aspect_ratio: aspect,
+                });
+            }
+            gltf::camera::Projection::Orthographic(_) => {
+                self.warn(format!(
+                    "cameras[{}] '{name}': orthographic cameras are not supported; skipped",
+                    cam.index()
+                ));
+            }
+        }
+    }
+
+    fn diffusor(&mut self, node: &gltf::Node, world: &Mat4, origin: Vec3) -> crate::Result<()> {
+        let Some(raw) = node.extras() else {
+            return Ok(());
+        };
+        let Ok(extras) = serde_json::from_str::<Value>(raw.get()) else {
+            return Ok(());
+        };
+        let Some(d) = extras.get("diffusor") else {
+            return Ok(());
+        };
+        let loc = format!("nodes[{}].extras.diffusor", node.index());
+        let nd = self.scene.diffusors.len();
+        let default_name = || {
+            node.name()
+                .map(str::to_string)
+                .unwrap_or_else(|| format!("diffusor{nd}"))
+        };
+        let y_axis = world.transform_vector3(Vec3::Y).normalize_or_zero();
+        let (name, normal) = match d {
+            Value::Bool(false) => return Ok(()),
+            Value::Bool(true) => (default_name(), y_axis),
+            Value::Object(o) => {
+                const KEYS: &[&str] = &["name", "normal"];
+                for k in o.keys().filter(|k| !KEYS.contains(&k.as_str())) {
+                    self.warn(format!(
+                        "{loc}.{k}: unknown key ignored{}",
+                        crate::scene::names::hint(k, KEYS)
+                    ));
+                }
+                let name = match o.get("name") {
+                    None => default_name(),
+                    Some(Value::String(s)) => s.clone(),
+                    Some(_) => return Err(self.err(loc, "'name' must be a string")),
+                };
+                let normal = match o.get("normal") {
+                    None => y_axis,
+                    Some(v) => {
+                        let arr = v.as_array().filter(|a| a.len() == 3).and_then(|a| {
+                            a.iter()
+                                .map(|x| x.as_f64().map(|f| f as f32))
+                                .collect::<Option<Vec<f32>>>()
+                        });
+                        let Some(a) = arr else {
+                            return Err(self.err(loc, "'normal' must be an array of 3 numbers"));
+                        };
+                        Vec3::new(a[0], a[1], a[2]).normalize_or_zero()
+                    }
+                };
+                (name, normal)
+            }
+            _ => {
+                return Err(self.err(
+                    loc,
+                    "must be true, false or an object {\"name\": ..., \"normal\": [x, y, z]}",
+                ))
+            }
+        };
+        if normal == Vec3::ZERO || !normal.is_finite() {
+            return Err(self.err(
+                loc,
+                format!("diffusor '{name}': normal is zero or not finite"),
+            ));
+        }
+        self.scene.diffusors.push(Diffusor {
+            name,
+            position: origin,
+            normal,
+            source: DiffusorSource::Gltf,
+        });
+        Ok(())
+    }
+
+    fn scene_extras(&mut self, si: usize) -> crate::Result<()> {
+        let Some(tm) = self
+            .raw
+            .get("scenes")
+            .and_then(|s| s.get(si))
+            .and_then(|s| s.get("extras"))
+            .and_then(|e| e.get("tonemeter"))
+        else {
+            return Ok(());
+        };
+        let loc = format!("scenes[{si}].extras.tonemeter");
+        let Some(obj) = tm.as_object() else {
+            return Err(self.err(loc, "must be an object"));
+        };
+        const KEYS: &[&str] = &["sky_luminance_cd_m2", "sky_color"];
+        for k in obj.keys().filter(|k| !KEYS.contains(&k.as_str())) {
+            self.warn(format!(
+                "{loc}.{k}: unknown key ignored{}",
+                crate::scene::names::hint(k, KEYS)
+            ));
+        }
+        let color = match obj.get("sky_color") {
+            None => [1.0; 3],
+            Some(v) => match v.as_array().filter(|a| a.len() == 3).and_then(|a| {
+                a.iter()
+                    .map(|x| x.as_f64().map(|f| f as f32))
+                    .collect::<Option<Vec<f32>>>()
+            }) {
+                Some(c) if c.iter().all(|x| x.is_finite() && *x >= 0.0) => [c[0], c[1], c[2]],
+                _ => return Err(self.err(loc, "'sky_color' must be 3 non-negative numbers")),
+            },
+        };
+        match obj
+            .get("sky_luminance_cd_m2")
+            .map(|v| v.as_f64().map(|f| f as f32))
+        {
+            None => {
+                if obj.contains_key("sky_color") {
+                    self.warn(format!(
+                        "{loc}: sky_color without sky_luminance_cd_m2 ignored"
+                    ));
+                }
+            }
+            Some(Some(l)) if l.is_finite() && l >= 0.0 => {
+                self.scene.sky_cd_m2 = Some(crate::color::with_luminance(color, l))
+            }
+            Some(_) => {
+                return Err(self.err(loc, "'sky_luminance_cd_m2' must be a non-negative number"))
+            }
+        }
+        Ok(())
+    }
+}
