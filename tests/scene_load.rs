@@ -807,6 +807,45 @@ fn gltf_hostile_data_errors() {
         "dzero.gltf",
         "zero",
     );
+    // a diffusor normal or a sky colour that is not three numbers
+    for (i, normal) in [
+        json!([0, 1]),
+        json!([0, 1, 0, 0]),
+        json!([0, "1", 0]),
+        json!("up"),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let mut g = G::default();
+        let doc = one_triangle_doc(&mut g, json!({"extras": {"diffusor": {"normal": normal}}}));
+        let file = format!("dnormal{i}.gltf");
+        assert_err(
+            scene::load(&g.write_data_uri(&dir, &file, doc)),
+            &file,
+            "(nodes[0].extras.diffusor): 'normal' must be an array of 3 numbers",
+        );
+    }
+    for (i, color) in [
+        json!([1, 1]),
+        json!([1, 1, null]),
+        json!([1, -1, 1]),
+        json!(1),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let mut g = G::default();
+        let mut doc = one_triangle_doc(&mut g, json!({}));
+        doc["scenes"][0]["extras"] =
+            json!({"tonemeter": {"sky_luminance_cd_m2": 1.0, "sky_color": color}});
+        let file = format!("skycolor{i}.gltf");
+        assert_err(
+            scene::load(&g.write_data_uri(&dir, &file, doc)),
+            &file,
+            "(scenes[0].extras.tonemeter): 'sky_color' must be 3 non-negative numbers",
+        );
+    }
 }
 
 #[test]

@@ -6,6 +6,7 @@
 //!
 //! `extras` are free-form and not checked, except for names close to `diffusor` (node
 //! extras) and `tonemeter` (scene extras).
+use super::json::{array, unknown_keys};
 use crate::scene::names::{did_you_mean, hint, nearest, nearest_key};
 use serde_json::{Map, Value};
 
@@ -259,15 +260,6 @@ fn ignored_reason(name: &str) -> Option<&'static str> {
         .map(|(_, r)| *r)
 }
 
-/// `loc.key`, or `key` at the top level.
-fn join(loc: &str, key: &str) -> String {
-    if loc.is_empty() {
-        key.to_string()
-    } else {
-        format!("{loc}.{key}")
-    }
-}
-
 /// The end of the error for an unsupported extension in `extensionsRequired`: a suggestion
 /// when the name looks like a misspelling of a supported one, and the supported list.
 pub(crate) fn required_hint(name: &str) -> String {
@@ -280,23 +272,17 @@ pub(crate) fn required_hint(name: &str) -> String {
 
 /// Every warning the document's JSON gives, each starting with its JSON path.
 pub(crate) fn check_document(raw: &Value) -> Vec<String> {
-    let used: Vec<&str> = raw
-        .get("extensionsUsed")
-        .and_then(Value::as_array)
-        .map(|a| a.iter().filter_map(Value::as_str).collect())
-        .unwrap_or_default();
+    let used: Vec<&str> = array(raw, "extensionsUsed")
+        .iter()
+        .filter_map(Value::as_str)
+        .collect();
     let mut c = Checker {
         used: &used,
         out: Vec::new(),
     };
     c.extensions_used();
-    let mats = raw
-        .get("materials")
-        .and_then(Value::as_array)
-        .map(Vec::as_slice)
-        .unwrap_or(&[]);
     let mut occlusion = Vec::new();
-    for (i, m) in mats.iter().enumerate() {
+    for (i, m) in array(raw, "materials").iter().enumerate() {
         let loc = format!("materials[{i}]");
         if m.get("occlusionTexture").is_some() {
             occlusion.push(loc.clone());
@@ -355,13 +341,7 @@ impl Checker<'_> {
         valid: &[&str],
     ) -> Option<&'v Map<String, Value>> {
         let obj = v.as_object()?;
-        for k in obj.keys().filter(|k| !valid.contains(&k.as_str())) {
-            self.out.push(format!(
-                "{}: unknown key ignored{}",
-                join(loc, k),
-                hint(k, valid)
-            ));
-        }
+        self.out.extend(unknown_keys(obj, loc, valid));
         Some(obj)
     }
 
@@ -488,29 +468,22 @@ impl Checker<'_> {
     /// textures, samplers and punctual lights.
     fn structure(&mut self, raw: &Value) {
         self.keys(raw, "", ROOT_KEYS);
-        let array = |name: &str| {
-            raw.get(name)
-                .and_then(Value::as_array)
-                .map(Vec::as_slice)
-                .unwrap_or(&[])
-        };
         for &(name, keys) in OBJECT_KEYS {
-            for (i, v) in array(name).iter().enumerate() {
+            for (i, v) in array(raw, name).iter().enumerate() {
                 self.keys(v, &format!("{name}[{i}]"), keys);
             }
         }
-        for (i, m) in array("meshes").iter().enumerate() {
-            let prims = m.get("primitives").and_then(Value::as_array);
-            for (j, p) in prims.into_iter().flatten().enumerate() {
+        for (i, m) in array(raw, "meshes").iter().enumerate() {
+            for (j, p) in array(m, "primitives").iter().enumerate() {
                 self.keys(p, &format!("meshes[{i}].primitives[{j}]"), PRIMITIVE_KEYS);
             }
         }
-        for (i, c) in array("cameras").iter().enumerate() {
+        for (i, c) in array(raw, "cameras").iter().enumerate() {
             if let Some(p) = c.get("perspective") {
                 self.keys(p, &format!("cameras[{i}].perspective"), PERSPECTIVE_KEYS);
             }
         }
-        for (i, n) in array("nodes").iter().enumerate() {
+        for (i, n) in array(raw, "nodes").iter().enumerate() {
             if let Some(l) = n.pointer("/extensions/KHR_lights_punctual") {
                 let loc = format!("nodes[{i}].extensions.KHR_lights_punctual");
                 self.keys(l, &loc, &["light", "extensions", "extras"]);
@@ -521,8 +494,7 @@ impl Checker<'_> {
         };
         let loc = "extensions.KHR_lights_punctual";
         self.keys(root, loc, &["lights", "extensions", "extras"]);
-        let lights = root.get("lights").and_then(Value::as_array);
-        for (i, l) in lights.into_iter().flatten().enumerate() {
+        for (i, l) in array(root, "lights").iter().enumerate() {
             let lloc = format!("{loc}.lights[{i}]");
             self.keys(l, &lloc, LIGHT_KEYS);
             if let Some(spot) = l.get("spot") {
@@ -531,16 +503,11 @@ impl Checker<'_> {
         }
     }
 
-    /// Keys of `extras` on each element of the top-level array `array` that are close to, but
+    /// Keys of `extras` on each element of the top-level array `array_name` that are close to, but
     /// not exactly, `wanted` (`difusor`, `Diffusor`); `effect` says what the key does not do.
-    fn extras_near_misses(&mut self, raw: &Value, array: &str, wanted: &str, effect: &str) {
-        let items = raw
-            .get(array)
-            .and_then(Value::as_array)
-            .map(Vec::as_slice)
-            .unwrap_or(&[]);
-        let what = array.trim_end_matches('s');
-        for (i, item) in items.iter().enumerate() {
+    fn extras_near_misses(&mut self, raw: &Value, array_name: &str, wanted: &str, effect: &str) {
+        let what = array_name.trim_end_matches('s');
+        for (i, item) in array(raw, array_name).iter().enumerate() {
             let Some(extras) = item.get("extras").and_then(Value::as_object) else {
                 continue;
             };
@@ -552,7 +519,7 @@ impl Checker<'_> {
             for k in extras.keys() {
                 if let Some(v) = nearest(k, &[wanted]) {
                     self.out.push(format!(
-                        "{array}[{i}].extras.{k}{named}: key ignored, {effect} (did you mean '{v}'?)"
+                        "{array_name}[{i}].extras.{k}{named}: key ignored, {effect} (did you mean '{v}'?)"
                     ));
                 }
             }

@@ -2,6 +2,7 @@
 //! and the encoded bytes of its images. GLB chunks are split by hand, and the guards the
 //! gltf crate needs (accessor indices before it validates, buffer URIs before it reads
 //! them) run here; external buffers and images are read only from inside the scene folder.
+use super::json::array;
 use super::Ctx;
 use crate::scene::files::{folder_of, resolve_in_folder};
 use crate::scene::images::read_image_file;
@@ -41,18 +42,19 @@ pub(super) fn open(path: &Path, bytes: &[u8]) -> crate::Result<Container> {
             format!("invalid JSON: {e}"),
         )
     })?;
-    if let Some(req) = raw.get("extensionsRequired").and_then(Value::as_array) {
-        for ext in req.iter().filter_map(Value::as_str) {
-            if !super::SUPPORTED_REQUIRED_EXTENSIONS.contains(&ext) {
-                return Err(Error::scene_at(
-                    path,
-                    "extensionsRequired",
-                    format!(
-                        "the file requires glTF extension '{ext}', which tonemeter does not support{}",
-                        super::check::required_hint(ext)
-                    ),
-                ));
-            }
+    for ext in array(&raw, "extensionsRequired")
+        .iter()
+        .filter_map(Value::as_str)
+    {
+        if !super::SUPPORTED_REQUIRED_EXTENSIONS.contains(&ext) {
+            return Err(Error::scene_at(
+                path,
+                "extensionsRequired",
+                format!(
+                    "the file requires glTF extension '{ext}', which tonemeter does not support{}",
+                    super::check::required_hint(ext)
+                ),
+            ));
         }
     }
     check_primitive_accessors(path, &raw)?;
@@ -199,22 +201,9 @@ fn gltf_error(path: &Path, e: gltf::Error) -> Error {
 /// validates: gltf-json 1.4.1's `primitive_validate_hook` indexes `root.accessors` with the
 /// POSITION index unchecked and panics on an out-of-range one.
 fn check_primitive_accessors(path: &Path, raw: &Value) -> crate::Result<()> {
-    let n = raw
-        .get("accessors")
-        .and_then(Value::as_array)
-        .map_or(0, Vec::len);
-    let meshes = raw
-        .get("meshes")
-        .and_then(Value::as_array)
-        .map(Vec::as_slice)
-        .unwrap_or(&[]);
-    for (mi, m) in meshes.iter().enumerate() {
-        let prims = m
-            .get("primitives")
-            .and_then(Value::as_array)
-            .map(Vec::as_slice)
-            .unwrap_or(&[]);
-        for (pi, p) in prims.iter().enumerate() {
+    let n = array(raw, "accessors").len();
+    for (mi, m) in array(raw, "meshes").iter().enumerate() {
+        for (pi, p) in array(m, "primitives").iter().enumerate() {
             let attrs = p
                 .get("attributes")
                 .and_then(Value::as_object)

@@ -15,10 +15,11 @@
 //! One load is a [`Ctx`]: [`container`] opens the file, [`check`] warns about what the
 //! JSON says that is not read, [`materials`] reads the materials and their textures, and
 //! [`nodes`] walks the scene graph, whose meshes [`primitives`] reads through
-//! [`accessors`].
+//! [`accessors`]; [`json`] has what they share for reading the raw JSON.
 mod accessors;
 mod check;
 mod container;
+mod json;
 mod materials;
 mod nodes;
 mod primitives;

@@ -2,6 +2,7 @@
 //! (cycles and depth refused), and what each node carries: meshes (through
 //! [`primitives`](super::primitives)), `KHR_lights_punctual` lights, perspective cameras,
 //! diffusors from node `extras`, and the sky from the scene's `extras`.
+use super::json::{unknown_keys, vec3};
 use super::Ctx;
 use crate::scene::{Camera, Diffusor, DiffusorSource, Light};
 use glam::{Mat4, Vec3};
@@ -230,12 +231,8 @@ impl Ctx<'_> {
             Value::Bool(false) => return Ok(()),
             Value::Bool(true) => (default_name(), y_axis),
             Value::Object(o) => {
-                const KEYS: &[&str] = &["name", "normal"];
-                for k in o.keys().filter(|k| !KEYS.contains(&k.as_str())) {
-                    self.warn(format!(
-                        "{loc}.{k}: unknown key ignored{}",
-                        crate::scene::names::hint(k, KEYS)
-                    ));
+                for w in unknown_keys(o, &loc, &["name", "normal"]) {
+                    self.warn(w);
                 }
                 let name = match o.get("name") {
                     None => default_name(),
@@ -245,15 +242,10 @@ impl Ctx<'_> {
                 let normal = match o.get("normal") {
                     None => y_axis,
                     Some(v) => {
-                        let arr = v.as_array().filter(|a| a.len() == 3).and_then(|a| {
-                            a.iter()
-                                .map(|x| x.as_f64().map(|f| f as f32))
-                                .collect::<Option<Vec<f32>>>()
-                        });
-                        let Some(a) = arr else {
+                        let Some(n) = vec3(v) else {
                             return Err(self.err(loc, "'normal' must be an array of 3 numbers"));
                         };
-                        Vec3::new(a[0], a[1], a[2]).normalize_or_zero()
+                        Vec3::from_array(n).normalize_or_zero()
                     }
                 };
                 (name, normal)
@@ -294,21 +286,13 @@ impl Ctx<'_> {
         let Some(obj) = tm.as_object() else {
             return Err(self.err(loc, "must be an object"));
         };
-        const KEYS: &[&str] = &["sky_luminance_cd_m2", "sky_color"];
-        for k in obj.keys().filter(|k| !KEYS.contains(&k.as_str())) {
-            self.warn(format!(
-                "{loc}.{k}: unknown key ignored{}",
-                crate::scene::names::hint(k, KEYS)
-            ));
+        for w in unknown_keys(obj, &loc, &["sky_luminance_cd_m2", "sky_color"]) {
+            self.warn(w);
         }
         let color = match obj.get("sky_color") {
             None => [1.0; 3],
-            Some(v) => match v.as_array().filter(|a| a.len() == 3).and_then(|a| {
-                a.iter()
-                    .map(|x| x.as_f64().map(|f| f as f32))
-                    .collect::<Option<Vec<f32>>>()
-            }) {
-                Some(c) if c.iter().all(|x| x.is_finite() && *x >= 0.0) => [c[0], c[1], c[2]],
+            Some(v) => match vec3(v) {
+                Some(c) if c.iter().all(|x| x.is_finite() && *x >= 0.0) => c,
                 _ => return Err(self.err(loc, "'sky_color' must be 3 non-negative numbers")),
             },
         };
