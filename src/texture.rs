@@ -33,7 +33,7 @@ impl Footprint {
     /// The footprint at texture coordinate `uv` (after any transform) of a `width` ×
     /// `height` image; None for an empty image. With `sampling.nearest` both weights are
     /// zero: the first texel of each pair is the one under `uv`.
-    #[inline]
+    #[inline(always)]
     pub fn new(width: u32, height: u32, uv: Vec2, sampling: TextureSampling) -> Option<Self> {
         let (w, h) = (width as usize, height as usize);
         if w == 0 || h == 0 {

@@ -157,6 +157,59 @@ struct TexturedMaterial {
     transmission: Option<TextureRef>,
     /// The mesh's vertex colours multiply the base colour.
     vertex_colors: bool,
+    /// When nothing but the base colour varies (the common textured material), its BSDF
+    /// ready-made up to the base colour.
+    base_only: Option<BaseColorBsdf>,
+}
+
+/// The BSDF of a material whose only varying parameter is the base colour: every field is
+/// affine in it, so a hit scales three fields instead of rebuilding the model.
+#[derive(Debug, Clone, Copy)]
+struct BaseColorBsdf {
+    /// The BSDF with a black base colour.
+    black: Bsdf,
+    /// diffuse = k_diffuse · base.
+    k_diffuse: f32,
+    /// f0 = black.f0 + k_f0 · base.
+    k_f0: f32,
+    /// transmission = k_transmission · base.
+    k_transmission: f32,
+}
+
+impl BaseColorBsdf {
+    fn new(f: &MaterialFactors) -> Self {
+        let (m, t) = (f.metallic.clamp(0.0, 1.0), f.transmission.clamp(0.0, 1.0));
+        let black = MaterialFactors {
+            base_color: [0.0; 3],
+            ..*f
+        }
+        .bsdf();
+        match f.specular {
+            Specular::Dielectric { .. } => BaseColorBsdf {
+                black,
+                k_diffuse: (1.0 - m) * (1.0 - t),
+                k_f0: m,
+                k_transmission: (1.0 - m) * t,
+            },
+            Specular::Constant(_) => BaseColorBsdf {
+                black,
+                k_diffuse: 1.0,
+                k_f0: 0.0,
+                k_transmission: 0.0,
+            },
+        }
+    }
+
+    #[inline(always)]
+    fn at(&self, base: [f32; 3]) -> Bsdf {
+        let mut b = self.black;
+        for c in 0..3 {
+            b.diffuse[c] = base[c] * self.k_diffuse;
+            b.f0[c] += base[c] * self.k_f0;
+            b.transmission[c] = base[c] * self.k_transmission;
+        }
+        b
+    }
 }
 
 /// The parameters of a material at one point (factors × textures).
@@ -211,6 +264,19 @@ impl MaterialInfo {
             specular_color: m.specular_color_texture,
             transmission: m.transmission_texture,
             vertex_colors,
+            base_only: None,
+        };
+        let only_base = [
+            textured.metallic_roughness,
+            textured.specular,
+            textured.specular_color,
+            textured.transmission,
+        ]
+        .iter()
+        .all(Option::is_none);
+        let textured = TexturedMaterial {
+            base_only: only_base.then(|| BaseColorBsdf::new(&factors)),
+            ..textured
         };
         let varies = vertex_colors
             || [
@@ -637,17 +703,23 @@ impl<'a> ShadingScene<'a> {
         }
     }
 
+    #[inline(always)]
     fn textured_bsdf(&self, t: &TexturedMaterial, sp: &SurfacePoint, u: (f32, f32)) -> Bsdf {
-        let mut p = t.factors;
         let uv = sp.uv;
+        let mut base = t.factors.base_color;
         if let Some(r) = &t.base_color {
             let c = self.texture_rgb_stochastic(r, uv, u);
-            p.base_color = [0, 1, 2].map(|k| p.base_color[k] * c[k]);
+            base = [base[0] * c[0], base[1] * c[1], base[2] * c[2]];
         }
         if t.vertex_colors {
             let c = self.vertex_color(sp);
-            p.base_color = [0, 1, 2].map(|k| p.base_color[k] * c[k]);
+            base = [base[0] * c[0], base[1] * c[1], base[2] * c[2]];
         }
+        if let Some(b) = &t.base_only {
+            return b.at(base);
+        }
+        let mut p = t.factors;
+        p.base_color = base;
         if let Some(r) = &t.metallic_roughness {
             let c = self.texture_linear_stochastic(r, uv, u);
             p.roughness *= c[1];
@@ -716,6 +788,49 @@ impl<'a> ShadingScene<'a> {
 mod tests {
     use super::*;
     use crate::render::sampler::{Sampler, Stream};
+
+    /// The ready-made BSDF of a material whose base colour alone varies is the BSDF that
+    /// the material's factors give at that base colour.
+    #[test]
+    fn base_colour_bsdf_is_the_material_bsdf() {
+        let mut s = Sampler::new(4, Stream::Pixel(0), 0);
+        for k in 0..2000 {
+            let specular = if k % 3 == 0 {
+                Specular::Constant([s.next_f32() * 0.3, 0.1, s.next_f32() * 0.2])
+            } else {
+                Specular::Dielectric {
+                    ior: 1.0 + 2.0 * s.next_f32(),
+                    factor: s.next_f32(),
+                    color: [2.0 * s.next_f32(), s.next_f32(), 1.0],
+                }
+            };
+            let f = MaterialFactors {
+                base_color: [1.0, 1.0, 1.0],
+                metallic: if k % 4 == 1 { 1.0 } else { s.next_f32() },
+                roughness: s.next_f32(),
+                specular,
+                transmission: if k % 5 == 2 { 0.0 } else { s.next_f32() },
+                thin_walled: k % 2 == 0,
+            };
+            let base = [s.next_f32(), s.next_f32(), s.next_f32()];
+            let want = MaterialFactors {
+                base_color: base,
+                ..f
+            }
+            .bsdf();
+            let got = BaseColorBsdf::new(&f).at(base);
+            let close = |a: [f32; 3], b: [f32; 3]| (0..3).all(|c| (a[c] - b[c]).abs() <= 1e-6);
+            assert!(
+                close(got.diffuse, want.diffuse)
+                    && close(got.f0, want.f0)
+                    && close(got.transmission, want.transmission)
+                    && got.f90 == want.f90
+                    && (got.fd0, got.fd_rise, got.alpha, got.volume_ior)
+                        == (want.fd0, want.fd_rise, want.alpha, want.volume_ior),
+                "{f:?} at {base:?}: {got:?} vs {want:?}"
+            );
+        }
+    }
 
     /// The stochastic lookup is unbiased: its mean over many draws is the bilinear value,
     /// including at the wrap-around edge.
