@@ -703,7 +703,7 @@ impl<'a> ShadingScene<'a> {
         }
     }
 
-    #[inline(always)]
+    #[inline]
     fn textured_bsdf(&self, t: &TexturedMaterial, sp: &SurfacePoint, u: (f32, f32)) -> Bsdf {
         let uv = sp.uv;
         let mut base = t.factors.base_color;
