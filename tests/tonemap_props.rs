@@ -7,7 +7,7 @@ use tonemeter::image::{RadianceImage, Units};
 use tonemeter::tonemap::ops::min_info_loss::{
     clip_bins, search_component, search_pixel, MinInfoLoss, Unit,
 };
-use tonemeter::tonemap::stats::luminance64;
+use tonemeter::color::luminance_f64;
 use tonemeter::tonemap::{by_name, ColourMode, Display, ImageStats, Params, ALL_OPERATOR_NAMES};
 
 fn image(px: Vec<[f32; 3]>, w: usize) -> RadianceImage {
@@ -30,7 +30,7 @@ fn map(
 }
 
 fn mean_n(out: &[[f32; 3]]) -> f64 {
-    out.iter().map(|c| luminance64(*c)).sum::<f64>() / out.len() as f64
+    out.iter().map(|c| luminance_f64(*c)).sum::<f64>() / out.len() as f64
 }
 
 proptest! {
@@ -303,7 +303,7 @@ fn coal_and_snow() {
         let ex = mean_n(&map("exponential", &Params::default(), &img, &[300.0]).unwrap());
         let il = mean_n(&map("incident", &Params::default(), &img, &[300.0]).unwrap());
         // Mean luminance of the mapped (tinted) image: the tint's Y factor.
-        let tint = luminance64([1.0, 0.9, 0.7]);
+        let tint = luminance_f64([1.0, 0.9, 0.7]);
         assert!((mv - 0.5).abs() < 1e-3, "mean value {rho}: {mv}");
         assert!((ex - 0.632).abs() < 1e-3, "exponential {rho}: {ex}");
         assert!((il / tint - rho).abs() < 1e-3, "incident {rho}: {il}");

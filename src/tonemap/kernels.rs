@@ -25,7 +25,7 @@
 //! correctly rounded result from f64 arithmetic on the SSE2 fallback. So the output bits
 //! are the same on every CPU (tested against the baseline).
 
-use super::stats::{W_B, W_G, W_R};
+use crate::color::{LUMA_B, LUMA_G, LUMA_R, RGB_TO_XYZ};
 use rayon::prelude::*;
 
 /// Pixels per parallel task.
@@ -318,7 +318,7 @@ impl<F: Stages> Kernel for Ratio<F> {
         let mut mx = [0.0f32; BLOCK];
         for ((c, y), mx) in sb.iter().zip(y.iter_mut()).zip(mx.iter_mut()) {
             let (r, g, b) = (c[0].pos(), c[1].pos(), c[2].pos());
-            *y = W_R * r + W_G * g + W_B * b;
+            *y = LUMA_R * r + LUMA_G * g + LUMA_B * b;
             *mx = fmax(fmax(r, g), b);
         }
         let mut inner = [0.0f32; BLOCK];
@@ -378,13 +378,25 @@ impl Kernel for Ferwerda {
     }
 }
 
+/// [`RGB_TO_XYZ`] in f32, each entry rounded to the nearest f32.
+const XYZ_F32: [[f32; 3]; 3] = {
+    let mut m = [[0.0f32; 3]; 3];
+    let mut i = 0;
+    while i < 9 {
+        m[i / 3][i % 3] = RGB_TO_XYZ[i / 3][i % 3] as f32;
+        i += 1;
+    }
+    m
+};
+
 /// Scotopic luminance `V = Y·[1.33·(1 + (Y+Z)/X) − 1.68]` in f32 (0 if X ≤ 0), the f32
-/// twin of [`super::stats::scotopic_luminance`].
+/// twin of [`crate::color::scotopic_luminance`].
 #[inline(always)]
 fn scotopic_f32(c: [f32; 3]) -> f32 {
-    let x = 0.4124564 * c[0] + 0.3575761 * c[1] + 0.1804375 * c[2];
-    let y = 0.2126729 * c[0] + 0.7151522 * c[1] + 0.0721750 * c[2];
-    let z = 0.0193339 * c[0] + 0.119_192 * c[1] + 0.9503041 * c[2];
+    let [mx, my, mz] = XYZ_F32;
+    let x = mx[0] * c[0] + mx[1] * c[1] + mx[2] * c[2];
+    let y = my[0] * c[0] + my[1] * c[1] + my[2] * c[2];
+    let z = mz[0] * c[0] + mz[1] * c[1] + mz[2] * c[2];
     let v = y * (1.33 * (1.0 + (y + z) / x.max(f32::MIN_POSITIVE)) - 1.68);
     if x > 0.0 {
         v.pos()

@@ -155,10 +155,7 @@ impl Curve {
             }
             Curve::Exponential { lave } => 1.0 - (-x / lave).exp(),
             Curve::Ferwerda { mp, ms, k, ldmax } => {
-                // Grey: V = 2.5729·Y for D65 white.
-                let v = stats::scotopic_luminance([1.0, 1.0, 1.0])
-                    / stats::luminance64([1.0, 1.0, 1.0])
-                    * x;
+                let v = crate::color::grey_scotopic_ratio() * x;
                 (mp * x + k * ms * v) / ldmax
             }
         }
@@ -507,7 +504,7 @@ fn window_lo(curve: &Curve) -> f64 {
 #[inline(always)]
 fn map_ferwerda(mp: f64, ms: f64, k: f64, ldmax: f64, c: [f32; 3]) -> ([f32; 3], bool) {
     let c = [c[0].max(0.0), c[1].max(0.0), c[2].max(0.0)];
-    let sc = k * ms * stats::scotopic_luminance(c);
+    let sc = k * ms * crate::color::scotopic_luminance(c);
     let mut out = [0.0f32; 3];
     let mut clipped = false;
     for i in 0..3 {
@@ -529,7 +526,7 @@ fn map_generic<F: Fn(f64) -> f64>(
     let c = [c[0].max(0.0), c[1].max(0.0), c[2].max(0.0)];
     let mut out = [0.0f32; 3];
     if mode == ColourMode::Ratio {
-        let y = stats::luminance64(c);
+        let y = crate::color::luminance_f64(c);
         if y <= 0.0 {
             return (out, false);
         }

@@ -7,6 +7,7 @@
 //! histogram counts do not depend on the order.
 
 use super::fastmath;
+use crate::color::{luminance_f64, scotopic_luminance};
 use crate::image::{RadianceImage, Units, LOG_AVERAGE_MIN_CD_M2};
 use crate::{Error, Result};
 use rayon::prelude::*;
@@ -30,43 +31,6 @@ pub const HIST_BIN_WIDTH: f64 = 0.005;
 pub const HIST_BINS: usize = 6001;
 /// Radiance `pfilt`'s "hot" threshold, 100 W/sr/m² × 179 lm/W ≈ 17 900 cd/m².
 pub const DEFAULT_HOT_CD_M2: f64 = 17_900.0;
-
-/// The luminance weights of [`luminance64`] in f32, for the display-value loops (f32 sums
-/// of them differ from 1 by ~1e-7 relative, far below display resolution).
-pub const W_R: f32 = 0.212_639;
-/// Green weight, see [`W_R`].
-pub const W_G: f32 = 0.71516868;
-/// Blue weight, see [`W_R`].
-pub const W_B: f32 = 0.07219232;
-
-/// Luminance Y in f64 with the Rec.709/D65 weights (f32 weights would not sum to 1 in
-/// f32 arithmetic, and a grey pixel would not have Y = L).
-#[inline]
-pub fn luminance64(c: [f32; 3]) -> f64 {
-    0.21263901 * c[0] as f64 + 0.71516868 * c[1] as f64 + 0.07219232 * c[2] as f64
-}
-
-/// Rec.709 RGB → CIE XYZ (D65).
-pub fn rgb_to_xyz(c: [f32; 3]) -> [f64; 3] {
-    let (r, g, b) = (c[0] as f64, c[1] as f64, c[2] as f64);
-    [
-        0.4124564 * r + 0.3575761 * g + 0.1804375 * b,
-        0.2126729 * r + 0.7151522 * g + 0.0721750 * b,
-        0.0193339 * r + 0.1191920 * g + 0.9503041 * b,
-    ]
-}
-
-/// Scotopic luminance `V = Y·[1.33·(1 + (Y+Z)/X) − 1.68]` (docs/operators.md, ferwerda96);
-/// 0 if X ≤ 0.
-#[inline]
-pub fn scotopic_luminance(c: [f32; 3]) -> f64 {
-    let [x, y, z] = rgb_to_xyz(c);
-    if x <= 0.0 {
-        0.0
-    } else {
-        (y * (1.33 * (1.0 + (y + z) / x) - 1.68)).max(0.0)
-    }
-}
 
 /// Median of a list (numpy convention: mean of the two middle values for an even count).
 pub fn median(values: &[f64]) -> Option<f64> {
@@ -697,7 +661,7 @@ fn fused_pass(
             for ((chunk, keys), (vars, emitter)) in blocks {
                 let mut ln_y = [0.0f64; LN_BLOCK];
                 for (c, l) in chunk.iter().zip(ln_y.iter_mut()) {
-                    let y = luminance64([clamp0(c[0]), clamp0(c[1]), clamp0(c[2])]);
+                    let y = luminance_f64([clamp0(c[0]), clamp0(c[1]), clamp0(c[2])]);
                     *l = fastmath::log2(y) * std::f64::consts::LN_2;
                 }
                 let pixels = chunk
@@ -707,7 +671,7 @@ fn fused_pass(
                     .zip(&ln_y);
                 for (((c, key), (&vi, &em)), &ln_y) in pixels {
                     let c = [clamp0(c[0]), clamp0(c[1]), clamp0(c[2])];
-                    let y = luminance64(c);
+                    let y = luminance_f64(c);
                     let mc = fmax(fmax(c[0], c[1]), c[2]) as f64;
                     p.max_y = fmax64(p.max_y, y);
                     let vi = clamp0(vi) as f64;
@@ -901,7 +865,7 @@ mod tests {
         // V = 7.19·Y_blue, above the grey's V = 2.57·Y_grey, so a skip bound below 5.7 fails.
         let mut rgb = rgb;
         rgb[n - 2] = [2e6; 3];
-        rgb[n - 1] = [0.0, 0.0, (0.45 * 2e6 / 0.07219232) as f32];
+        rgb[n - 1] = [0.0, 0.0, (0.45 * 2e6 / crate::color::LUMA[2]) as f32];
         let mask: Vec<f32> = (0..n).map(|i| (i % 7 == 0) as u32 as f32).collect();
         let top = rgb.iter().flatten().fold(0.0f32, |m, &v| m.max(v)) as f64;
         for m in [None, Some(&mask[..])] {
@@ -912,7 +876,7 @@ mod tests {
             for chunk in rgb.chunks(CHUNK) {
                 let mut s = 0.0f64;
                 for c in chunk {
-                    let y = luminance64(c.map(clamp0));
+                    let y = luminance_f64(c.map(clamp0));
                     if y > LOG_AVERAGE_MIN_CD_M2 {
                         s += fastmath::log2(y) * std::f64::consts::LN_2;
                     }
@@ -928,7 +892,7 @@ mod tests {
                 let c = c.map(|v| v.max(0.0));
                 let b = c.map(|v| bin(v as f64));
                 b.iter().for_each(|&k| hc[k] += 1);
-                hy[bin(luminance64(c))] += 1;
+                hy[bin(luminance_f64(c))] += 1;
                 let (klo, khi) = (*b.iter().min().unwrap(), *b.iter().max().unwrap());
                 assert_eq!(h.pixel_bin_pair(i), (klo, khi));
                 max_v = max_v.max(scotopic_luminance(c));

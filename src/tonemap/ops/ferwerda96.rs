@@ -216,11 +216,6 @@ impl Default for Ferwerda96 {
     }
 }
 
-fn d65_v_over_y() -> f64 {
-    crate::tonemap::stats::scotopic_luminance([1.0, 1.0, 1.0])
-        / crate::tonemap::stats::luminance64([1.0, 1.0, 1.0])
-}
-
 impl ToneMapper for Ferwerda96 {
     fn name(&self) -> &'static str {
         "ferwerda96"
@@ -236,10 +231,10 @@ impl ToneMapper for Ferwerda96 {
         };
         let (lwa, lwas) = match self.adaptation {
             Adaptation::HalfMax => (0.5 * stats.max_luminance, 0.5 * stats.max_scotopic),
-            Adaptation::LogAverage => (stats.log_average, stats.log_average * d65_v_over_y()),
+            Adaptation::LogAverage => (stats.log_average, stats.log_average * crate::color::grey_scotopic_ratio()),
             Adaptation::Given(l) => {
                 let l = positive(self.name(), "adaptation luminance", l)?;
-                (l, l * d65_v_over_y())
+                (l, l * crate::color::grey_scotopic_ratio())
             }
             Adaptation::GivenBoth(l, s) => (
                 positive(self.name(), "adaptation luminance", l)?,
