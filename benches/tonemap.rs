@@ -28,7 +28,7 @@ fn synthetic(w: usize, h: usize) -> RadianceImage {
     img.variance = Some(
         img.rgb
             .iter()
-            .map(|c| (0.05 * (0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2])).powi(2))
+            .map(|&c| (0.05 * tonemeter::color::luminance(c)).powi(2))
             .collect(),
     );
     img.emitter_fraction = Some(

@@ -61,10 +61,11 @@ pub fn map_many(
     ))
 }
 
-/// Luminance Y of a linear display value (Rec.709 weights: the display's relative luminance).
+/// Luminance Y of a linear display value (the display's relative luminance, with the
+/// crate's Rec.709 weights).
 #[inline]
 pub fn display_y(c: [f32; 3]) -> f64 {
-    0.2126 * c[0] as f64 + 0.7152 * c[1] as f64 + 0.0722 * c[2] as f64
+    crate::color::luminance_f64(c)
 }
 
 /// Mean display luminance (linear, 0..1) over all pixels.
