@@ -25,6 +25,7 @@
 //! correctly rounded result from f64 arithmetic on the SSE2 fallback. So the output bits
 //! are the same on every CPU (tested against the baseline).
 
+use super::select::{clip01, max_sel, Pos};
 use crate::color::{LUMA_B, LUMA_G, LUMA_R, RGB_TO_XYZ};
 use rayon::prelude::*;
 
@@ -36,53 +37,6 @@ const BLOCK: usize = 32;
 /// How many blocks ahead [`run_task`] touches the source: 8 blocks of 32 px keep the 3 KB
 /// distance chosen on the AVX-512 Xeon (nearby distances measured alike there and on Zen 1).
 const AHEAD: usize = 8;
-
-/// `clamp(x, lo, hi)` as two compare-selects (NaN → lo).
-#[inline(always)]
-pub(crate) fn clamp_sel(x: f32, lo: f32, hi: f32) -> f32 {
-    let x = if x > lo { x } else { lo };
-    if x < hi {
-        x
-    } else {
-        hi
-    }
-}
-
-/// `max(x, 0)` as one compare-select (NaN → 0; `f32::max`'s NaN rule costs more).
-trait Pos {
-    fn pos(self) -> Self;
-}
-impl Pos for f32 {
-    #[inline(always)]
-    fn pos(self) -> f32 {
-        if self > 0.0 {
-            self
-        } else {
-            0.0
-        }
-    }
-}
-
-/// `max(a, b)` as one compare-select (no NaN rule).
-#[inline(always)]
-fn fmax(a: f32, b: f32) -> f32 {
-    if a > b {
-        a
-    } else {
-        b
-    }
-}
-
-/// Clip to [0, 1] (NaN → 0).
-#[inline(always)]
-fn clip01(v: f32) -> f32 {
-    let v = if v > 0.0 { v } else { 0.0 };
-    if v < 1.0 {
-        v
-    } else {
-        1.0
-    }
-}
 
 /// The smallest f32 ≥ `x` (x ≥ 0), so `c < f32_at_least(lo)` ⇔ `(c as f64) < lo`.
 pub fn f32_at_least(x: f64) -> f32 {
@@ -319,7 +273,7 @@ impl<F: Stages> Kernel for Ratio<F> {
         for ((c, y), mx) in sb.iter().zip(y.iter_mut()).zip(mx.iter_mut()) {
             let (r, g, b) = (c[0].pos(), c[1].pos(), c[2].pos());
             *y = LUMA_R * r + LUMA_G * g + LUMA_B * b;
-            *mx = fmax(fmax(r, g), b);
+            *mx = max_sel(max_sel(r, g), b);
         }
         let mut inner = [0.0f32; BLOCK];
         for (&y, t) in y.iter().zip(inner.iter_mut()) {
@@ -409,6 +363,7 @@ fn scotopic_f32(c: [f32; 3]) -> f32 {
 mod tests {
     use super::*;
     use crate::tonemap::fastmath::{exp2_f32, log2_f32, madd};
+    use crate::tonemap::select::clamp_sel;
     use pulp::Simd;
 
     /// Radiance values with every edge a kernel must survive (0, negatives, NaN, ∞,

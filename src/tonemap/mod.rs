@@ -18,6 +18,7 @@ pub mod display;
 pub mod fastmath;
 mod kernels;
 pub mod ops;
+mod select;
 pub mod stats;
 
 pub use display::{Display, Encoding};
@@ -365,7 +366,7 @@ impl Prepared {
                     out,
                     src,
                     lo,
-                    OneStage(move |x: f32, _| s * kernels::clamp_sel(x, l, h) + o),
+                    OneStage(move |x: f32, _| s * select::clamp_sel(x, l, h) + o),
                 )
             }
             Curve::Power {
@@ -393,7 +394,7 @@ impl Prepared {
                 // The kernels pass x ≥ 0, so without a window the clamp is the identity
                 // (both Tumblin–Rushmeier power laws): skip its two compare-selects. The
                 // sign is a branch outside the loop, not a multiply by ±1 inside it.
-                let clamp = move |x: f32| kernels::clamp_sel(x, l, h);
+                let clamp = move |x: f32| select::clamp_sel(x, l, h);
                 match (lo == 0.0 && hi == f64::INFINITY, scale > 0.0) {
                     (true, true) => self.run(
                         out,
