@@ -31,11 +31,12 @@ use rayon::prelude::*;
 
 /// Pixels per parallel task.
 const TASK: usize = 16 * 1024;
-/// Pixels per inner block (its scratch arrays live on the stack). 32 measured best of 8,
-/// 16, 32, 64 and 128 on Zen 1 (docs/performance.md).
+/// Pixels per inner block: its scratch arrays live on the stack and stay in L1, and its
+/// inner loops are long enough to vectorise (docs/performance.md compares block sizes).
 const BLOCK: usize = 32;
-/// How many blocks ahead [`run_task`] touches the source: 8 blocks of 32 px keep the 3 KB
-/// distance chosen on the AVX-512 Xeon (nearby distances measured alike there and on Zen 1).
+/// How many blocks ahead [`run_task`] touches the source, so that the lines of the blocks
+/// to come are already on their way from memory while this one is mapped (the distance:
+/// docs/performance.md).
 const AHEAD: usize = 8;
 
 /// The smallest f32 ≥ `x` (x ≥ 0), so `c < f32_at_least(lo)` ⇔ `(c as f64) < lo`.

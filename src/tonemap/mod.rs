@@ -18,10 +18,12 @@ pub mod display;
 pub mod fastmath;
 mod kernels;
 pub mod ops;
+mod registry;
 mod select;
 pub mod stats;
 
 pub use display::{Display, Encoding};
+pub use registry::{by_name, Params, ALL_OPERATOR_NAMES};
 pub use stats::{ImageStats, LogHistogram, StatsOptions};
 
 /// How a curve on luminance is applied to colour (docs/operators.md, "Colour modes").
@@ -557,159 +559,6 @@ pub trait ToneMapper: Send + Sync {
     fn name(&self) -> &'static str;
     /// Derive the curve from the statistics and the display; errors for invalid parameters.
     fn prepare(&self, stats: &ImageStats, display: &Display) -> Result<Prepared>;
-}
-
-/// Operator parameters for [`by_name`]; `None` = the operator's default. Parameters an
-/// operator does not use are ignored (so one set can drive `--op all`).
-#[derive(Debug, Clone, Default)]
-pub struct Params {
-    /// Colour mode override.
-    pub colour_mode: Option<ColourMode>,
-    /// Interactive: aperture a (log2 steps).
-    pub aperture: Option<f64>,
-    /// Interactive / min-info-loss: contrast c (default: display contrast).
-    pub contrast: Option<f64>,
-    /// Interactive: exponent x of the non-linear form (none: linear).
-    pub exponent: Option<f64>,
-    /// Interactive: thesis affine form instead of the survey's `n^x`.
-    pub thesis_affine: bool,
-    /// Min-info-loss: unit `component` | `pixel`.
-    pub unit: Option<String>,
-    /// Incident: atmosphere factor c_atm.
-    pub atmosphere: Option<f64>,
-    /// Schlick: given p.
-    pub p: Option<f64>,
-    /// Schlick: darkest visible level M.
-    pub m: Option<f64>,
-    /// Schlick: number of levels N.
-    pub n: Option<f64>,
-    /// Schlick: non-uniform k.
-    pub nonuniform_k: Option<f64>,
-    /// Mean value: average only `0 < Y < hot` (the stats' hot).
-    pub hot: bool,
-    /// Exponential: use the log average.
-    pub log_average: bool,
-    /// Tumblin–Rushmeier 1993: tumblin.cal variant.
-    pub tumblin_cal: bool,
-    /// Tumblin–Rushmeier 1999: natural log in γ_wd (colour-hdri).
-    pub ln: bool,
-    /// World adaptation override L_wa, cd/m² (T-R, Ferwerda).
-    pub adaptation_cd_m2: Option<f64>,
-    /// Ferwerda: adaptation from the log average instead of ½ max.
-    pub adaptation_log_average: bool,
-    /// Ferwerda: `ts` ms mode.
-    pub ms_ts: bool,
-    /// Ferwerda: acuity blur with pixels per degree (None: no blur).
-    pub acuity_pixels_per_degree: Option<f64>,
-}
-
-/// Every operator name [`by_name`] knows.
-pub const ALL_OPERATOR_NAMES: &[&str] = &[
-    "linear-max",
-    "linear-max-nonemitting",
-    "mean-value",
-    "interactive",
-    "min-info-loss",
-    "incident",
-    "ward94",
-    "schlick94",
-    "exponential",
-    "tumblin-rushmeier93",
-    "tumblin-rushmeier99",
-    "ferwerda96",
-];
-
-/// Build an operator by name with `params` (unset fields take the defaults of
-/// docs/operators.md).
-pub fn by_name(name: &str, params: &Params) -> Result<Box<dyn ToneMapper>> {
-    use ops::*;
-    let cm = params.colour_mode;
-    Ok(match name {
-        "linear-max" => Box::new(linear_max::LinearMax {
-            non_emitting: false,
-            colour_mode: cm.unwrap_or(ColourMode::Scale),
-            ..Default::default()
-        }),
-        "linear-max-nonemitting" => Box::new(linear_max::LinearMax {
-            non_emitting: true,
-            colour_mode: cm.unwrap_or(ColourMode::Scale),
-            ..Default::default()
-        }),
-        "mean-value" => Box::new(mean_value::MeanValue {
-            hot: params.hot,
-            colour_mode: cm.unwrap_or(ColourMode::Scale),
-        }),
-        "interactive" => Box::new(interactive::Interactive {
-            aperture: params.aperture.unwrap_or(0.0),
-            contrast: params.contrast,
-            exponent: params.exponent,
-            thesis_affine: params.thesis_affine,
-            colour_mode: cm.unwrap_or(ColourMode::Channel),
-        }),
-        "min-info-loss" => Box::new(min_info_loss::MinInfoLoss {
-            contrast: params.contrast,
-            unit: match params.unit.as_deref() {
-                None | Some("component") => min_info_loss::Unit::Component,
-                Some("pixel") => min_info_loss::Unit::Pixel,
-                Some(u) => {
-                    return Err(Error::Config(format!(
-                        "unknown min-info-loss unit {u:?}; valid: component, pixel"
-                    )))
-                }
-            },
-            affine: false,
-            colour_mode: cm.unwrap_or(ColourMode::Channel),
-        }),
-        "incident" => Box::new(incident::Incident {
-            atmosphere: params.atmosphere.unwrap_or(1.0),
-            colour_mode: cm.unwrap_or(ColourMode::Scale),
-        }),
-        "ward94" => Box::new(ward94::Ward94 {
-            adaptation_cd_m2: params.adaptation_cd_m2,
-            colour_mode: cm.unwrap_or(ColourMode::Scale),
-        }),
-        "schlick94" => Box::new(schlick94::Schlick94 {
-            p: params.p,
-            m: params.m.unwrap_or(1.0),
-            n: params.n.unwrap_or(256.0),
-            nonuniform_k: params.nonuniform_k.unwrap_or(0.0),
-            colour_mode: cm.unwrap_or(ColourMode::Ratio),
-        }),
-        "exponential" => Box::new(exponential::Exponential {
-            log_average: params.log_average,
-            colour_mode: cm.unwrap_or(ColourMode::Ratio),
-        }),
-        "tumblin-rushmeier93" => Box::new(tumblin_rushmeier93::TumblinRushmeier93 {
-            cmax: 100.0,
-            display_adaptation_cd_m2: None,
-            adaptation_cd_m2: params.adaptation_cd_m2,
-            tumblin_cal: params.tumblin_cal,
-            colour_mode: cm.unwrap_or(ColourMode::Channel),
-        }),
-        "tumblin-rushmeier99" => Box::new(tumblin_rushmeier99::TumblinRushmeier99 {
-            cmax: 100.0,
-            display_adaptation_cd_m2: 20.0,
-            adaptation_cd_m2: params.adaptation_cd_m2,
-            natural_log: params.ln,
-            colour_mode: cm.unwrap_or(ColourMode::Ratio),
-        }),
-        "ferwerda96" => Box::new(ferwerda96::Ferwerda96 {
-            adaptation: match (params.adaptation_cd_m2, params.adaptation_log_average) {
-                (Some(l), _) => ferwerda96::Adaptation::Given(l),
-                (None, true) => ferwerda96::Adaptation::LogAverage,
-                (None, false) => ferwerda96::Adaptation::HalfMax,
-            },
-            ms_ts: params.ms_ts,
-            acuity_pixels_per_degree: params.acuity_pixels_per_degree,
-            colour_mode_override: cm,
-        }),
-        _ => {
-            return Err(Error::Config(format!(
-                "unknown tone mapping operator {name:?}; valid: {}",
-                ALL_OPERATOR_NAMES.join(", ")
-            )))
-        }
-    })
 }
 
 /// Common check: a colour mode allowed for a curve.

@@ -23,6 +23,19 @@ pub enum Unit {
     Pixel,
 }
 
+impl Unit {
+    /// Parse `component|pixel`.
+    pub fn parse(s: &str) -> Result<Self> {
+        match s {
+            "component" => Ok(Unit::Component),
+            "pixel" => Ok(Unit::Pixel),
+            _ => Err(Error::Config(format!(
+                "unknown min-info-loss unit {s:?}; valid: component, pixel"
+            ))),
+        }
+    }
+}
+
 /// Minimum information loss.
 #[derive(Debug, Clone, Copy)]
 pub struct MinInfoLoss {
