@@ -10,6 +10,10 @@
 /// Rec.709/D65 luminance weights of R, G, B, in f64: Y in f64 arithmetic with them gives a
 /// grey pixel Y = L (f32 weights would not sum to 1 in f32 arithmetic).
 pub const LUMA: [f64; 3] = [0.212_639_01, 0.715_168_68, 0.072_192_32];
+/// The luminance weights as ITU-R BT.709 publishes them (item 3.2, four digits), which
+/// [`LUMA`] rounds to. The display luminance of the tone-mapped-image analysis
+/// (`analysis::display_y`) uses them, so its figures keep the digits they were made with.
+pub const LUMA_BT709_PUBLISHED: [f64; 3] = [0.2126, 0.7152, 0.0722];
 /// Rec.709 luminance weight of red, in f32 (the nearest f32 to [`LUMA`]`[0]`).
 pub const LUMA_R: f32 = LUMA[0] as f32;
 /// Rec.709 luminance weight of green, in f32.
@@ -109,7 +113,9 @@ mod tests {
     fn weights_sum_to_one_and_round_to_issue_values() {
         assert!((LUMA_R + LUMA_G + LUMA_B - 1.0).abs() < 1e-6);
         assert!((LUMA.iter().sum::<f64>() - 1.0).abs() < 1e-7);
-        assert!((LUMA_R - 0.2126).abs() < 1e-4 && (LUMA_G - 0.7152).abs() < 1e-4);
+        for (l, p) in LUMA.iter().zip(LUMA_BT709_PUBLISHED) {
+            assert!((l - p).abs() < 5e-5, "{l} does not round to {p}");
+        }
     }
     #[test]
     fn with_luminance_hits_target() {

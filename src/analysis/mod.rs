@@ -62,10 +62,11 @@ pub fn map_many(
 }
 
 /// Luminance Y of a linear display value (the display's relative luminance, with the
-/// crate's Rec.709 weights).
+/// BT.709 weights as published: [`crate::color::LUMA_BT709_PUBLISHED`]).
 #[inline]
 pub fn display_y(c: [f32; 3]) -> f64 {
-    crate::color::luminance_f64(c)
+    let w = crate::color::LUMA_BT709_PUBLISHED;
+    w[0] * c[0] as f64 + w[1] * c[1] as f64 + w[2] * c[2] as f64
 }
 
 /// Mean display luminance (linear, 0..1) over all pixels.
