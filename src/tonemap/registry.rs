@@ -1,8 +1,9 @@
 //! The operator registry: one table row per operator name, from which [`by_name`] and
 //! [`ALL_OPERATOR_NAMES`] both come.
 //!
-//! An operator's defaults are its struct's `Default` (docs/operators.md lists them); a row
-//! only says which of its fields the user's [`Params`] set. `tonemap/mod.rs` re-exports
+//! An operator's defaults are its struct's `Default` (docs/operators.md lists them), and a
+//! row only says which of its fields the user's [`Params`] set; mean-value, whose struct
+//! has no `Default`, has its defaults in its row. `tonemap/mod.rs` re-exports
 //! the public items, which are the crate's interface to the table.
 
 use super::ops::{
@@ -100,11 +101,11 @@ const OPERATORS: [Operator; 12] = [
     },
     Operator {
         name: "mean-value",
+        // The one operator without a `Default`: its defaults (the plain mean, scale) are here.
         build: |p| {
-            let d = MeanValue::default();
             boxed(MeanValue {
-                hot: p.hot || d.hot,
-                colour_mode: p.colour_mode.unwrap_or(d.colour_mode),
+                hot: p.hot,
+                colour_mode: p.colour_mode.unwrap_or(ColourMode::Scale),
             })
         },
     },

@@ -15,15 +15,6 @@ pub struct MeanValue {
     pub colour_mode: ColourMode,
 }
 
-impl Default for MeanValue {
-    fn default() -> Self {
-        MeanValue {
-            hot: false,
-            colour_mode: ColourMode::Scale,
-        }
-    }
-}
-
 impl ToneMapper for MeanValue {
     fn name(&self) -> &'static str {
         "mean-value"
