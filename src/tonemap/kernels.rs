@@ -25,64 +25,19 @@
 //! correctly rounded result from f64 arithmetic on the SSE2 fallback. So the output bits
 //! are the same on every CPU (tested against the baseline).
 
-use super::stats::{W_B, W_G, W_R};
+use super::select::{clip01, max_sel, Pos};
+use crate::color::{LUMA_B, LUMA_G, LUMA_R, RGB_TO_XYZ};
 use rayon::prelude::*;
 
 /// Pixels per parallel task.
 const TASK: usize = 16 * 1024;
-/// Pixels per inner block (its scratch arrays live on the stack). 32 measured best of 8,
-/// 16, 32, 64 and 128 on Zen 1 (docs/performance.md).
+/// Pixels per inner block: its scratch arrays live on the stack and stay in L1, and its
+/// inner loops are long enough to vectorise (docs/performance.md compares block sizes).
 const BLOCK: usize = 32;
-/// How many blocks ahead [`run_task`] touches the source: 8 blocks of 32 px keep the 3 KB
-/// distance chosen on the AVX-512 Xeon (nearby distances measured alike there and on Zen 1).
+/// How many blocks ahead [`run_task`] touches the source, so that the lines of the blocks
+/// to come are already on their way from memory while this one is mapped (the distance:
+/// docs/performance.md).
 const AHEAD: usize = 8;
-
-/// `clamp(x, lo, hi)` as two compare-selects (NaN → lo).
-#[inline(always)]
-pub(crate) fn clamp_sel(x: f32, lo: f32, hi: f32) -> f32 {
-    let x = if x > lo { x } else { lo };
-    if x < hi {
-        x
-    } else {
-        hi
-    }
-}
-
-/// `max(x, 0)` as one compare-select (NaN → 0; `f32::max`'s NaN rule costs more).
-trait Pos {
-    fn pos(self) -> Self;
-}
-impl Pos for f32 {
-    #[inline(always)]
-    fn pos(self) -> f32 {
-        if self > 0.0 {
-            self
-        } else {
-            0.0
-        }
-    }
-}
-
-/// `max(a, b)` as one compare-select (no NaN rule).
-#[inline(always)]
-fn fmax(a: f32, b: f32) -> f32 {
-    if a > b {
-        a
-    } else {
-        b
-    }
-}
-
-/// Clip to [0, 1] (NaN → 0).
-#[inline(always)]
-fn clip01(v: f32) -> f32 {
-    let v = if v > 0.0 { v } else { 0.0 };
-    if v < 1.0 {
-        v
-    } else {
-        1.0
-    }
-}
 
 /// The smallest f32 ≥ `x` (x ≥ 0), so `c < f32_at_least(lo)` ⇔ `(c as f64) < lo`.
 pub fn f32_at_least(x: f64) -> f32 {
@@ -318,8 +273,8 @@ impl<F: Stages> Kernel for Ratio<F> {
         let mut mx = [0.0f32; BLOCK];
         for ((c, y), mx) in sb.iter().zip(y.iter_mut()).zip(mx.iter_mut()) {
             let (r, g, b) = (c[0].pos(), c[1].pos(), c[2].pos());
-            *y = W_R * r + W_G * g + W_B * b;
-            *mx = fmax(fmax(r, g), b);
+            *y = LUMA_R * r + LUMA_G * g + LUMA_B * b;
+            *mx = max_sel(max_sel(r, g), b);
         }
         let mut inner = [0.0f32; BLOCK];
         for (&y, t) in y.iter().zip(inner.iter_mut()) {
@@ -378,13 +333,25 @@ impl Kernel for Ferwerda {
     }
 }
 
+/// [`RGB_TO_XYZ`] in f32, each entry rounded to the nearest f32.
+const XYZ_F32: [[f32; 3]; 3] = {
+    let mut m = [[0.0f32; 3]; 3];
+    let mut i = 0;
+    while i < 9 {
+        m[i / 3][i % 3] = RGB_TO_XYZ[i / 3][i % 3] as f32;
+        i += 1;
+    }
+    m
+};
+
 /// Scotopic luminance `V = Y·[1.33·(1 + (Y+Z)/X) − 1.68]` in f32 (0 if X ≤ 0), the f32
-/// twin of [`super::stats::scotopic_luminance`].
+/// twin of [`crate::color::scotopic_luminance`].
 #[inline(always)]
 fn scotopic_f32(c: [f32; 3]) -> f32 {
-    let x = 0.4124564 * c[0] + 0.3575761 * c[1] + 0.1804375 * c[2];
-    let y = 0.2126729 * c[0] + 0.7151522 * c[1] + 0.0721750 * c[2];
-    let z = 0.0193339 * c[0] + 0.119_192 * c[1] + 0.9503041 * c[2];
+    let [mx, my, mz] = XYZ_F32;
+    let x = mx[0] * c[0] + mx[1] * c[1] + mx[2] * c[2];
+    let y = my[0] * c[0] + my[1] * c[1] + my[2] * c[2];
+    let z = mz[0] * c[0] + mz[1] * c[1] + mz[2] * c[2];
     let v = y * (1.33 * (1.0 + (y + z) / x.max(f32::MIN_POSITIVE)) - 1.68);
     if x > 0.0 {
         v.pos()
@@ -397,6 +364,7 @@ fn scotopic_f32(c: [f32; 3]) -> f32 {
 mod tests {
     use super::*;
     use crate::tonemap::fastmath::{exp2_f32, log2_f32, madd};
+    use crate::tonemap::select::clamp_sel;
     use pulp::Simd;
 
     /// Radiance values with every edge a kernel must survive (0, negatives, NaN, ∞,
