@@ -49,6 +49,10 @@ pub enum Error {
     /// A render produced NaN or infinite values, or a user limit was exceeded.
     #[error("{0}")]
     Render(String),
+    /// The caller's [`Progress`](crate::render::Progress) asked the render to stop; nothing
+    /// was produced.
+    #[error("interrupted")]
+    Interrupted,
 }
 
 impl Error {

@@ -340,7 +340,7 @@ fn render_with<Q: RayQuery>(
             .with_max_len(1)
             .map(|&(is_diffusor, index)| {
                 if progress.cancelled() {
-                    return Err(crate::Error::Render("interrupted".into()));
+                    return Err(crate::Error::Interrupted);
                 }
                 let t0 = Instant::now();
                 if is_diffusor {

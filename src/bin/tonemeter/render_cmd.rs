@@ -275,7 +275,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
     progress.bar.finish_and_clear();
     let out = match result {
         Ok(o) => o,
-        Err(tonemeter::Error::Render(m)) if m == "interrupted" => {
+        Err(tonemeter::Error::Interrupted) => {
             eprintln!("tonemeter: interrupted: the render of {} did not finish ({done} of {total} samples done); no output was written and earlier files in {} are untouched", args.scene.display(), args.out.display());
             return Ok(130);
         }
