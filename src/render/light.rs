@@ -236,11 +236,6 @@ impl LightSet {
         }
     }
 
-    /// Whether there is anything to sample.
-    pub fn is_empty(&self) -> bool {
-        self.lights.is_empty()
-    }
-
     /// Selection probability of the triangle light on (mesh, triangle), if it emits.
     #[inline]
     pub fn triangle_probability(&self, mesh: u32, triangle: u32) -> f32 {

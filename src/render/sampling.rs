@@ -1,7 +1,7 @@
 //! Monte Carlo warps and an orthonormal frame; no random state here.
 
 use glam::Vec3A;
-use std::f32::consts::{FRAC_1_PI, PI};
+use std::f32::consts::PI;
 
 /// An orthonormal basis with `n` as local +z.
 #[derive(Debug, Clone, Copy)]
@@ -47,15 +47,9 @@ pub fn cosine_hemisphere(u: f32, v: f32) -> Vec3A {
     Vec3A::new(dx, dy, z)
 }
 
-/// Pdf of [`cosine_hemisphere`] w.r.t. solid angle.
-#[inline]
-pub fn cosine_hemisphere_pdf(cos_theta: f32) -> f32 {
-    cos_theta.max(0.0) * FRAC_1_PI
-}
-
 /// (sin x, cos x) for |x| ≤ π/4 by Taylor polynomials (errors below 3e-7 and 3e-8 at
-/// the ends): the warps only ever need this range, and libm's general `sincosf` with its
-/// range reduction was 2 % of a render's instructions.
+/// the ends): the warps only ever need this range, and libm's general `sincosf` pays for
+/// a range reduction they do not need.
 #[inline]
 pub fn sin_cos_eighth(x: f32) -> (f32, f32) {
     let x2 = x * x;
@@ -65,8 +59,8 @@ pub fn sin_cos_eighth(x: f32) -> (f32, f32) {
 }
 
 /// (sin 2πu, cos 2πu) for u in [0, 1): reduced to the nearest quarter turn, then
-/// [`sin_cos_eighth`].
-#[inline]
+/// [`sin_cos_eighth`]. The reference of [`sin_cos_turns_select`].
+#[cfg(test)]
 pub fn sin_cos_turns(u: f32) -> (f32, f32) {
     let t = 4.0 * u;
     let q = (t + 0.5).floor();
@@ -151,15 +145,6 @@ pub fn uniform_triangle(u: f32, v: f32) -> (f32, f32) {
     // Square-root parameterisation: b0 = 1 − √u.
     let su = u.sqrt();
     (su * (1.0 - v), su * v)
-}
-
-/// Uniform direction on the unit sphere.
-#[inline]
-pub fn uniform_sphere(u: f32, v: f32) -> Vec3A {
-    let z = 1.0 - 2.0 * u;
-    let r = (1.0 - z * z).max(0.0).sqrt();
-    let (s, c) = sin_cos_turns(v);
-    Vec3A::new(r * c, r * s, z)
 }
 
 /// Power heuristic (β = 2) weight of strategy `a` against `b`.

@@ -10,7 +10,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
-use tonemeter::render::{self, IntegratorKind, Progress, RenderSettings};
+use tonemeter::render::{self, IntegratorKind, Progress, RenderOverrides, RenderSettings};
 use tonemeter::scene::{self, Diffusor, DiffusorSource};
 
 /// Estimator choice on the command line.
@@ -218,23 +218,15 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
         eprintln!("tonemeter: warning: {w}");
     }
 
-    let cam_aspect = desc
-        .camera(args.camera.as_deref())
-        .and_then(|c| c.aspect_ratio)
-        .filter(|a| a.is_finite() && *a > 0.0)
-        .unwrap_or(4.0 / 3.0);
-    let (width, height) = args
-        .resolution
-        .or(desc.hints.resolution)
-        .unwrap_or((512, (512.0 / cam_aspect).round().max(1.0) as u32));
-    let settings = RenderSettings {
-        spp: args.spp.or(desc.hints.spp).unwrap_or(64),
-        seed: args.seed.or(desc.hints.seed).unwrap_or(0),
-        threads: args.threads,
-        width,
-        height,
-        max_depth: args.max_depth.or(desc.hints.max_depth).unwrap_or(16),
+    let overrides = RenderOverrides {
+        spp: args.spp,
+        seed: args.seed,
+        resolution: args.resolution,
+        max_depth: args.max_depth,
         camera: args.camera.clone(),
+    };
+    let settings = RenderSettings {
+        threads: args.threads,
         integrator: match args.integrator {
             IntegratorArg::Path => IntegratorKind::Path,
             IntegratorArg::Debug => IntegratorKind::Debug,
@@ -243,7 +235,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
         diffusor_spp: args.diffusor_spp,
         diffusor_rel_error: args.diffusor_rel_error,
         auto_diffusors: args.diffusors,
-        ..RenderSettings::default()
+        ..RenderSettings::resolve(&desc, &overrides)
     };
     if settings.diffusor_spp == 0 {
         bail!("--diffusor-spp must be at least 1");

@@ -4,26 +4,25 @@
 //! origin), each light point on a triangle of constant emission (the light samples of most
 //! scenes), each light sample's BSDF value, MIS weight and contribution, and each path's
 //! BSDF-sampled continuation with its value and pdf. Lane `i` is the `i`-th live path of
-//! the batch: [`super::wavefront`] puts a vertex's inputs into the lane of the path's
-//! position after compaction. Every lane computes exactly what the one-path helpers in
-//! [`super::integrator`] compute (glam's order of operations included, branches turned
+//! the batch: the executor ([`super`]) puts a vertex's inputs into the lane of the path's
+//! position after compaction. Every lane computes exactly what the stages of
+//! [`crate::render::vertex`] compute (glam's order of operations included, branches turned
 //! into selects), so the batch test still requires the same bits.
 // The `!(x <= 0.0)` tests are the scalar code's `x <= 0.0` early returns, NaN included.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use glam::Vec3A;
 
-use super::bsdf::{maxps, Bsdf, BsdfInputLanes, BsdfLanes, LANES};
-use super::integrator::{Vertex, RAY_EPSILON_REL};
-use super::light::{FlatTriangle, LightSample};
-use super::shading::SurfacePoint;
-
-type Lane3 = [[f32; LANES]; 3];
+use crate::render::bsdf::lanes::{BsdfInputLanes, BsdfLanes};
+use crate::render::bsdf::Bsdf;
+use crate::render::light::{FlatTriangle, LightSample};
+use crate::render::shading::SurfacePoint;
+use crate::render::simd::{dot, get, maxps, put, Lane3, LANES};
+use crate::render::vertex::{Vertex, RAY_EPSILON_REL};
 
 /// Lanes are processed in multiples of this: each kernel is compiled for 8, 16, …, 64 lanes
 /// (a constant trip count is what lets the compiler vectorise it), so a wave pays for at
-/// most 7 idle lanes. (Groups of 16 left 27 % of the lanes idle on the default scene; 8
-/// measured 0.2–1.2 % faster. The first kernels did not vectorise at 8; these do.)
+/// most 7 idle lanes.
 const GROUP: usize = 8;
 
 /// Per-lane state of one batch's sampling stage.
@@ -121,32 +120,14 @@ impl Default for Lanes {
     }
 }
 
-#[inline(always)]
-fn put(lane: &mut Lane3, i: usize, v: Vec3A) {
-    lane[0][i] = v.x;
-    lane[1][i] = v.y;
-    lane[2][i] = v.z;
-}
-
-#[inline(always)]
-fn get(lane: &Lane3, i: usize) -> [f32; 3] {
-    [lane[0][i], lane[1][i], lane[2][i]]
-}
-
-/// glam's `Vec3A::dot` on plain floats: (x·x' + y·y') + z·z'.
-#[inline(always)]
-fn dot(a: [f32; 3], b: [f32; 3]) -> f32 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-/// `$self.$lane(i)` for `i` in `0..$n` rounded up to a multiple of [`GROUP`], through a
-/// loop with a constant trip count.
+/// `$self.$kernel(i)` for `i` in `0..$n` rounded up to a multiple of [`GROUP`], through a
+/// loop with a constant trip count (`$kernel` may carry const arguments: `f::<true>`).
 macro_rules! over_lanes {
-    ($self:ident, $n:expr, $lane:ident) => {{
+    ($self:ident, $n:expr, $($kernel:tt)+) => {{
         #[inline(never)]
         fn run<const N: usize>(lanes: &mut Lanes) {
             for i in 0..N {
-                lanes.$lane(i);
+                lanes.$($kernel)+(i);
             }
         }
         match $n.div_ceil(GROUP) {
@@ -164,7 +145,7 @@ macro_rules! over_lanes {
 }
 
 impl Lanes {
-    /// Lane `i`'s vertex will be `PathIntegrator::vertex_with(sp, wo, bsdf)` with
+    /// Lane `i`'s vertex will be `Stages::vertex_with(sp, wo, bsdf)` with
     /// throughput `beta`, once [`Self::vertices`] has run.
     #[inline(always)]
     pub(super) fn set_vertex_inputs(
@@ -218,10 +199,17 @@ impl Lanes {
     #[inline(always)]
     pub(super) fn origin_towards(&self, i: usize, dir: Vec3A) -> Vec3A {
         let below = dot(dir.to_array(), get(&self.ng, i)) < 0.0;
-        Vec3A::from(get(if below { &self.origin_below } else { &self.origin }, i))
+        Vec3A::from(get(
+            if below {
+                &self.origin_below
+            } else {
+                &self.origin
+            },
+            i,
+        ))
     }
 
-    /// `PathIntegrator::vertex_with` and `spawn_origin` for lanes `0..n` (and up to 7
+    /// `Stages::vertex_with` and `spawn_origin` for lanes `0..n` (and up to 7
     /// beyond) from the inputs of [`Self::set_vertex_inputs`].
     pub(super) fn vertices(&mut self, n: usize) {
         over_lanes!(self, n, vertex);
@@ -291,7 +279,7 @@ impl Lanes {
     }
 
     /// Lane `i` samples triangle `t`, chosen with probability `prob`, at the point of the
-    /// numbers `u` (as `PathIntegrator::light_point_on`), in [`Self::triangle_lights`].
+    /// numbers `u` (as `Stages::light_point_on`), in [`Self::triangle_lights`].
     #[inline(always)]
     pub(super) fn set_triangle_light(
         &mut self,
@@ -320,7 +308,7 @@ impl Lanes {
     }
 
     /// Lane `i`'s contribution if its light sample is unblocked, or None (as
-    /// `PathIntegrator::light_contribution`), after [`Self::light_contributions`].
+    /// `Stages::light_contribution`), after [`Self::light_contributions`].
     #[inline(always)]
     pub(super) fn contribution(&self, i: usize) -> Option<Vec3A> {
         (self.light_on[i] && self.carries[i]).then(|| Vec3A::from(get(&self.contrib, i)))
@@ -362,28 +350,18 @@ impl Lanes {
         over_lanes!(self, n, triangle_light);
     }
 
-    /// `PathIntegrator::light_contribution` for lanes `0..n` (and up to 7 beyond, whose
+    /// `Stages::light_contribution` for lanes `0..n` (and up to 7 beyond, whose
     /// results nobody reads).
     pub(super) fn light_contributions(&mut self, n: usize) {
         if self.bsdf.any_refracts(n) {
-            over_lanes!(self, n, light_contribution_refracting);
+            over_lanes!(self, n, light_contribution::<true>);
         } else {
-            over_lanes!(self, n, light_contribution_plain);
+            over_lanes!(self, n, light_contribution::<false>);
         }
     }
 
-    #[inline(always)]
-    fn light_contribution_plain(&mut self, i: usize) {
-        self.light_contribution::<false>(i)
-    }
-
-    #[inline(always)]
-    fn light_contribution_refracting(&mut self, i: usize) {
-        self.light_contribution::<true>(i)
-    }
-
     /// `LightSet::sample` for a triangle of constant emission, the test of
-    /// `PathIntegrator::light_point_on` and `PathIntegrator::shadow_tfar`, with the early
+    /// `Stages::light_point_on` and `Stages::shadow_tfar`, with the early
     /// returns as one "no sample" flag.
     #[inline(always)]
     fn triangle_light(&mut self, i: usize) {
@@ -474,20 +452,10 @@ impl Lanes {
     /// continuation.
     pub(super) fn bounces(&mut self, n: usize) {
         if self.bsdf.any_refracts(n) {
-            over_lanes!(self, n, bounce_lane_refracting);
+            over_lanes!(self, n, bounce_lane::<true>);
         } else {
-            over_lanes!(self, n, bounce_lane_plain);
+            over_lanes!(self, n, bounce_lane::<false>);
         }
-    }
-
-    #[inline(always)]
-    fn bounce_lane_plain(&mut self, i: usize) {
-        self.bounce_lane::<false>(i)
-    }
-
-    #[inline(always)]
-    fn bounce_lane_refracting(&mut self, i: usize) {
-        self.bounce_lane::<true>(i)
     }
 
     #[inline(always)]

@@ -5,12 +5,15 @@
 use glam::{Vec2, Vec3A};
 use std::collections::HashMap;
 
+mod prefetch;
+mod texels;
+
 use super::bsdf::Bsdf;
-use super::prefetch::prefetch;
 use crate::accel::coverage::Coverage;
 use crate::accel::Hit;
-use crate::scene::{AlphaMode, Material, SceneDesc, Specular, Texture, TextureRef};
-use crate::texture::{transformed_uv, Footprint};
+use crate::scene::{AlphaMode, Material, SceneDesc, Specular, TextureRef};
+use prefetch::prefetch;
+use texels::Texels;
 
 /// A surface point, normals oriented consistently.
 #[derive(Debug, Clone, Copy)]
@@ -33,18 +36,9 @@ pub struct SurfacePoint {
     pub triangle: u32,
 }
 
-/// sRGB 8-bit code → linear value.
-fn srgb_lut() -> [f32; 256] {
-    let mut lut = [0.0f32; 256];
-    for (i, v) in lut.iter_mut().enumerate() {
-        *v = crate::color::srgb_to_linear(i as f32 / 255.0);
-    }
-    lut
-}
-
 /// Per-triangle data precomputed once per render (bit-identical to computing it at each
-/// hit, which the profile showed in `surface`): the unit geometric normal of the front
-/// face (zero for a degenerate triangle) and the area in m².
+/// hit, and not paid at every hit): the unit geometric normal of the front face (zero for
+/// a degenerate triangle) and the area in m².
 #[derive(Debug, Clone, Copy)]
 pub struct TriangleData {
     /// `(p1 − p0) × (p2 − p0)` normalised, or zero.
@@ -239,17 +233,11 @@ impl MaterialInfo {
     }
 }
 
-/// The footprint of texture reference `r` at mesh coordinate `uv`.
-#[inline(always)]
-fn footprint(tex: &Texture, r: &TextureRef, uv: Vec2) -> Option<Footprint> {
-    Footprint::new(tex.width, tex.height, transformed_uv(r, uv), r.sampling)
-}
-
 /// Scene data the integrator reads at hits.
 pub struct ShadingScene<'a> {
     /// The scene description.
     pub desc: &'a SceneDesc,
-    lut: [f32; 256],
+    texels: Texels<'a>,
     /// The scene's materials, then their variants for meshes with vertex colours.
     materials: Vec<MaterialInfo>,
     meshes: Vec<MeshInfo>,
@@ -283,7 +271,11 @@ impl<'a> ShadingScene<'a> {
             let material = match &m.colors {
                 None => m.material as u32,
                 Some(_) => *colored.entry(m.material).or_insert_with(|| {
-                    materials.push(MaterialInfo::new(&desc.materials[m.material], m.material, true));
+                    materials.push(MaterialInfo::new(
+                        &desc.materials[m.material],
+                        m.material,
+                        true,
+                    ));
                     materials.len() as u32 - 1
                 }),
             };
@@ -356,7 +348,7 @@ impl<'a> ShadingScene<'a> {
         }
         ShadingScene {
             desc,
-            lut: srgb_lut(),
+            texels: Texels::new(&desc.textures),
             materials,
             meshes,
             geom,
@@ -409,8 +401,8 @@ impl<'a> ShadingScene<'a> {
     }
 
     /// Start loading the texels that [`Self::bsdf_sampled`] may pick at `sp` (all four
-    /// candidates: which one it takes depends on random numbers drawn later). The texel
-    /// fetch was the staircase's largest single stall. The lookup recomputes the footprint
+    /// candidates: which one it takes depends on random numbers drawn later): in a large
+    /// textured scene the texel fetch is a cache miss. The lookup recomputes the footprint
     /// (a few operations, no division for coordinates inside the texture) rather than the
     /// batch carrying it from this pass to the BSDF pass.
     #[inline(always)]
@@ -421,17 +413,7 @@ impl<'a> ShadingScene<'a> {
             ..
         }) = &m.reflection
         {
-            let tex = &self.desc.textures[t.texture];
-            if let Some(f) = footprint(tex, t, sp.uv) {
-                let w = tex.width as usize;
-                for y in f.ys {
-                    for x in f.xs {
-                        if let Some(c) = tex.rgba8.get(y * w + x) {
-                            prefetch(c);
-                        }
-                    }
-                }
-            }
+            self.texels.prefetch(t, sp.uv);
         }
     }
 
@@ -510,7 +492,7 @@ impl<'a> ShadingScene<'a> {
         let tg = &self.tangents[mi.tangent_first as usize + triangle as usize];
         let t = tg.t0 + tg.dt1 * b1 + tg.dt2 * b2;
         let b = n.cross(t) * tg.sign;
-        let c = self.texture_linear(&r, uv);
+        let c = self.texels.linear(&r, uv);
         let (x, y, z) = (
             (2.0 * c[0] - 1.0) * scale,
             (2.0 * c[1] - 1.0) * scale,
@@ -525,12 +507,6 @@ impl<'a> ShadingScene<'a> {
         }
     }
 
-    /// Material of a surface point.
-    #[inline]
-    pub fn material(&self, sp: &SurfacePoint) -> &Material {
-        &self.desc.materials[self.materials[sp.material as usize].source as usize]
-    }
-
     /// The interpolated vertex colour (linear RGB) at a surface point; white for a mesh
     /// without vertex colours.
     #[inline]
@@ -543,76 +519,15 @@ impl<'a> ShadingScene<'a> {
         c.c0 + c.dc1 * sp.bary.x + c.dc2 * sp.bary.y
     }
 
-    /// Bilinear lookup of a colour texture through reference `r` at mesh coordinate `uv`,
-    /// decoded to linear RGB.
-    pub fn texture_rgb(&self, r: &TextureRef, uv: Vec2) -> Vec3A {
-        let tex = &self.desc.textures[r.texture];
-        let Some(t) = footprint(tex, r, uv) else {
-            return Vec3A::ONE;
-        };
-        let top = self.texel(tex, &t, 0, 0) * (1.0 - t.fx) + self.texel(tex, &t, 1, 0) * t.fx;
-        let bottom = self.texel(tex, &t, 0, 1) * (1.0 - t.fx) + self.texel(tex, &t, 1, 1) * t.fx;
-        top * (1.0 - t.fy) + bottom * t.fy
-    }
-
-    /// Bilinear lookup of a texture whose channels are linear: RGBA in [0, 1].
-    fn texture_linear(&self, r: &TextureRef, uv: Vec2) -> [f32; 4] {
-        let tex = &self.desc.textures[r.texture];
-        let Some(t) = footprint(tex, r, uv) else {
-            return [1.0; 4];
-        };
-        let at = |dx, dy| tex.rgba8[t.index(tex.width, dx, dy)].map(|c| c as f32 * (1.0 / 255.0));
-        let (c00, c10, c01, c11) = (at(0, 0), at(1, 0), at(0, 1), at(1, 1));
-        [0, 1, 2, 3].map(|k| {
-            let top = c00[k] * (1.0 - t.fx) + c10[k] * t.fx;
-            let bottom = c01[k] * (1.0 - t.fx) + c11[k] * t.fx;
-            top * (1.0 - t.fy) + bottom * t.fy
-        })
-    }
-
-    /// Stochastic bilinear lookup (Pharr et al. 2024, "Filtering After Shading with
-    /// Stochastic Texture Filtering"): one of the four texels, picked with probability
-    /// equal to its bilinear weight, so the expected value is exactly [`texture_rgb`]'s.
-    /// The path tracer averages many samples per pixel anyway, and one fetch instead of
-    /// four cuts the cost of large textures, whose lookups are mostly cache misses.
-    ///
-    /// [`texture_rgb`]: ShadingScene::texture_rgb
-    pub fn texture_rgb_stochastic(&self, r: &TextureRef, uv: Vec2, u: (f32, f32)) -> Vec3A {
-        let tex = &self.desc.textures[r.texture];
-        let Some(t) = footprint(tex, r, uv) else {
-            return Vec3A::ONE;
-        };
-        self.texel(tex, &t, (u.0 < t.fx) as usize, (u.1 < t.fy) as usize)
-    }
-
-    /// [`Self::texture_rgb_stochastic`] of a texture whose four channels are linear
-    /// (metallic-roughness, specular strength, transmission): RGBA in [0, 1].
-    fn texture_linear_stochastic(&self, r: &TextureRef, uv: Vec2, u: (f32, f32)) -> [f32; 4] {
-        let tex = &self.desc.textures[r.texture];
-        let Some(t) = footprint(tex, r, uv) else {
-            return [1.0; 4];
-        };
-        let (dx, dy) = ((u.0 < t.fx) as usize, (u.1 < t.fy) as usize);
-        tex.rgba8[t.index(tex.width, dx, dy)].map(|c| c as f32 * (1.0 / 255.0))
-    }
-
-    #[inline]
-    fn texel(&self, tex: &Texture, t: &Footprint, dx: usize, dy: usize) -> Vec3A {
-        let c = tex.rgba8[t.index(tex.width, dx, dy)];
-        Vec3A::new(
-            self.lut[c[0] as usize],
-            self.lut[c[1] as usize],
-            self.lut[c[2] as usize],
-        )
-    }
-
     /// Base colour (albedo) at a surface point: factor × texture × vertex colour.
     #[inline]
     pub fn base_color(&self, sp: &SurfacePoint) -> Vec3A {
         let m = &self.materials[sp.material as usize];
         match &m.reflection {
             Reflection::Textured(t) => {
-                let tex = t.base_color.map_or(Vec3A::ONE, |r| self.texture_rgb(&r, sp.uv));
+                let tex = t
+                    .base_color
+                    .map_or(Vec3A::ONE, |r| self.texels.rgb(&r, sp.uv));
                 let vc = if t.vertex_colors {
                     self.vertex_color(sp)
                 } else {
@@ -625,7 +540,7 @@ impl<'a> ShadingScene<'a> {
     }
 
     /// The BSDF at a surface point for a path vertex: textures are looked up
-    /// stochastically ([`ShadingScene::texture_rgb_stochastic`]) with the two uniform
+    /// stochastically ([`Texels::rgb_stochastic`]) with the two uniform
     /// numbers that `texel_u` draws only then (one pair for all of a material's textures),
     /// so untextured materials take no samples.
     #[inline]
@@ -641,7 +556,7 @@ impl<'a> ShadingScene<'a> {
         let mut p = t.factors;
         let uv = sp.uv;
         if let Some(r) = &t.base_color {
-            let c = self.texture_rgb_stochastic(r, uv, u);
+            let c = self.texels.rgb_stochastic(r, uv, u);
             p.base_color = [0, 1, 2].map(|k| p.base_color[k] * c[k]);
         }
         if t.vertex_colors {
@@ -649,21 +564,21 @@ impl<'a> ShadingScene<'a> {
             p.base_color = [0, 1, 2].map(|k| p.base_color[k] * c[k]);
         }
         if let Some(r) = &t.metallic_roughness {
-            let c = self.texture_linear_stochastic(r, uv, u);
+            let c = self.texels.linear_stochastic(r, uv, u);
             p.roughness *= c[1];
             p.metallic *= c[2];
         }
         if let Specular::Dielectric { factor, color, .. } = &mut p.specular {
             if let Some(r) = &t.specular {
-                *factor *= self.texture_linear_stochastic(r, uv, u)[3];
+                *factor *= self.texels.linear_stochastic(r, uv, u)[3];
             }
             if let Some(r) = &t.specular_color {
-                let c = self.texture_rgb_stochastic(r, uv, u);
+                let c = self.texels.rgb_stochastic(r, uv, u);
                 *color = [0, 1, 2].map(|k| color[k] * c[k]);
             }
         }
         if let Some(r) = &t.transmission {
-            p.transmission *= self.texture_linear_stochastic(r, uv, u)[0];
+            p.transmission *= self.texels.linear_stochastic(r, uv, u)[0];
         }
         p.bsdf()
     }
@@ -706,61 +621,8 @@ impl<'a> ShadingScene<'a> {
             return Vec3A::ZERO;
         }
         match &m.emission_texture {
-            Some(r) => m.emission_cd_m2 * self.texture_rgb(r, uv),
+            Some(r) => m.emission_cd_m2 * self.texels.rgb(r, uv),
             None => m.emission_cd_m2,
-        }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::render::sampler::{Sampler, Stream};
-
-    /// The stochastic lookup is unbiased: its mean over many draws is the bilinear value,
-    /// including at the wrap-around edge.
-    #[test]
-    fn stochastic_texel_mean_is_bilinear() {
-        let (w, h) = (5u32, 3u32);
-        let rgba8 = (0..w * h)
-            .map(|i| {
-                [
-                    (i * 37 % 256) as u8,
-                    (i * 91 % 256) as u8,
-                    (255 - i * 13) as u8,
-                    255,
-                ]
-            })
-            .collect();
-        let desc = SceneDesc {
-            textures: vec![Texture {
-                name: "t".into(),
-                width: w,
-                height: h,
-                rgba8,
-            }],
-            ..Default::default()
-        };
-        let shading = ShadingScene::new(&desc);
-        let tex = &crate::scene::TextureRef::new(0);
-        let mut s = Sampler::new(1, Stream::Pixel(0), 0);
-        for uv in [
-            Vec2::new(0.31, 0.47),
-            Vec2::new(0.99, 0.02),
-            Vec2::new(-0.2, 1.7),
-        ] {
-            let exact = shading.texture_rgb(tex, uv);
-            let n = 200_000;
-            let mut sum = Vec3A::ZERO;
-            for _ in 0..n {
-                sum += shading.texture_rgb_stochastic(tex, uv, s.next_2d());
-            }
-            let mean = sum / n as f32;
-            // Texel values are in [0, 1]: the standard error of the mean is below 1/√n.
-            assert!(
-                (mean - exact).abs().max_element() < 4.0 / (n as f32).sqrt(),
-                "uv {uv}: mean {mean} vs bilinear {exact}"
-            );
         }
     }
 }

@@ -48,13 +48,16 @@
 //! mixture's, which is what MIS needs. The ideal cosine receiver of a virtual diffusor is
 //! a Lambertian lobe with f = 1.
 //!
-//! The scalar methods and the batch's lanes ([`BsdfLanes`]) run the same `#[inline(always)]`
+//! The scalar methods and the batch's lanes ([`lanes::BsdfLanes`]) run the same `#[inline(always)]`
 //! functions on plain floats, so they give the same bits by construction.
 
 use std::f32::consts::{FRAC_1_PI, PI};
 
+pub(crate) mod lanes;
+
 use super::sampling::{concentric_disk_select, sin_cos_turns_select};
-use crate::color::{LUMA_B, LUMA_G, LUMA_R};
+use super::simd::{max3, maxps};
+use crate::color::luminance;
 
 /// Smallest GGX alpha: a perfect mirror (roughness 0) becomes a very sharp lobe, which keeps
 /// every path a finite-pdf path (no delta special cases in MIS).
@@ -178,13 +181,9 @@ impl Bsdf {
     }
 
     /// Whether the material has a specular lobe.
+    #[cfg(test)]
     pub fn has_specular(&self) -> bool {
         max3(self.f0) > 0.0 || max3(self.f90) > 0.0
-    }
-
-    /// Whether light passes through the surface.
-    pub fn has_transmission(&self) -> bool {
-        max3(self.transmission) > 0.0
     }
 
     /// The BSDF with its outgoing direction `wo` (local frame) fixed: a path vertex
@@ -197,11 +196,13 @@ impl Bsdf {
     }
 
     /// f(wo, wi) and the pdf of sampling wi, with wo on the front side.
+    #[cfg(test)]
     pub fn eval(&self, wo: [f32; 3], wi: [f32; 3]) -> ([f32; 3], f32) {
         self.at(wo, true).eval(wi)
     }
 
     /// Sample an incident direction for `wo` (on the front side) from three uniform numbers.
+    #[cfg(test)]
     pub fn sample(&self, wo: [f32; 3], u_lobe: f32, u: f32, v: f32) -> Option<BsdfSample> {
         self.at(wo, true).sample(u_lobe, u, v)
     }
@@ -240,16 +241,6 @@ fn smith_root(a2: f32, cos: f32) -> f32 {
     (a2 + (1.0 - a2) * cos * cos).max(0.0).sqrt()
 }
 
-#[inline(always)]
-fn max3(v: [f32; 3]) -> f32 {
-    maxps(maxps(v[0], v[1]), v[2])
-}
-
-#[inline(always)]
-fn luminance3(v: [f32; 3]) -> f32 {
-    LUMA_R * v[0] + LUMA_G * v[1] + LUMA_B * v[2]
-}
-
 /// `[f(0), f(1), f(2)]`, always inlined: `array::map` in the batch's kernels was left as
 /// a call per lane, which kept them from being vectorised.
 #[inline(always)]
@@ -278,9 +269,9 @@ fn prepare(b: &Bsdf, wo: [f32; 3], outside: bool) -> BsdfAt {
     let x = schlick_weight(cos_o);
     let fo = each3(|c| b.f0[c] + (b.f90[c] - b.f0[c]) * x);
     let base_weight = 1.0 - (b.fd0 + b.fd_rise * x);
-    let ws = luminance3(fo);
-    let wd = luminance3(b.diffuse) * base_weight;
-    let wt = luminance3(b.transmission) * base_weight;
+    let ws = luminance(fo);
+    let wd = luminance(b.diffuse) * base_weight;
+    let wt = luminance(b.transmission) * base_weight;
     let total = ws + wd + wt;
     let share = |w: f32, present: bool| {
         let r = if total > 0.0 { w / total } else { 0.0 };
@@ -298,7 +289,11 @@ fn prepare(b: &Bsdf, wo: [f32; 3], outside: bool) -> BsdfAt {
     );
     let q = qs + qd + qt;
     // With no lobe at all (a black Lambertian) the cosine is sampled and f is zero.
-    let (ps, pt) = if q > 0.0 { (qs / q, qt / q) } else { (0.0, 0.0) };
+    let (ps, pt) = if q > 0.0 {
+        (qs / q, qt / q)
+    } else {
+        (0.0, 0.0)
+    };
     let glossy = (specular | transmissive) & valid;
     let k_o = 1.0 / (cos_o + smith_root(a2, cos_o));
     BsdfAt {
@@ -350,8 +345,7 @@ fn eval_valid<const REFRACT: bool>(b: &BsdfAt, wi: [f32; 3]) -> ([f32; 3], f32) 
     let x = schlick_weight(0.5 * s2.sqrt());
     let base_weight = 1.0 - (b.fd0 + b.fd_rise * x);
     let mut f = each3(|c| {
-        let reflected =
-            b.diffuse_f[c] * base_weight + (b.f0[c] + (b.f90[c] - b.f0[c]) * x) * dv;
+        let reflected = b.diffuse_f[c] * base_weight + (b.f0[c] + (b.f90[c] - b.f0[c]) * x) * dv;
         let transmitted = b.transmission[c] * base_weight * dv;
         if below {
             transmitted
@@ -484,14 +478,16 @@ impl BsdfAt {
         self.pt > 0.0
     }
 
-    /// Sample an incident direction from three uniform numbers.
-    #[inline]
+    /// Sample an incident direction from three uniform numbers: [`Self::sample_direction`]
+    /// then [`Self::evaluate_sampled`], which a path vertex calls apart.
+    #[cfg(test)]
     pub fn sample(&self, u_lobe: f32, u: f32, v: f32) -> Option<BsdfSample> {
         self.evaluate_sampled(self.sample_direction(u_lobe, u, v)?)
     }
 
-    /// The first half of [`Self::sample`]: the direction alone (None when the lobe's
-    /// direction does not leave the right side of the surface).
+    /// The first half of sampling an incident direction from three uniform numbers: the
+    /// direction alone (None when the lobe's direction does not leave the right side of the
+    /// surface).
     #[inline(always)]
     pub fn sample_direction(&self, u_lobe: f32, u: f32, v: f32) -> Option<[f32; 3]> {
         let (wi, ok) = if self.etap > 0.0 {
@@ -502,7 +498,7 @@ impl BsdfAt {
         ok.then_some(wi)
     }
 
-    /// The second half of [`Self::sample`]: value and pdf of a direction from
+    /// The second half of sampling: value and pdf of a direction from
     /// [`Self::sample_direction`].
     #[inline(always)]
     pub fn evaluate_sampled(&self, wi: [f32; 3]) -> Option<BsdfSample> {
@@ -522,219 +518,6 @@ fn eval_checked<const REFRACT: bool>(b: &BsdfAt, wi: [f32; 3]) -> ([f32; 3], f32
     let zero = !b.valid | (wi[2] == 0.0);
     let keep = |v: f32| if zero { 0.0 } else { v };
     ([keep(f[0]), keep(f[1]), keep(f[2])], keep(pdf))
-}
-
-/// Paths per set of lanes ([`super::wavefront::BATCH`]).
-pub(crate) const LANES: usize = super::wavefront::BATCH;
-
-type Lane3 = [[f32; LANES]; 3];
-
-/// [`Bsdf`]s of a batch of paths in structure-of-arrays form (the inputs of making each
-/// path's vertex).
-#[derive(Clone)]
-pub(crate) struct BsdfInputLanes {
-    diffuse: Lane3,
-    f0: Lane3,
-    f90: Lane3,
-    fd0: [f32; LANES],
-    fd_rise: [f32; LANES],
-    transmission: Lane3,
-    alpha: [f32; LANES],
-    volume_ior: [f32; LANES],
-}
-
-impl Default for BsdfInputLanes {
-    fn default() -> Self {
-        let z = [0.0; LANES];
-        BsdfInputLanes {
-            diffuse: [z; 3],
-            f0: [z; 3],
-            f90: [z; 3],
-            fd0: z,
-            fd_rise: z,
-            transmission: [z; 3],
-            alpha: z,
-            volume_ior: z,
-        }
-    }
-}
-
-impl BsdfInputLanes {
-    /// Lane `i` takes `b`.
-    #[inline(always)]
-    pub(crate) fn set(&mut self, i: usize, b: &Bsdf) {
-        for c in 0..3 {
-            self.diffuse[c][i] = b.diffuse[c];
-            self.f0[c][i] = b.f0[c];
-            self.f90[c][i] = b.f90[c];
-            self.transmission[c][i] = b.transmission[c];
-        }
-        self.fd0[i] = b.fd0;
-        self.fd_rise[i] = b.fd_rise;
-        self.alpha[i] = b.alpha;
-        self.volume_ior[i] = b.volume_ior;
-    }
-
-    /// Lane `i`'s BSDF.
-    #[inline(always)]
-    pub(crate) fn get(&self, i: usize) -> Bsdf {
-        let g = |l: &Lane3| [l[0][i], l[1][i], l[2][i]];
-        Bsdf {
-            diffuse: g(&self.diffuse),
-            f0: g(&self.f0),
-            f90: g(&self.f90),
-            fd0: self.fd0[i],
-            fd_rise: self.fd_rise[i],
-            transmission: g(&self.transmission),
-            alpha: self.alpha[i],
-            volume_ior: self.volume_ior[i],
-        }
-    }
-}
-
-/// [`BsdfAt`] for a batch of paths in structure-of-arrays form, so that evaluation and
-/// sampling run over all of them in a loop the compiler turns into SIMD instructions. Each
-/// lane runs the scalar methods' functions.
-#[derive(Clone)]
-pub(crate) struct BsdfLanes {
-    wo: Lane3,
-    valid: [bool; LANES],
-    diffuse_f: Lane3,
-    f0: Lane3,
-    f90: Lane3,
-    fd0: [f32; LANES],
-    fd_rise: [f32; LANES],
-    transmission: Lane3,
-    alpha: [f32; LANES],
-    a2: [f32; LANES],
-    ps: [f32; LANES],
-    pt: [f32; LANES],
-    k_o: [f32; LANES],
-    etap: [f32; LANES],
-}
-
-impl Default for BsdfLanes {
-    fn default() -> Self {
-        let z = [0.0; LANES];
-        BsdfLanes {
-            wo: [z; 3],
-            valid: [false; LANES],
-            diffuse_f: [z; 3],
-            f0: [z; 3],
-            f90: [z; 3],
-            fd0: z,
-            fd_rise: z,
-            transmission: [z; 3],
-            alpha: z,
-            a2: z,
-            ps: z,
-            pt: z,
-            k_o: z,
-            etap: z,
-        }
-    }
-}
-
-impl BsdfLanes {
-    /// Lane `i` takes `b`.
-    #[inline(always)]
-    pub(crate) fn set(&mut self, i: usize, b: &BsdfAt) {
-        for c in 0..3 {
-            self.wo[c][i] = b.wo[c];
-            self.diffuse_f[c][i] = b.diffuse_f[c];
-            self.f0[c][i] = b.f0[c];
-            self.f90[c][i] = b.f90[c];
-            self.transmission[c][i] = b.transmission[c];
-        }
-        self.valid[i] = b.valid;
-        self.fd0[i] = b.fd0;
-        self.fd_rise[i] = b.fd_rise;
-        self.alpha[i] = b.alpha;
-        self.a2[i] = b.a2;
-        self.ps[i] = b.ps;
-        self.pt[i] = b.pt;
-        self.k_o[i] = b.k_o;
-        self.etap[i] = b.etap;
-    }
-
-    /// Lane `i`'s [`BsdfAt`].
-    #[inline(always)]
-    pub(crate) fn get(&self, i: usize) -> BsdfAt {
-        let g = |l: &Lane3| [l[0][i], l[1][i], l[2][i]];
-        BsdfAt {
-            wo: g(&self.wo),
-            valid: self.valid[i],
-            diffuse_f: g(&self.diffuse_f),
-            f0: g(&self.f0),
-            f90: g(&self.f90),
-            fd0: self.fd0[i],
-            fd_rise: self.fd_rise[i],
-            transmission: g(&self.transmission),
-            alpha: self.alpha[i],
-            a2: self.a2[i],
-            ps: self.ps[i],
-            pt: self.pt[i],
-            k_o: self.k_o[i],
-            etap: self.etap[i],
-        }
-    }
-
-    /// Lane `i` takes [`Bsdf::at`] of `b` at `wo` (local frame), wo `outside` or not.
-    #[inline(always)]
-    pub(crate) fn set_at(&mut self, i: usize, b: &Bsdf, wo: [f32; 3], outside: bool) {
-        self.set(i, &prepare(b, wo, outside));
-    }
-
-    /// Whether any of lanes `0..n` refracts: the kernels then run with the refraction lobe.
-    #[inline]
-    pub(crate) fn any_refracts(&self, n: usize) -> bool {
-        self.etap[..n.min(LANES)].iter().any(|&e| e > 0.0)
-    }
-
-    /// [`BsdfAt::eval`] of lane `i` at `wi` (local frame); `REFRACT` as for
-    /// [`Self::any_refracts`] (the same bits either way for a lane that does not refract).
-    #[inline(always)]
-    pub(crate) fn eval<const REFRACT: bool>(&self, i: usize, wi: [f32; 3]) -> ([f32; 3], f32) {
-        eval_checked::<REFRACT>(&self.get(i), wi)
-    }
-
-    /// `eval` without the zero test, for directions from [`Self::sample_direction`].
-    #[inline(always)]
-    pub(crate) fn eval_sampled<const REFRACT: bool>(
-        &self,
-        i: usize,
-        wi: [f32; 3],
-    ) -> ([f32; 3], f32) {
-        eval_valid::<REFRACT>(&self.get(i), wi)
-    }
-
-    /// [`BsdfAt::sample_direction`] of lane `i`: the direction, and whether there is one.
-    #[inline(always)]
-    pub(crate) fn sample_direction<const REFRACT: bool>(
-        &self,
-        i: usize,
-        u_lobe: f32,
-        u: f32,
-        v: f32,
-    ) -> ([f32; 3], bool) {
-        sample_direction_at::<REFRACT>(&self.get(i), u_lobe, u, v)
-    }
-
-    /// Whether lane `i`'s surface transmits.
-    #[inline(always)]
-    pub(crate) fn transmits(&self, i: usize) -> bool {
-        self.pt[i] > 0.0
-    }
-}
-
-/// The x86 `maxps` rule that glam's `max_element` uses: `b` unless `a > b`.
-#[inline(always)]
-pub(crate) fn maxps(a: f32, b: f32) -> f32 {
-    if a > b {
-        a
-    } else {
-        b
-    }
 }
 
 /// Heitz 2018, "Sampling the GGX Distribution of Visible Normals" (isotropic case), on plain

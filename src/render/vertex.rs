@@ -1,7 +1,11 @@
-//! Radiance estimators: the unidirectional path tracer (next-event estimation to every
-//! light, BSDF sampling, MIS with the power heuristic, Russian roulette) and the debug
-//! integrators. The same code serves camera rays and virtual diffusors: a diffusor is a
-//! path vertex with an ideal cosine receiver as its BSDF.
+//! The path vertex and the stages of extending a path from it — the contract that the
+//! one-path-at-a-time path tracer ([`super::path`]) and the batched executor
+//! ([`super::batch`]) share. A stage is what happens at one vertex: make the vertex from a
+//! surface hit, take a light sample and weigh it (next-event estimation with MIS), sample
+//! the BSDF for the next segment, account for what that segment finds (the sky, an
+//! emitter), and play Russian roulette. Both executors call these stages in the same order
+//! with the same random numbers, so per path they give the same bits; only the order in
+//! which their rays reach Embree differs.
 
 use glam::Vec3A;
 use std::f32::consts::PI;
@@ -11,7 +15,7 @@ use super::light::{LightSample, LightSet};
 use super::sampler::Sampler;
 use super::sampling::{power_heuristic, power_heuristic_over_pdf, Frame};
 use super::shading::{ShadingScene, SurfacePoint};
-use crate::accel::{Accel, RayKind, RayQuery};
+use crate::scene::SceneDesc;
 
 /// Relative ray-origin offset: spawn points are pushed off the surface by this fraction of
 /// their coordinate magnitude (~170 float ulps), so self-intersection cannot occur whatever
@@ -22,17 +26,6 @@ pub const RAY_EPSILON_REL: f32 = 2e-5;
 #[inline]
 pub fn ray_epsilon(p: Vec3A) -> f32 {
     RAY_EPSILON_REL * (1.0 + p.abs().max_element())
-}
-
-/// Which estimator to run per camera sample.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum IntegratorKind {
-    /// The path tracer (absolute photometric radiance).
-    Path,
-    /// Debug: albedo shaded by |cos| between view and normal (checks materials, textures).
-    Debug,
-    /// Debug: shading normals mapped to [0, 1]³.
-    Normals,
 }
 
 /// Result of one camera sample.
@@ -47,19 +40,19 @@ pub struct PathSample {
 }
 
 /// A path vertex ready to be extended.
-pub(super) struct Vertex {
-    pub(super) p: Vec3A,
+pub(crate) struct Vertex {
+    pub(crate) p: Vec3A,
     /// Geometric normal on the side the path arrived from.
-    pub(super) ng: Vec3A,
-    pub(super) frame: Frame,
+    pub(crate) ng: Vec3A,
+    pub(crate) frame: Frame,
     /// The BSDF with the outgoing direction (towards the previous vertex) fixed.
-    pub(super) bsdf: BsdfAt,
+    pub(crate) bsdf: BsdfAt,
 }
 
 impl Vertex {
     /// A virtual diffusor at `p` facing unit normal `n`: an ideal cosine receiver.
     #[inline]
-    pub(super) fn receiver(p: Vec3A, n: Vec3A) -> Vertex {
+    pub(crate) fn receiver(p: Vec3A, n: Vec3A) -> Vertex {
         Vertex {
             p,
             ng: n,
@@ -71,14 +64,14 @@ impl Vertex {
 
 /// Where the next rays of a path start: off the surface on the side it was reached from.
 #[inline(always)]
-pub(super) fn spawn_origin(v: &Vertex) -> Vec3A {
+pub(crate) fn spawn_origin(v: &Vertex) -> Vec3A {
     v.p + v.ng * ray_epsilon(v.p)
 }
 
 /// Where a ray along `dir` from `v` starts: `origin` ([`spawn_origin`]) when `dir` leaves
 /// on the side the path came from, else off the surface on the other side (transmission).
 #[inline(always)]
-pub(super) fn origin_towards(v: &Vertex, origin: Vec3A, dir: Vec3A) -> Vec3A {
+pub(crate) fn origin_towards(v: &Vertex, origin: Vec3A, dir: Vec3A) -> Vec3A {
     if dir.dot(v.ng) < 0.0 {
         v.p - v.ng * ray_epsilon(v.p)
     } else {
@@ -86,21 +79,21 @@ pub(super) fn origin_towards(v: &Vertex, origin: Vec3A, dir: Vec3A) -> Vec3A {
     }
 }
 
-/// The first half of [`PathIntegrator::bsdf_bounce`]: draw the three uniform numbers and
+/// The first half of [`Stages::bsdf_bounce`]: draw the three uniform numbers and
 /// sample a local direction (None below the shading surface).
 #[inline(always)]
-pub(super) fn bsdf_direction(v: &Vertex, sampler: &mut Sampler) -> Option<[f32; 3]> {
+pub(crate) fn bsdf_direction(v: &Vertex, sampler: &mut Sampler) -> Option<[f32; 3]> {
     let u_lobe = sampler.next_f32();
     let (u1, u2) = sampler.next_2d();
     v.bsdf.sample_direction(u_lobe, u1, u2)
 }
 
-/// The second half of [`PathIntegrator::bsdf_bounce`]: the BSDF value and pdf of the
+/// The second half of [`Stages::bsdf_bounce`]: the BSDF value and pdf of the
 /// sampled local direction `wi` and the world continuation (None if it points below the
 /// geometric surface, or above it for a transmitted direction); updates `beta` when a
 /// direction is returned. The continuation starts at `origin_towards(v, origin, dir)`.
 #[inline(always)]
-pub(super) fn bounce_along(
+pub(crate) fn bounce_along(
     v: &Vertex,
     origin: Vec3A,
     wi: [f32; 3],
@@ -110,7 +103,11 @@ pub(super) fn bounce_along(
     let local = Vec3A::from(bs.wi);
     let dir = v.frame.to_world(local);
     let side = dir.dot(v.ng);
-    let same_side = if local.z < 0.0 { side < 0.0 } else { side > 0.0 };
+    let same_side = if local.z < 0.0 {
+        side < 0.0
+    } else {
+        side > 0.0
+    };
     if !same_side {
         return None;
     }
@@ -123,7 +120,7 @@ pub(super) fn bounce_along(
 }
 
 /// A next-event shadow ray and what it delivers if nothing blocks it.
-pub(super) struct ShadowRay {
+pub(crate) struct ShadowRay {
     /// Unit direction towards the light.
     pub dir: Vec3A,
     /// Farthest distance to test (≤ 0: counted, but nothing to trace).
@@ -133,7 +130,7 @@ pub(super) struct ShadowRay {
 }
 
 /// A BSDF-sampled continuation.
-pub(super) struct Bounce {
+pub(crate) struct Bounce {
     /// Unit world direction.
     pub dir: Vec3A,
     /// Its solid-angle pdf.
@@ -142,11 +139,9 @@ pub(super) struct Bounce {
     pub origin: Vec3A,
 }
 
-/// The path tracer over one scene, generic over its ray queries (statically dispatched:
-/// [`Accel`] in normal renders, a recording wrapper in benchmarks).
-pub struct PathIntegrator<'a, Q: RayQuery = Accel> {
-    /// Intersection queries.
-    pub accel: &'a Q,
+/// The scene-side state of the stages: surfaces, lights and the path-length rules. Ray
+/// queries are not here: each executor traces its own rays.
+pub(crate) struct Stages<'a> {
     /// Surface data.
     pub shading: ShadingScene<'a>,
     /// Lights.
@@ -157,24 +152,34 @@ pub struct PathIntegrator<'a, Q: RayQuery = Accel> {
     pub rr_depth: u32,
 }
 
-impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
-    // Inlined: returned by value, the vertex was otherwise copied with memcpy (2 % of the
-    // render pass's instructions).
+impl<'a> Stages<'a> {
+    /// The stages over `desc`, whose bounding sphere has radius `scene_radius` (m).
+    pub fn new(desc: &'a SceneDesc, scene_radius: f32, max_depth: u32, rr_depth: u32) -> Self {
+        Stages {
+            shading: ShadingScene::new(desc),
+            lights: LightSet::new(desc, scene_radius),
+            max_depth,
+            rr_depth,
+        }
+    }
+
+    /// The vertex of a path that arrived at `sp` from direction `-wo`.
+    // Inlined: returned by value, the vertex would otherwise be copied with memcpy.
     #[inline(always)]
-    pub(super) fn vertex(&self, sp: &SurfacePoint, wo: Vec3A, sampler: &mut Sampler) -> Vertex {
+    pub(crate) fn vertex(&self, sp: &SurfacePoint, wo: Vec3A, sampler: &mut Sampler) -> Vertex {
         self.vertex_with(sp, wo, self.surface_bsdf(sp, sampler))
     }
 
     /// The first half of [`Self::vertex`]: the BSDF at `sp` (a textured one draws the two
     /// numbers of its stochastic texel lookup).
     #[inline(always)]
-    pub(super) fn surface_bsdf(&self, sp: &SurfacePoint, sampler: &mut Sampler) -> Bsdf {
+    pub(crate) fn surface_bsdf(&self, sp: &SurfacePoint, sampler: &mut Sampler) -> Bsdf {
         self.shading.bsdf_sampled(sp, || sampler.next_2d())
     }
 
     /// The second half of [`Self::vertex`], with the surface's BSDF already looked up.
     #[inline(always)]
-    pub(super) fn vertex_with(&self, sp: &SurfacePoint, wo: Vec3A, bsdf: Bsdf) -> Vertex {
+    pub(crate) fn vertex_with(&self, sp: &SurfacePoint, wo: Vec3A, bsdf: Bsdf) -> Vertex {
         let outside = sp.ng.dot(wo) >= 0.0;
         let ng = if outside { sp.ng } else { -sp.ng };
         let ns = if sp.ns.dot(ng) >= 0.0 { sp.ns } else { -sp.ns };
@@ -189,108 +194,10 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
         }
     }
 
-    /// One camera sample along `org + t·dir` (dir unit length), one path at a time. The
-    /// film runs its samples in batches ([`super::wavefront`]); this is their reference,
-    /// which they match bit for bit.
-    pub fn camera_sample(&self, org: Vec3A, dir: Vec3A, sampler: &mut Sampler) -> PathSample {
-        let mut rays = 1;
-        let Some(hit) = self
-            .accel
-            .trace(org, dir, 0.0, f32::INFINITY, RayKind::Camera)
-        else {
-            return PathSample {
-                radiance: self.lights.sky().unwrap_or(Vec3A::ZERO),
-                first_hit_emissive: false,
-                rays,
-            };
-        };
-        let sp = self.shading.surface(org, dir, &hit);
-        let le = self.shading.emission(&sp, dir);
-        let mut l = le;
-        if self.max_depth > 1 {
-            let v = self.vertex(&sp, -dir, sampler);
-            self.continue_path(v, Vec3A::ONE, 1, 1.0, sampler, &mut l, &mut rays);
-        }
-        PathSample {
-            radiance: l,
-            first_hit_emissive: le.max_element() > 0.0,
-            rays,
-        }
-    }
-
-    /// One sample of the RGB irradiance (lux) on an ideal one-sided cosine receiver at `p`
-    /// with unit normal `n`: direct light by NEE + cosine sampling with MIS, indirect light by
-    /// continuing the paths. Returns the estimate and the number of rays traced.
-    ///
-    /// The receiver is a path vertex at depth 1, as a surface seen by the camera is: with
-    /// `max_depth` D it gathers the light of paths of up to D − 1 further segments, exactly
-    /// what a white Lambertian surface in its place would reflect into a camera pixel.
-    pub fn irradiance_sample(&self, p: Vec3A, n: Vec3A, sampler: &mut Sampler) -> (Vec3A, u32) {
-        let v = Vertex::receiver(p, n);
-        let mut e = Vec3A::ZERO;
-        let mut rays = 0;
-        // The receiver's f·cos/pdf is π (f = 1, cosine pdf cos/π): its throughput starts at
-        // π, not at ≤ 1 like a camera path's, so Russian roulette judges beta / π.
-        self.continue_path(v, Vec3A::ONE, 1, PI, sampler, &mut e, &mut rays);
-        (e, rays)
-    }
-
-    /// Extend a path from vertex `v`; `beta_scale` is the throughput that counts as "full"
-    /// for Russian roulette (survival probability min(max(beta) / beta_scale, 0.95)).
-    /// The stages are the helpers below, which the batched film integrator
-    /// ([`super::wavefront`]) calls in the same order, so both give the same bits.
-    #[allow(clippy::too_many_arguments)]
-    fn continue_path(
-        &self,
-        mut v: Vertex,
-        mut beta: Vec3A,
-        mut depth: u32,
-        beta_scale: f32,
-        sampler: &mut Sampler,
-        l: &mut Vec3A,
-        rays: &mut u32,
-    ) {
-        loop {
-            if depth >= self.max_depth {
-                return;
-            }
-            let origin = spawn_origin(&v);
-            if let Some(shadow) = self.light_sample(&v, origin, beta, sampler) {
-                *rays += 1;
-                let from = origin_towards(&v, origin, shadow.dir);
-                if shadow.tfar > 0.0 && !self.accel.blocked(from, shadow.dir, 0.0, shadow.tfar) {
-                    *l += shadow.contrib;
-                }
-            }
-            let Some(bounce) = self.bsdf_bounce(&v, origin, &mut beta, sampler) else {
-                return;
-            };
-            *rays += 1;
-            let Some(hit) =
-                self.accel
-                    .trace(bounce.origin, bounce.dir, 0.0, f32::INFINITY, RayKind::Bounce)
-            else {
-                if let Some(c) = self.escaped(&v, &bounce, beta) {
-                    *l += c;
-                }
-                return;
-            };
-            let sp = self.shading.surface(bounce.origin, bounce.dir, &hit);
-            if let Some(c) = self.landed(&sp, &bounce, beta) {
-                *l += c;
-            }
-            depth += 1;
-            if !self.roulette(depth, &mut beta, beta_scale, sampler) {
-                return;
-            }
-            v = self.vertex(&sp, -bounce.dir, sampler);
-        }
-    }
-
     /// Next-event estimation at `v`: one light sample, or None when it carries nothing.
     /// A returned shadow ray counts as traced; it is traced only when `tfar > 0`.
     #[inline(always)]
-    pub(super) fn light_sample(
+    pub(crate) fn light_sample(
         &self,
         v: &Vertex,
         origin: Vec3A,
@@ -304,7 +211,7 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
     /// The first half of [`Self::light_sample`]: a point on a light seen from above `v`'s
     /// geometric surface.
     #[inline(always)]
-    pub(super) fn light_point(
+    pub(crate) fn light_point(
         &self,
         v: &Vertex,
         origin: Vec3A,
@@ -316,7 +223,7 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
     /// [`Self::light_point`] from a vertex's shading normal `n` and geometric normal `ng`
     /// (a vertex that `transmits` also takes light samples below its surface).
     #[inline(always)]
-    pub(super) fn light_point_from(
+    pub(crate) fn light_point_from(
         &self,
         n: Vec3A,
         ng: Vec3A,
@@ -331,7 +238,7 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
     /// The first half of [`Self::light_point_from`]: its numbers, the chosen light and
     /// the light's selection probability (None: no light).
     #[inline(always)]
-    pub(super) fn choose_light(&self, sampler: &mut Sampler) -> Option<(usize, f32, (f32, f32))> {
+    pub(crate) fn choose_light(&self, sampler: &mut Sampler) -> Option<(usize, f32, (f32, f32))> {
         let u_light = sampler.next_f32();
         let u_pos = sampler.next_2d();
         let (li, prob) = self.lights.choose(u_light)?;
@@ -342,7 +249,7 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
     /// with probability `prob`.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    pub(super) fn light_point_on(
+    pub(crate) fn light_point_on(
         &self,
         li: usize,
         prob: f32,
@@ -365,7 +272,7 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
 
     /// The end of the shadow ray to `ls` (it stops short of the light's surface).
     #[inline(always)]
-    pub(super) fn shadow_tfar(ls: &LightSample) -> f32 {
+    pub(crate) fn shadow_tfar(ls: &LightSample) -> f32 {
         if ls.distance.is_finite() {
             ls.distance - 2.0 * ray_epsilon(ls.point)
         } else {
@@ -376,7 +283,7 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
     /// The second half of [`Self::light_sample`]: the BSDF, the MIS weight and the shadow
     /// ray, or None when the light sample carries nothing.
     #[inline(always)]
-    pub(super) fn light_contribution(
+    pub(crate) fn light_contribution(
         &self,
         v: &Vertex,
         beta: Vec3A,
@@ -404,7 +311,7 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
     /// BSDF sampling for the next segment from `v`, whose rays start at `origin`
     /// ([`spawn_origin`]); updates `beta` when a direction is returned.
     #[inline(always)]
-    pub(super) fn bsdf_bounce(
+    pub(crate) fn bsdf_bounce(
         &self,
         v: &Vertex,
         origin: Vec3A,
@@ -416,13 +323,13 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
 
     /// What a bounce ray that left the scene brings back (the sky, MIS-weighted).
     #[inline(always)]
-    pub(super) fn escaped(&self, v: &Vertex, bounce: &Bounce, beta: Vec3A) -> Option<Vec3A> {
+    pub(crate) fn escaped(&self, v: &Vertex, bounce: &Bounce, beta: Vec3A) -> Option<Vec3A> {
         self.escaped_from(v.frame.n, bounce, beta)
     }
 
     /// [`Self::escaped`] from the shading normal `n` of the vertex the bounce left.
     #[inline(always)]
-    pub(super) fn escaped_from(&self, n: Vec3A, bounce: &Bounce, beta: Vec3A) -> Option<Vec3A> {
+    pub(crate) fn escaped_from(&self, n: Vec3A, bounce: &Bounce, beta: Vec3A) -> Option<Vec3A> {
         let sky = self.lights.sky()?;
         let pdf_light = self.lights.sky_probability() * bounce.dir.dot(n).max(0.0) / PI;
         Some(beta * sky * power_heuristic(bounce.pdf, pdf_light))
@@ -430,7 +337,7 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
 
     /// Emission found by a bounce ray that hit `sp` (MIS-weighted against the light sample).
     #[inline(always)]
-    pub(super) fn landed(&self, sp: &SurfacePoint, bounce: &Bounce, beta: Vec3A) -> Option<Vec3A> {
+    pub(crate) fn landed(&self, sp: &SurfacePoint, bounce: &Bounce, beta: Vec3A) -> Option<Vec3A> {
         let le = self.shading.emission(sp, bounce.dir);
         let emits = le.max_element() > 0.0;
         if !emits {
@@ -451,7 +358,7 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
     /// Russian roulette after `depth` segments: whether the path survives (`beta` is
     /// reweighted if so).
     #[inline(always)]
-    pub(super) fn roulette(
+    pub(crate) fn roulette(
         &self,
         depth: u32,
         beta: &mut Vec3A,
@@ -467,30 +374,5 @@ impl<'a, Q: RayQuery> PathIntegrator<'a, Q> {
         }
         *beta *= q.recip();
         true
-    }
-
-    /// Debug estimators: albedo shaded by |cos θ| or the shading normal.
-    pub fn debug_sample(&self, kind: IntegratorKind, org: Vec3A, dir: Vec3A) -> PathSample {
-        let Some(hit) = self
-            .accel
-            .trace(org, dir, 0.0, f32::INFINITY, RayKind::Camera)
-        else {
-            return PathSample {
-                radiance: Vec3A::ZERO,
-                first_hit_emissive: false,
-                rays: 1,
-            };
-        };
-        let sp = self.shading.surface(org, dir, &hit);
-        let emissive = self.shading.emission(&sp, dir).max_element() > 0.0;
-        let radiance = match kind {
-            IntegratorKind::Normals => sp.ns * 0.5 + Vec3A::splat(0.5),
-            _ => self.shading.base_color(&sp) * (0.2 + 0.8 * sp.ns.dot(dir).abs()),
-        };
-        PathSample {
-            radiance,
-            first_hit_emissive: emissive,
-            rays: 1,
-        }
     }
 }

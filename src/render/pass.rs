@@ -1,0 +1,349 @@
+//! The render pass: builds the accelerator, the camera, the path tracer and the diffusor
+//! list, then runs ONE rayon pass over every sensor's work — the film's tiles and the
+//! diffusors, interleaved — sharing the BVH, the lights, the path tracer and the thread
+//! pool. Results are collected by work item and assembled in order, so images and readings
+//! are identical for any thread count.
+
+use glam::Vec3A;
+use rayon::prelude::*;
+use std::time::Instant;
+
+use super::camera::{self, PinholeCamera};
+use super::path::PathIntegrator;
+use super::sensor::film::{Film, PixelOut};
+use super::sensor::meter::{meter_one, MeterBudget};
+use super::sensor::placement;
+use super::settings::{IntegratorKind, RenderSettings};
+use super::vertex::Stages;
+use crate::accel::{Accel, RayQuery, RayRecorder, RecordedRay};
+use crate::image::{DiffusorReading, ImageMeta, RadianceImage, Units};
+use crate::scene::{Diffusor, SceneDesc};
+
+/// Progress reporting and cancellation, implemented by the CLI (the library never prints).
+pub trait Progress: Sync {
+    /// The pass is starting with this many work units (pixel samples + diffusor samples).
+    fn start(&self, _total_units: u64) {}
+    /// `units` more are done.
+    fn advance(&self, _units: u64) {}
+    /// Whether the user asked to stop (checked between work items).
+    fn cancelled(&self) -> bool {
+        false
+    }
+}
+
+/// A progress sink that ignores everything.
+pub struct NoProgress;
+impl Progress for NoProgress {}
+
+/// Timings and counters of one render.
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct RenderStats {
+    /// BVH build time, s.
+    pub build_s: f64,
+    /// Render pass wall time, s.
+    pub render_s: f64,
+    /// Thread time spent on diffusors, s (summed over threads).
+    pub diffusor_thread_s: f64,
+    /// Thread time spent on image tiles, s (summed over threads).
+    pub tile_thread_s: f64,
+    /// Rays traced (closest-hit and shadow).
+    pub rays: u64,
+    /// Samples dropped because they were NaN or infinite.
+    pub nonfinite_samples: u64,
+    /// Worker threads used.
+    pub threads: usize,
+    /// Embree runtime version (40400 = 4.4.0).
+    pub embree_version: i64,
+    /// Camera used.
+    pub camera: String,
+}
+
+/// What a render produces.
+#[derive(Debug, Clone)]
+pub struct RenderOutput {
+    /// The image, cd/m² per channel, with emitter fraction and variance.
+    pub image: RadianceImage,
+    /// One reading per diffusor, in order: scene file, extra (CLI), auto.
+    pub diffusors: Vec<DiffusorReading>,
+    /// Each diffusor's position in the image, pixels (None = behind the camera).
+    pub diffusor_pixels: Vec<Option<(f32, f32)>>,
+    /// Timings and counters.
+    pub stats: RenderStats,
+    /// Non-fatal problems (also meant for the report).
+    pub warnings: Vec<String>,
+}
+
+/// Render `desc` (plus `extra_diffusors`, e.g. from the command line) in one pass.
+pub fn render(
+    desc: &SceneDesc,
+    extra_diffusors: &[Diffusor],
+    settings: &RenderSettings,
+    progress: &dyn Progress,
+) -> crate::Result<RenderOutput> {
+    render_with(desc, extra_diffusors, settings, progress, |a| a).map(|(out, _)| out)
+}
+
+/// Render as [`render`] does and also return every ray the render pass traced (camera,
+/// bounce and shadow rays, in issue order when `settings.threads` is 1) with the
+/// accelerator they were traced against: the input of the `raw_embree` benchmark.
+/// Recording takes a lock per ray; it is for benchmarks, not for timing.
+pub fn record_rays(
+    desc: &SceneDesc,
+    settings: &RenderSettings,
+) -> crate::Result<(RenderOutput, Accel, Vec<RecordedRay>)> {
+    let (out, rec) = render_with(desc, &[], settings, &NoProgress, RayRecorder::new)?;
+    let (accel, rays) = rec.into_parts();
+    Ok((out, accel, rays))
+}
+
+/// One unit of the pass's work.
+#[derive(Debug, Clone, Copy)]
+enum WorkItem {
+    /// A tile of the film, by index.
+    Tile(usize),
+    /// A diffusor, by index in the render's diffusor list.
+    Diffusor(usize),
+}
+
+/// What a work item produced, with the rays it traced and the thread time it took (s).
+enum WorkOut {
+    Tile {
+        index: usize,
+        pixels: Vec<PixelOut>,
+        rays: u64,
+        nonfinite: u64,
+        seconds: f64,
+    },
+    Diffusor {
+        index: usize,
+        reading: Box<DiffusorReading>,
+        rays: u64,
+        seconds: f64,
+    },
+}
+
+/// The work list: every tile, with the diffusors spread over its first half — interleaved
+/// with tiles, and never left as a long tail at the end of the pass.
+fn work_list(n_tiles: usize, n_diffusors: usize) -> Vec<WorkItem> {
+    let mut work: Vec<WorkItem> = (0..n_tiles).map(WorkItem::Tile).collect();
+    for i in (0..n_diffusors).rev() {
+        let at = (i * n_tiles / 2) / n_diffusors.max(1);
+        work.insert(at.min(work.len()), WorkItem::Diffusor(i));
+    }
+    work
+}
+
+fn render_with<Q: RayQuery>(
+    desc: &SceneDesc,
+    extra_diffusors: &[Diffusor],
+    settings: &RenderSettings,
+    progress: &dyn Progress,
+    wrap: impl FnOnce(Accel) -> Q,
+) -> crate::Result<(RenderOutput, Q)> {
+    settings.check()?;
+    if settings.integrator == IntegratorKind::Path && !desc.has_light() {
+        return Err(crate::Error::scene(
+            &desc.source,
+            "the scene has no lights, no emissive materials and no sky: nothing to render",
+        ));
+    }
+    let mut warnings = Vec::new();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(settings.threads)
+        .build()
+        .map_err(|e| crate::Error::Config(format!("thread pool: {e}")))?;
+    let threads = pool.current_num_threads();
+
+    let t_build = Instant::now();
+    let query = wrap(Accel::build(desc, threads)?);
+    let accel = query.accel();
+    let build_s = t_build.elapsed().as_secs_f64();
+
+    let scene_camera = match (&settings.camera, desc.camera(settings.camera.as_deref())) {
+        (_, Some(c)) => c.clone(),
+        (Some(name), None) => {
+            let names: Vec<&str> = desc.cameras.iter().map(|c| c.name.as_str()).collect();
+            return Err(crate::Error::scene(
+                &desc.source,
+                format!(
+                    "no camera named '{name}' (cameras: {})",
+                    if names.is_empty() {
+                        "none".into()
+                    } else {
+                        names.join(", ")
+                    }
+                ),
+            ));
+        }
+        (None, None) => {
+            warnings.push(format!(
+                "{}: no camera in the scene; framing the bounding box from +Z",
+                desc.source.display()
+            ));
+            PinholeCamera::framing(desc)
+        }
+    };
+    let (w, h) = (settings.width, settings.height);
+    let cam = PinholeCamera::new(&scene_camera, w, h);
+    let (lo, hi) = camera::bounds(desc);
+    let scene_radius = ((hi - lo).length() * 0.5).max(1e-3);
+    let integ = PathIntegrator {
+        accel: &query,
+        stages: Stages::new(
+            desc,
+            scene_radius,
+            settings.max_depth,
+            settings.rr_depth.max(1),
+        ),
+    };
+
+    let diffusors = placement::diffusors(
+        desc,
+        extra_diffusors,
+        settings.auto_diffusors,
+        &integ,
+        &cam,
+        (w, h),
+    )?;
+    let placement_warnings: Vec<Option<String>> = diffusors
+        .iter()
+        .enumerate()
+        .map(|(i, d)| placement::warning(accel, i, d, settings.seed, scene_radius))
+        .collect();
+
+    let mut film = Film::new(w, h);
+    let work = work_list(film.tile_count(), diffusors.len());
+    let budget = MeterBudget {
+        samples: if settings.integrator == IntegratorKind::Path {
+            settings.diffusor_spp
+        } else {
+            0
+        },
+        rel_error: settings.diffusor_rel_error,
+    };
+    progress.start(
+        w as u64 * h as u64 * settings.spp as u64 + diffusors.len() as u64 * budget.samples as u64,
+    );
+
+    let t_render = Instant::now();
+    let outs: Vec<crate::Result<WorkOut>> = pool.install(|| {
+        // One work item per rayon job: rayon's default splitting hands each thread a run of
+        // about a quarter of the items that it then works through alone, and on small
+        // renders one thread would sit idle for the end of the pass.
+        work.par_iter()
+            .with_max_len(1)
+            .map(|&item| {
+                if progress.cancelled() {
+                    return Err(crate::Error::Interrupted);
+                }
+                let t0 = Instant::now();
+                Ok(match item {
+                    WorkItem::Diffusor(i) => {
+                        let (reading, rays) =
+                            meter_one(i, &diffusors[i], &integ, budget, settings.seed);
+                        progress.advance(reading.samples);
+                        WorkOut::Diffusor {
+                            index: i,
+                            reading: Box::new(reading),
+                            rays,
+                            seconds: t0.elapsed().as_secs_f64(),
+                        }
+                    }
+                    WorkItem::Tile(t) => {
+                        let tile = film.render_tile(t, &integ, &cam, settings);
+                        progress.advance(tile.pixels.len() as u64 * settings.spp as u64);
+                        WorkOut::Tile {
+                            index: t,
+                            pixels: tile.pixels,
+                            rays: tile.rays,
+                            nonfinite: tile.nonfinite,
+                            seconds: t0.elapsed().as_secs_f64(),
+                        }
+                    }
+                })
+            })
+            .collect()
+    });
+    let render_s = t_render.elapsed().as_secs_f64();
+
+    let mut readings: Vec<Option<DiffusorReading>> = vec![None; diffusors.len()];
+    let mut stats = RenderStats {
+        build_s,
+        render_s,
+        threads,
+        embree_version: accel.embree_version(),
+        camera: scene_camera.name.clone(),
+        ..Default::default()
+    };
+    for out in outs {
+        match out? {
+            WorkOut::Tile {
+                index,
+                pixels,
+                rays,
+                nonfinite,
+                seconds,
+            } => {
+                stats.rays += rays;
+                stats.nonfinite_samples += nonfinite;
+                stats.tile_thread_s += seconds;
+                film.add_tile(index, pixels);
+            }
+            WorkOut::Diffusor {
+                index,
+                mut reading,
+                rays,
+                seconds,
+            } => {
+                stats.rays += rays;
+                stats.diffusor_thread_s += seconds;
+                // The placement's warning first, then the estimate's own (non-finite samples).
+                reading.warning = match (placement_warnings[index].clone(), reading.warning) {
+                    (Some(a), Some(b)) => Some(format!("{a}; {b}")),
+                    (a, b) => a.or(b),
+                };
+                readings[index] = Some(*reading);
+            }
+        }
+    }
+    let diffusor_readings: Vec<DiffusorReading> = readings.into_iter().flatten().collect();
+    for r in &diffusor_readings {
+        if let Some(wm) = &r.warning {
+            warnings.push(format!("diffusor '{}': {wm}", r.name));
+        }
+    }
+    if stats.nonfinite_samples > 0 {
+        warnings.push(format!(
+            "{} samples were NaN or infinite and were dropped",
+            stats.nonfinite_samples
+        ));
+    }
+    let mut image = film.into_image();
+    image.meta = ImageMeta {
+        units: if settings.integrator == IntegratorKind::Path {
+            Units::AbsoluteCdM2
+        } else {
+            Units::Relative
+        },
+        spp: Some(settings.spp),
+        seed: Some(settings.seed),
+        scene: Some(desc.source.display().to_string()),
+        camera: Some(scene_camera.name.clone()),
+        diffusors: diffusor_readings.clone(),
+    };
+    let diffusor_pixels = diffusors
+        .iter()
+        .map(|d| cam.project(Vec3A::from(d.position)))
+        .collect();
+    drop(integ);
+    Ok((
+        RenderOutput {
+            image,
+            diffusors: diffusor_readings,
+            diffusor_pixels,
+            stats,
+            warnings,
+        },
+        query,
+    ))
+}

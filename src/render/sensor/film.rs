@@ -1,0 +1,196 @@
+//! The camera's film: the image cut into tiles (the pass's work items), the samples of a
+//! tile's pixels traced and accumulated, and the finished tiles assembled into the image
+//! (radiance, variance of each pixel's mean luminance, emitter fraction).
+
+use crate::accel::RayQuery;
+use crate::image::RadianceImage;
+use crate::render::batch::{Batch, BATCH};
+use crate::render::camera::PinholeCamera;
+use crate::render::path::PathIntegrator;
+use crate::render::sampler::{Sampler, Stream};
+use crate::render::settings::{IntegratorKind, RenderSettings};
+use crate::render::vertex::PathSample;
+
+use super::accumulator::Accumulator;
+
+/// Tile edge in pixels: small enough to balance 2 threads on small images, large enough
+/// that per-tile overhead vanishes.
+pub(crate) const TILE: u32 = 16;
+
+/// One finished pixel.
+pub(crate) struct PixelOut {
+    rgb: [f32; 3],
+    variance: f32,
+    emitter: f32,
+}
+
+/// A rendered tile: its pixels in row-major order, and its counters.
+pub(crate) struct TileOut {
+    pub pixels: Vec<PixelOut>,
+    /// Rays traced.
+    pub rays: u64,
+    /// Samples dropped because they were NaN or infinite.
+    pub nonfinite: u64,
+}
+
+/// The film of one render: the tile grid, and the image as tiles are added.
+pub(crate) struct Film {
+    width: u32,
+    height: u32,
+    tiles_x: u32,
+    image: RadianceImage,
+    variance: Vec<f32>,
+    emitter: Vec<f32>,
+}
+
+impl Film {
+    /// An empty film of `width × height` pixels.
+    pub(crate) fn new(width: u32, height: u32) -> Film {
+        let image = RadianceImage::new(width as usize, height as usize);
+        let n = image.rgb.len();
+        Film {
+            width,
+            height,
+            tiles_x: width.div_ceil(TILE),
+            image,
+            variance: vec![0.0; n],
+            emitter: vec![0.0; n],
+        }
+    }
+
+    /// The number of tiles (the film's work items are `0..tile_count()`).
+    pub(crate) fn tile_count(&self) -> usize {
+        (self.tiles_x * self.height.div_ceil(TILE)) as usize
+    }
+
+    /// The pixel rectangle of tile `index`: (x0, y0, x1, y1), ends exclusive.
+    fn tile_rect(&self, index: usize) -> (u32, u32, u32, u32) {
+        let (tx, ty) = (index as u32 % self.tiles_x, index as u32 / self.tiles_x);
+        let (x0, y0) = (tx * TILE, ty * TILE);
+        (
+            x0,
+            y0,
+            (x0 + TILE).min(self.width),
+            (y0 + TILE).min(self.height),
+        )
+    }
+
+    /// Trace every sample of tile `index` (`s.spp` a pixel) with `s.integrator` and finish
+    /// its pixels. Sample j of pixel p always draws from the stream `(seed, p, j)`, so the
+    /// tile is the same whoever renders it.
+    pub(crate) fn render_tile<Q: RayQuery>(
+        &self,
+        index: usize,
+        integ: &PathIntegrator<Q>,
+        cam: &PinholeCamera,
+        s: &RenderSettings,
+    ) -> TileOut {
+        let (x0, y0, x1, y1) = self.tile_rect(index);
+        let mut pixels = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
+        let (mut rays, mut nonfinite) = (0u64, 0u64);
+        let origin = cam.origin();
+        let spp = s.spp as u64;
+        let tile_w = (x1 - x0) as u64;
+        let n_samples = tile_w * (y1 - y0) as u64 * spp;
+        let pixel_of = |j: u64| {
+            let (x, y) = (
+                x0 + (j / spp % tile_w) as u32,
+                y0 + (j / spp / tile_w) as u32,
+            );
+            (x, y, y as u64 * s.width as u64 + x as u64)
+        };
+        let camera_start = |j: u64| {
+            let (x, y, pixel_index) = pixel_of(j);
+            let mut sampler = Sampler::new(s.seed, Stream::Pixel(pixel_index), j % spp);
+            let (jx, jy) = sampler.next_2d();
+            (cam.direction(x as f32 + jx, y as f32 + jy), sampler)
+        };
+        // Samples in (pixel, sample index) order; a pixel is finished when its last sample
+        // has been added, whatever batch it came in.
+        let mut pixel = PixelSum::default();
+        let mut add = |ps: &PathSample, j: u64| {
+            rays += ps.rays as u64;
+            if !pixel.add(ps) {
+                nonfinite += 1;
+            }
+            if j % spp == spp - 1 {
+                pixels.push(std::mem::take(&mut pixel).finish(s.spp));
+            }
+        };
+        if s.integrator == IntegratorKind::Path {
+            let (mut starts, mut out) = (Vec::with_capacity(BATCH), Vec::with_capacity(BATCH));
+            let mut batch = Batch::default();
+            for first in (0..n_samples).step_by(BATCH) {
+                let last = (first + BATCH as u64).min(n_samples);
+                starts.extend((first..last).map(camera_start));
+                batch.camera(integ, origin, &mut starts, &mut out);
+                for (ps, j) in out.iter().zip(first..last) {
+                    add(ps, j);
+                }
+            }
+        } else {
+            for j in 0..n_samples {
+                let (dir, _) = camera_start(j);
+                add(&integ.debug_sample(s.integrator, origin, dir), j);
+            }
+        }
+        TileOut {
+            pixels,
+            rays,
+            nonfinite,
+        }
+    }
+
+    /// Put the pixels of tile `index` (from [`Self::render_tile`]) into the image.
+    pub(crate) fn add_tile(&mut self, index: usize, pixels: Vec<PixelOut>) {
+        let (x0, y0, x1, _) = self.tile_rect(index);
+        let tw = x1 - x0;
+        for (k, px) in pixels.into_iter().enumerate() {
+            let (x, y) = (x0 + k as u32 % tw, y0 + k as u32 / tw);
+            let i = (y * self.width + x) as usize;
+            self.image.rgb[i] = px.rgb;
+            self.variance[i] = px.variance;
+            self.emitter[i] = px.emitter;
+        }
+    }
+
+    /// The image, with its variance and emitter-fraction channels (metadata left empty).
+    pub(crate) fn into_image(self) -> RadianceImage {
+        let mut image = self.image;
+        image.emitter_fraction = Some(self.emitter);
+        image.variance = Some(self.variance);
+        image
+    }
+}
+
+/// One pixel's sums over its samples.
+#[derive(Default)]
+struct PixelSum {
+    radiance: Accumulator,
+    /// Samples whose first hit was self-emitting.
+    emitter_hits: u32,
+}
+
+impl PixelSum {
+    /// Add a sample; false (and nothing added) if its radiance is not finite.
+    fn add(&mut self, ps: &PathSample) -> bool {
+        if !self.radiance.add(ps.radiance) {
+            return false;
+        }
+        self.emitter_hits += ps.first_hit_emissive as u32;
+        true
+    }
+
+    /// Mean, variance of the mean and emitter fraction over `spp` samples. The variance is
+    /// about the luminance of the pixel as stored (its f32 mean).
+    fn finish(self, spp: u32) -> PixelOut {
+        let mean = self.radiance.mean();
+        let rgb = [mean[0] as f32, mean[1] as f32, mean[2] as f32];
+        let y = crate::color::luminance(rgb) as f64;
+        PixelOut {
+            rgb,
+            variance: self.radiance.variance_of_mean(y) as f32,
+            emitter: self.emitter_hits as f32 / spp as f32,
+        }
+    }
+}

@@ -1,0 +1,135 @@
+//! What a render is asked to do: [`RenderSettings`], their defaults, the scene's hints
+//! folded in ([`RenderSettings::resolve`]), and their validation.
+
+use crate::scene::SceneDesc;
+
+/// Which estimator to run per camera sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum IntegratorKind {
+    /// The path tracer (absolute photometric radiance).
+    Path,
+    /// Debug: albedo shaded by |cos| between view and normal (checks materials, textures).
+    Debug,
+    /// Debug: shading normals mapped to [0, 1]³.
+    Normals,
+}
+
+/// What to render and how.
+#[derive(Debug, Clone)]
+pub struct RenderSettings {
+    /// Samples per pixel.
+    pub spp: u32,
+    /// Seed of every random stream.
+    pub seed: u64,
+    /// Worker threads (0 = all cores).
+    pub threads: usize,
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// Maximum path length in segments.
+    pub max_depth: u32,
+    /// Depth at which Russian roulette starts.
+    pub rr_depth: u32,
+    /// Camera name (None = the first).
+    pub camera: Option<String>,
+    /// Estimator.
+    pub integrator: IntegratorKind,
+    /// Samples per diffusor.
+    pub diffusor_spp: u32,
+    /// Optional target relative standard error per diffusor.
+    pub diffusor_rel_error: Option<f64>,
+    /// Place an N×N grid of diffusors at the first camera hits.
+    pub auto_diffusors: Option<u32>,
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        RenderSettings {
+            spp: 64,
+            seed: 0,
+            threads: 0,
+            width: 512,
+            height: 384,
+            max_depth: 16,
+            rr_depth: 4,
+            camera: None,
+            integrator: IntegratorKind::Path,
+            diffusor_spp: 8192,
+            diffusor_rel_error: None,
+            auto_diffusors: None,
+        }
+    }
+}
+
+/// The settings a caller chooses for one scene, each of which would otherwise come from the
+/// scene's hints or the defaults (the `tonemeter render` flags of the same names).
+#[derive(Debug, Clone, Default)]
+pub struct RenderOverrides {
+    /// Samples per pixel.
+    pub spp: Option<u32>,
+    /// Seed of every random stream.
+    pub seed: Option<u64>,
+    /// Image size (width, height) in pixels.
+    pub resolution: Option<(u32, u32)>,
+    /// Maximum path length in segments.
+    pub max_depth: Option<u32>,
+    /// Camera name.
+    pub camera: Option<String>,
+}
+
+impl RenderSettings {
+    /// The settings for rendering `desc`, as `tonemeter render` chooses them: each value of
+    /// `overrides` where it is given, else the scene's hint (sidecar or glTF extras), else
+    /// the default of [`RenderSettings::default`]. Without a resolution the image is the
+    /// default width at the camera's aspect ratio (4:3 when the camera has none). The other
+    /// fields are the defaults; set them on the result.
+    pub fn resolve(desc: &SceneDesc, overrides: &RenderOverrides) -> RenderSettings {
+        let default = RenderSettings::default();
+        let hints = &desc.hints;
+        let aspect = desc
+            .camera(overrides.camera.as_deref())
+            .and_then(|c| c.aspect_ratio)
+            .filter(|a| a.is_finite() && *a > 0.0)
+            .unwrap_or(4.0 / 3.0);
+        let (width, height) = overrides.resolution.or(hints.resolution).unwrap_or((
+            default.width,
+            (default.width as f32 / aspect).round().max(1.0) as u32,
+        ));
+        RenderSettings {
+            spp: overrides.spp.or(hints.spp).unwrap_or(default.spp),
+            seed: overrides.seed.or(hints.seed).unwrap_or(default.seed),
+            width,
+            height,
+            max_depth: overrides
+                .max_depth
+                .or(hints.max_depth)
+                .unwrap_or(default.max_depth),
+            camera: overrides.camera.clone(),
+            ..default
+        }
+    }
+
+    /// An error naming the first setting that cannot be rendered.
+    pub(crate) fn check(&self) -> crate::Result<()> {
+        if self.spp == 0 || self.width == 0 || self.height == 0 {
+            return Err(crate::Error::Config(format!(
+                "spp ({}) and resolution ({}x{}) must be at least 1",
+                self.spp, self.width, self.height
+            )));
+        }
+        if self.max_depth == 0 {
+            return Err(crate::Error::Config(
+                "--max-depth must be at least 1".into(),
+            ));
+        }
+        if let Some(r) = self.diffusor_rel_error {
+            if !(r > 0.0 && r.is_finite()) {
+                return Err(crate::Error::Config(format!(
+                    "--diffusor-rel-error must be a positive number, got {r}"
+                )));
+            }
+        }
+        Ok(())
+    }
+}
