@@ -1,17 +1,20 @@
 //! Render-time view of the scene description: surface points at hits (positions, normals
 //! with normal mapping, texture lookups, vertex colours, BSDFs, emission). Derived once per
-//! render from a `SceneDesc`.
+//! render from a `SceneDesc`; its materials are in [`material`], its texture lookups in
+//! [`texels`].
 
 use glam::{Vec2, Vec3A};
 use std::collections::HashMap;
 
+mod material;
 mod prefetch;
 mod texels;
 
 use super::bsdf::Bsdf;
 use crate::accel::coverage::Coverage;
 use crate::accel::Hit;
-use crate::scene::{AlphaMode, Material, SceneDesc, Specular, TextureRef};
+use crate::scene::{AlphaMode, SceneDesc, Specular};
+use material::{MaterialInfo, Reflection, TexturedMaterial};
 use prefetch::prefetch;
 use texels::Texels;
 
@@ -113,124 +116,6 @@ struct MeshInfo {
     tangent_first: u32,
     has_normals: bool,
     material: u32,
-}
-
-/// A material as the integrator reads it at every hit, derived once per render: the BSDF
-/// ready-made when no texture varies it, the emission test without scanning channels.
-#[derive(Debug, Clone, Copy)]
-struct MaterialInfo {
-    /// Index in `SceneDesc::materials`.
-    source: u32,
-    base_color: Vec3A,
-    reflection: Reflection,
-    emissive: bool,
-    emission_cd_m2: Vec3A,
-    emission_texture: Option<TextureRef>,
-    double_sided: bool,
-    /// Normal texture and its scale.
-    normal: Option<(TextureRef, f32)>,
-}
-
-/// How a material's BSDF is found at a hit.
-#[derive(Debug, Clone, Copy)]
-enum Reflection {
-    /// Untextured, without vertex colours: the same BSDF everywhere.
-    Fixed(Bsdf),
-    /// Some factor varies with a texture or the vertex colours.
-    Textured(TexturedMaterial),
-}
-
-/// A material's factors and the textures that multiply them.
-#[derive(Debug, Clone, Copy)]
-struct TexturedMaterial {
-    factors: MaterialFactors,
-    base_color: Option<TextureRef>,
-    metallic_roughness: Option<TextureRef>,
-    specular: Option<TextureRef>,
-    specular_color: Option<TextureRef>,
-    transmission: Option<TextureRef>,
-    /// The mesh's vertex colours multiply the base colour.
-    vertex_colors: bool,
-}
-
-/// The parameters of a material at one point (factors × textures).
-#[derive(Debug, Clone, Copy)]
-struct MaterialFactors {
-    base_color: [f32; 3],
-    metallic: f32,
-    roughness: f32,
-    specular: Specular,
-    transmission: f32,
-    thin_walled: bool,
-}
-
-impl MaterialFactors {
-    fn bsdf(&self) -> Bsdf {
-        match self.specular {
-            Specular::Dielectric { ior, factor, color } => {
-                let (f0, f90) = Bsdf::dielectric_fresnel(ior, factor, color);
-                Bsdf::gltf(
-                    self.base_color,
-                    self.metallic,
-                    self.roughness,
-                    f0,
-                    f90,
-                    self.transmission,
-                    if self.thin_walled { 0.0 } else { ior },
-                )
-            }
-            Specular::Constant(ks) => Bsdf::constant(self.base_color, ks, self.roughness),
-        }
-    }
-}
-
-impl MaterialInfo {
-    /// Material `source` of the scene, as a mesh with (`vertex_colors`) or without vertex
-    /// colours sees it.
-    fn new(m: &Material, source: usize, vertex_colors: bool) -> Self {
-        let base_color = Vec3A::from(m.base_color);
-        let factors = MaterialFactors {
-            base_color: m.base_color,
-            metallic: m.metallic,
-            roughness: m.roughness,
-            specular: m.specular,
-            transmission: m.transmission,
-            thin_walled: m.thin_walled,
-        };
-        let textured = TexturedMaterial {
-            factors,
-            base_color: m.base_color_texture,
-            metallic_roughness: m.metallic_roughness_texture,
-            specular: m.specular_texture,
-            specular_color: m.specular_color_texture,
-            transmission: m.transmission_texture,
-            vertex_colors,
-        };
-        let varies = vertex_colors
-            || [
-                textured.base_color,
-                textured.metallic_roughness,
-                textured.specular,
-                textured.specular_color,
-                textured.transmission,
-            ]
-            .iter()
-            .any(Option::is_some);
-        MaterialInfo {
-            source: source as u32,
-            base_color,
-            reflection: if varies {
-                Reflection::Textured(textured)
-            } else {
-                Reflection::Fixed(factors.bsdf())
-            },
-            emissive: m.is_emissive(),
-            emission_cd_m2: Vec3A::from(m.emission_cd_m2),
-            emission_texture: m.emission_texture,
-            double_sided: m.double_sided,
-            normal: m.normal_texture.map(|t| (t, m.normal_scale)),
-        }
-    }
 }
 
 /// Scene data the integrator reads at hits.
@@ -552,17 +437,23 @@ impl<'a> ShadingScene<'a> {
         }
     }
 
+    #[inline]
     fn textured_bsdf(&self, t: &TexturedMaterial, sp: &SurfacePoint, u: (f32, f32)) -> Bsdf {
-        let mut p = t.factors;
         let uv = sp.uv;
+        let mut base = t.factors.base_color;
         if let Some(r) = &t.base_color {
             let c = self.texels.rgb_stochastic(r, uv, u);
-            p.base_color = [0, 1, 2].map(|k| p.base_color[k] * c[k]);
+            base = [base[0] * c[0], base[1] * c[1], base[2] * c[2]];
         }
         if t.vertex_colors {
             let c = self.vertex_color(sp);
-            p.base_color = [0, 1, 2].map(|k| p.base_color[k] * c[k]);
+            base = [base[0] * c[0], base[1] * c[1], base[2] * c[2]];
         }
+        if let Some(b) = &t.base_only {
+            return b.at(base);
+        }
+        let mut p = t.factors;
+        p.base_color = base;
         if let Some(r) = &t.metallic_roughness {
             let c = self.texels.linear_stochastic(r, uv, u);
             p.roughness *= c[1];
