@@ -53,17 +53,17 @@ pub(super) struct TexturedMaterial {
 #[derive(Debug, Clone, Copy)]
 pub(super) struct BaseColorBsdf {
     /// The BSDF with a black base colour.
-    pub(super) black: Bsdf,
+    black: Bsdf,
     /// diffuse = k_diffuse · base.
-    pub(super) k_diffuse: f32,
+    k_diffuse: f32,
     /// f0 = black.f0 + k_f0 · base.
-    pub(super) k_f0: f32,
+    k_f0: f32,
     /// transmission = k_transmission · base.
-    pub(super) k_transmission: f32,
+    k_transmission: f32,
 }
 
 impl BaseColorBsdf {
-    pub(super) fn new(f: &MaterialFactors) -> Self {
+    fn new(f: &MaterialFactors) -> Self {
         let (m, t) = (f.metallic.clamp(0.0, 1.0), f.transmission.clamp(0.0, 1.0));
         let black = MaterialFactors {
             base_color: [0.0; 3],
