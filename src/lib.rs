@@ -25,6 +25,7 @@ pub mod regress;
 pub mod render;
 pub mod report;
 pub mod scene;
+pub mod scene_builder;
 pub mod texture;
 pub mod tonemap;
 pub mod view;
