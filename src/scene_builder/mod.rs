@@ -6,19 +6,22 @@
 //! The document holds meshes (world-space positions, flat shading), metallic-roughness
 //! materials ([`Pbr`], with `KHR_materials_specular` / `_ior` / `_transmission` / `_volume`
 //! / `_emissive_strength`), `KHR_lights_punctual` point and spot lights, perspective
-//! cameras, diffusor node extras and the sky in scene extras. [`Buffer`] is its binary side,
-//! for tests that write documents this builder does not (textures, other attributes,
+//! cameras, diffusor node extras and the sky in scene extras; a [`Sidecar`] beside it adds a
+//! look-at camera and sidecar diffusors, as a user's TOML does. [`Buffer`] is its binary
+//! side, for tests that write documents this builder does not (textures, other attributes,
 //! broken files). The named scenes ([`room`], [`closed_emissive_box`]) are the ones more
 //! than one user renders.
 
 mod buffer;
 mod pbr;
 mod scenes;
+mod sidecar;
 mod view;
 
 pub use buffer::{base64, data_uri, Buffer};
 pub use pbr::Pbr;
 pub use scenes::{closed_emissive_box, room, ROOM_LIGHT_CD_M2};
+pub use sidecar::Sidecar;
 pub use view::{box_faces, inward_box, quad_facing, View};
 
 use std::collections::BTreeSet;
@@ -209,6 +212,16 @@ impl Gltf {
     /// system's temporary directory, load it through [`crate::scene::load`] and remove the
     /// folder. The scene's `source` names the removed file; its `warnings` are the loader's.
     pub fn load(&self, name: &str) -> Result<SceneDesc> {
+        self.load_files(name, None)
+    }
+
+    /// [`Gltf::load`] with `sidecar` written beside the document as `NAME.toml`, which is
+    /// the file loaded.
+    pub fn load_with_sidecar(&self, name: &str, sidecar: &Sidecar) -> Result<SceneDesc> {
+        self.load_files(name, Some(sidecar))
+    }
+
+    fn load_files(&self, name: &str, sidecar: Option<&Sidecar>) -> Result<SceneDesc> {
         // Unique per call: loads on parallel threads of one process must not share a folder.
         static NEXT: AtomicU64 = AtomicU64::new(0);
         let dir = std::env::temp_dir().join(format!(
@@ -217,9 +230,16 @@ impl Gltf {
             NEXT.fetch_add(1, Ordering::Relaxed)
         ));
         std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
-        let scene = self
-            .write(&dir, &format!("{name}.gltf"))
-            .and_then(|p| crate::scene::load(&p));
+        let gltf_file = format!("{name}.gltf");
+        let scene = self.write(&dir, &gltf_file).and_then(|gltf| match sidecar {
+            None => crate::scene::load(&gltf),
+            Some(sidecar) => {
+                let toml = dir.join(format!("{name}.toml"));
+                std::fs::write(&toml, sidecar.toml(&gltf_file)?)
+                    .map_err(|e| Error::io(&toml, e))?;
+                crate::scene::load(&toml)
+            }
+        });
         let _ = std::fs::remove_dir_all(&dir);
         scene
     }

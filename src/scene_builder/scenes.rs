@@ -3,7 +3,7 @@
 
 use glam::DVec3;
 
-use super::{box_faces, quad_facing, Gltf, Pbr, View};
+use super::{box_faces, quad_facing, Gltf, Pbr, Sidecar, View};
 
 /// Luminance of the room's ceiling light, cd/m².
 pub const ROOM_LIGHT_CD_M2: f64 = 2000.0;
@@ -12,9 +12,11 @@ pub const ROOM_LIGHT_CD_M2: f64 = 2000.0;
 /// behind the camera), red left and green right wall, a 0.6 m square ceiling light of
 /// [`ROOM_LIGHT_CD_M2`] facing down (mesh `light`, material 3), a tall grey box (mesh
 /// `tall_box`, material 4) and a short blue box (mesh `short_box`, material 5), all
-/// Lambertian; camera `room` near the front wall looking at the back wall.
-/// Two diffusors: `floor` (on the floor in front of the boxes, facing up) and `back_wall`.
-pub fn room() -> Gltf {
+/// Lambertian. The sidecar holds camera `room` near the front wall looking at the back wall
+/// and two diffusors: `floor` (on the floor in front of the boxes, facing up) and
+/// `back_wall` (so that the camera is the renderer's look-at and the diffusors are
+/// `sidecar` diffusors, as the regression references record them).
+pub fn room() -> (Gltf, Sidecar) {
     let v = DVec3::new;
     let mut g = Gltf::default();
     let materials = [
@@ -49,11 +51,11 @@ pub fn room() -> Gltf {
     ] {
         standing_box(&mut g, name, lo, hi, m);
     }
-    let view = View::look_at([0.0, 0.0, 0.97], [0.0, -0.05, -1.0], 62.0);
-    g.camera("room", &view);
-    g.diffusor("floor", [0.0, -0.999, 0.5], [0.0, 1.0, 0.0]);
-    g.diffusor("back_wall", [0.3, 0.0, -0.999], [0.0, 0.0, 1.0]);
-    g
+    let mut sidecar = Sidecar::default();
+    sidecar.camera("room", [0.0, 0.0, 0.97], [0.0, -0.05, -1.0], 62.0);
+    sidecar.diffusor("floor", [0.0, -0.999, 0.5], [0.0, 1.0, 0.0]);
+    sidecar.diffusor("back_wall", [0.3, 0.0, -0.999], [0.0, 0.0, 1.0]);
+    (g, sidecar)
 }
 
 /// An axis-aligned box standing on the floor: all faces but the bottom, as one mesh.
