@@ -115,12 +115,12 @@ impl Config {
     /// Load (or build) the scene of a case.
     pub fn scene(&self, case: &Case) -> Result<SceneDesc> {
         match case.scene.strip_prefix(BUILTIN_PREFIX) {
-            Some(name) => builtin_scene(name).ok_or_else(|| {
-                Error::scene_at(
+            Some(name) => builtin_scene(name).unwrap_or_else(|| {
+                Err(Error::scene_at(
                     &self.path,
                     format!("case '{}'", case.name),
                     format!("unknown built-in scene '{name}' (built-in scenes: room)"),
-                )
+                ))
             }),
             None => crate::scene::load(&self.dir.join(&case.scene)),
         }

@@ -43,7 +43,7 @@ mod rendered;
 mod run;
 mod update;
 
-pub use builtin::{builtin_scene, room, ROOM_LIGHT_CD_M2};
+pub use builtin::builtin_scene;
 pub use check::{check_case, write_artefacts, CaseReport};
 pub use comparison::{
     compare_diffusors, compare_rendered, compare_tonemap, Comparison, DiffusorCheck,
