@@ -12,7 +12,7 @@ use tonemeter::render::{render, NoProgress, RenderSettings};
 #[test]
 fn closed_emissive_box_renders_le_over_one_minus_rho() {
     let (rho, le) = (0.5, 10.0);
-    let desc = closed_emissive_box(rho, le).load("analytic-box");
+    let desc = closed_emissive_box(rho, le).load_clean("analytic-box");
     let s = RenderSettings {
         spp: 64,
         width: 32,
@@ -40,7 +40,7 @@ fn plane_under_point_light(
     g.floor_plane(10.0, floor);
     g.point_light("point", light, cd);
     g.camera("narrow", &View::look_at(eye, target, 1.0));
-    let desc = g.load("analytic-plane");
+    let desc = g.load_clean("analytic-plane");
     let s = RenderSettings {
         spp: 4,
         width: 8,
@@ -89,7 +89,7 @@ fn up_facing_plane_under_uniform_sky() {
     g.floor_plane(5.0, floor);
     g.sky(ls);
     g.camera("down", &View::look_at([0.0, 1.0, 0.0], [0.0; 3], 10.0));
-    let desc = g.load("analytic-sky");
+    let desc = g.load_clean("analytic-sky");
     let s = RenderSettings {
         spp: 256,
         width: 16,
@@ -116,7 +116,7 @@ fn same_pixels_with_one_and_two_threads() {
     );
     g.point_light("point", [0.5, 0.5, 0.0], 3.0);
     g.camera("c", &View::look_at([0.0, 0.0, 0.9], [0.0, 0.0, -1.0], 70.0));
-    let desc = g.load("analytic-threads");
+    let desc = g.load_clean("analytic-threads");
     let base = RenderSettings {
         spp: 8,
         width: 40,

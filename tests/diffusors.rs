@@ -31,7 +31,7 @@ fn check(name: &str, e: f64, se: f64, expected: f64) {
 
 /// Write and load `g` as `diffusors-NAME.gltf` and render it with `s`.
 fn render_file(g: &Gltf, name: &str, s: &RenderSettings) -> RenderOutput {
-    let desc = g.load(&format!("diffusors-{name}"));
+    let desc = g.load_clean(&format!("diffusors-{name}"));
     render(&desc, &[], s, &NoProgress).unwrap()
 }
 
@@ -204,7 +204,7 @@ fn room_with_floor_diffusors(diffusors: usize) -> Gltf {
 
 #[test]
 fn readings_identical_with_one_and_two_threads_and_image_unchanged() {
-    let desc = room_with_floor_diffusors(5).load("diffusors-threads-with");
+    let desc = room_with_floor_diffusors(5).load_clean("diffusors-threads-with");
     let base = RenderSettings {
         spp: 4,
         width: 24,
@@ -217,7 +217,7 @@ fn readings_identical_with_one_and_two_threads_and_image_unchanged() {
     assert_eq!(one.diffusors.len(), 5);
     assert_eq!(one.diffusors, two.diffusors);
     let none = render(
-        &room_with_floor_diffusors(0).load("diffusors-threads-without"),
+        &room_with_floor_diffusors(0).load_clean("diffusors-threads-without"),
         &[],
         &RenderSettings { threads: 2, ..base },
         &NoProgress,

@@ -12,6 +12,7 @@ use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 use tonemeter::render::{render, NoProgress, RenderOutput, RenderSettings};
 use tonemeter::scene;
+use tonemeter::scene_builder::base64;
 
 /// A probe as `--diffusor NAME@x,y,z/nx,ny,nz` gives it to the renderer.
 fn diffusor(name: &str, p: Vec3, n: Vec3) -> scene::Diffusor {
@@ -35,24 +36,6 @@ fn tmp(name: &str) -> PathBuf {
     d
 }
 
-fn b64(data: &[u8]) -> String {
-    const A: &[u8] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    let mut out = String::new();
-    for c in data.chunks(3) {
-        let n = (u32::from(c[0]) << 16)
-            | (u32::from(*c.get(1).unwrap_or(&0)) << 8)
-            | u32::from(*c.get(2).unwrap_or(&0));
-        for k in 0..4 {
-            if k <= c.len() {
-                out.push(A[((n >> (18 - 6 * k)) & 63) as usize] as char);
-            } else {
-                out.push('=');
-            }
-        }
-    }
-    out
-}
-
 /// A PNG data URI of a `w` × `h` RGBA image (rows top first).
 fn png_uri(w: u32, h: u32, texel: impl Fn(u32, u32) -> [u8; 4]) -> String {
     let mut raw = Vec::with_capacity((w * h * 4) as usize);
@@ -64,7 +47,7 @@ fn png_uri(w: u32, h: u32, texel: impl Fn(u32, u32) -> [u8; 4]) -> String {
     let img = image::RgbaImage::from_raw(w, h, raw).unwrap();
     let mut out = std::io::Cursor::new(Vec::new());
     img.write_to(&mut out, image::ImageFormat::Png).unwrap();
-    format!("data:image/png;base64,{}", b64(&out.into_inner()))
+    format!("data:image/png;base64,{}", base64(&out.into_inner()))
 }
 
 /// The binary buffer, views and accessors of a test file, and the document's arrays.
@@ -165,7 +148,7 @@ impl Doc {
             "meshes": self.meshes,
             "materials": self.materials,
             "buffers": [{"byteLength": self.bin.len(),
-                         "uri": format!("data:application/octet-stream;base64,{}", b64(&self.bin))}],
+                         "uri": format!("data:application/octet-stream;base64,{}", base64(&self.bin))}],
             "bufferViews": self.views,
             "accessors": self.accessors,
         });

@@ -277,7 +277,7 @@ fn plane_scene(m: &Pbr) -> SceneDesc {
     g.camera("grazing", &grazing_view());
     g.camera("above", &above_view());
     g.diffusor("above_plane", DIFFUSOR, [0.0, -1.0, 0.0]);
-    let desc = g.load(&format!("plane-{}", m.name));
+    let desc = g.load_clean(&format!("plane-{}", m.name));
     // The quadrature maps pixels with the written axes; the loaded camera must have them.
     for (cam, view) in desc.cameras.iter().zip([grazing_view(), above_view()]) {
         let axis = |v: glam::Vec3| cam.world_from_camera.transform_vector3(v).as_dvec3();
@@ -704,7 +704,7 @@ fn pane_scene(case: &PaneCase, pane: Pane) -> SceneDesc {
         case.diffusor.to_array(),
         case.diffusor_normal.to_array(),
     );
-    g.load(&format!(
+    g.load_clean(&format!(
         "pane-{}-{}",
         case.name,
         match pane {

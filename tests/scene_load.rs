@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 use tonemeter::color::luminance;
 use tonemeter::scene::{self, DiffusorSource, Light, SceneDesc, Specular};
+use tonemeter::scene_builder::base64;
 
 /// CI layout: the repo clone with `shared/` beside it (`../shared`). A git worktree under
 /// `/work/wt/NAME` has it one level further up, so fall back to `../../shared`.
@@ -137,24 +138,6 @@ fn tmp(name: &str) -> PathBuf {
     d
 }
 
-fn b64(data: &[u8]) -> String {
-    const A: &[u8] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    let mut out = String::new();
-    for c in data.chunks(3) {
-        let n = (u32::from(c[0]) << 16)
-            | (u32::from(*c.get(1).unwrap_or(&0)) << 8)
-            | u32::from(*c.get(2).unwrap_or(&0));
-        for k in 0..4 {
-            if k <= c.len() {
-                out.push(A[((n >> (18 - 6 * k)) & 63) as usize] as char);
-            } else {
-                out.push('=');
-            }
-        }
-    }
-    out
-}
-
 /// Builds the binary buffer, buffer views and accessors of a test glTF.
 #[derive(Default)]
 struct G {
@@ -226,7 +209,7 @@ impl G {
     }
     /// `.gltf` with the buffer as a base64 data URI.
     fn write_data_uri(&self, dir: &Path, name: &str, doc: Value) -> PathBuf {
-        let uri = format!("data:application/octet-stream;base64,{}", b64(&self.bin));
+        let uri = format!("data:application/octet-stream;base64,{}", base64(&self.bin));
         let doc = self.finish(doc, json!({"byteLength": self.bin.len(), "uri": uri}));
         let p = dir.join(name);
         std::fs::write(&p, serde_json::to_vec_pretty(&doc).unwrap()).unwrap();

@@ -23,23 +23,7 @@ fn png_uri() -> String {
     let img = image::RgbaImage::from_raw(1, 1, vec![255; 4]).unwrap();
     let mut out = std::io::Cursor::new(Vec::new());
     img.write_to(&mut out, image::ImageFormat::Png).unwrap();
-    let bytes = out.into_inner();
-    const A: &[u8] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    let mut s = String::from("data:image/png;base64,");
-    for c in bytes.chunks(3) {
-        let n = c
-            .iter()
-            .enumerate()
-            .fold(0u32, |n, (i, &b)| n | u32::from(b) << (16 - 8 * i));
-        for k in 0..4 {
-            s.push(if k <= c.len() {
-                A[(n >> (18 - 6 * k)) as usize & 63] as char
-            } else {
-                '='
-            });
-        }
-    }
-    s
+    tonemeter::scene_builder::data_uri("image/png", &out.into_inner())
 }
 
 /// A glTF with one triangle per material (material i on primitive i), the given nodes after
