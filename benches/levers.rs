@@ -18,12 +18,13 @@
 
 mod common;
 use common::*;
-use glam::{Vec3, Vec3A};
+use glam::{DVec3, Vec3, Vec3A};
 use rayon::prelude::*;
 use std::time::Instant;
 use tonemeter::accel::{Accel, BuildOptions};
 use tonemeter::render::{record_rays, render, NoProgress, RenderSettings};
-use tonemeter::scene::{Mesh, SceneDesc};
+use tonemeter::scene::SceneDesc;
+use tonemeter::scene_builder::{Gltf, Pbr};
 
 fn main() {
     println!("levers: {}", machine());
@@ -32,7 +33,8 @@ fn main() {
     russian_roulette_depth();
 }
 
-/// A closed unit UV sphere, `seg` × `seg/2` quads, vertices shared between neighbours.
+/// A closed unit UV sphere, `seg` × `seg/2` quads, vertices shared between neighbours
+/// (computed in f32, so the file holds the vertices exactly).
 fn sphere(seg: u32) -> SceneDesc {
     let rings = seg / 2;
     let mut positions = vec![Vec3::Y, -Vec3::Y];
@@ -58,16 +60,11 @@ fn sphere(seg: u32) -> SceneDesc {
             indices.push([a, c, d]);
         }
     }
-    SceneDesc {
-        meshes: vec![Mesh {
-            name: "sphere".into(),
-            positions,
-            indices,
-            ..Mesh::default()
-        }],
-        materials: vec![Default::default()],
-        ..SceneDesc::default()
-    }
+    let mut g = Gltf::default();
+    let grey = g.material(&Pbr::lambert("grey", 0.5));
+    let positions: Vec<DVec3> = positions.iter().map(|p| p.as_dvec3()).collect();
+    g.mesh("sphere", &positions, &indices, grey);
+    g.load("sphere").expect("the sphere loads")
 }
 
 fn leaks_through_edges() {
