@@ -1005,7 +1005,7 @@ def scene_backlit():
     sc.exterior = Lx
     sc.claims = ("Colour plate 1 / survey section 4: max-to-1 and mean value mapping give unacceptable "
                  "back-lit images; Schlick shows inside and outside at once (unnaturally); minimum information "
-                 "loss picks the window or the room. Measured by tests/survey_claims.rs, backlit_interior_readable.")
+                 "loss picks the window or the room. Measured by tests/it/survey_claims.rs, backlit_interior_readable.")
     sc.description = ("Same room as `default` (3 x 2.5 x 4 m), all walls, floor and ceiling grey 0.5, with a "
                       "window opening 1.8 m x 1.2 m (x -0.9..0.9, y 0.8..2.0) in the back wall (z = -2). Behind it "
                       "an emissive 'exterior' box (x -2..2, y -1..3.5, z -4..-2.001; five faces facing the window, "
@@ -1115,7 +1115,7 @@ def scene_tr(variant, L):
     std_camera(sc)
     sc.claims = ("Survey section 3.3 (Tumblin-Rushmeier): the same room lit by a firefly (3.18e-4 cd/m2) or "
                  "a searchlight (3.18e6 cd/m2) must look different; linear and mean-value operators give "
-                 "the same image for both. Measured by tests/survey_claims.rs, light_strength_firefly_vs_searchlight.")
+                 "the same image for both. Measured by tests/it/survey_claims.rs, light_strength_firefly_vs_searchlight.")
     sc.description = ("Same 3 x 2.5 x 4 m room; floor (0.5, 0.45, 0.4), walls (0.7, 0.68, 0.62), ceiling 0.8. "
                       "A grey box (0.6) and a terracotta sphere (0.55, 0.3, 0.2; r 0.35). One 0.6 m x 0.6 m "
                       "ceiling luminaire facing down, not in view. firefly.gltf and searchlight.gltf are byte-for-"
@@ -1142,7 +1142,7 @@ def scene_heap(variant, rho):
     sc.look_at((0.0, 2.2, 3.4), (0.0, 0.25, 0.0), 40.0)
     sc.open_scene = True
     sc.claims = ("Survey section 2.1 / 4: mean value mapping shows coal and snow alike (mid-grey); incident "
-                 "light metering keeps their albedos (0.05 vs 0.9). Measured by tests/survey_claims.rs, coal_and_snow.")
+                 "light metering keeps their albedos (0.05 vs 0.9). Measured by tests/it/survey_claims.rs, coal_and_snow.")
     sc.description = ("Ground quad 20 m x 20 m at y = 0 and a heap (a spherical cap, base radius 1.7 m, height "
                       "0.8 m, plus four part-buried spheres r 0.25-0.3 m), all of albedo %g. One 6 m x 6 m emissive "
                       "panel of 1000 cd/m2 at y = 4 m facing down (an overcast sky stand-in, not in view). No walls: "
@@ -1169,7 +1169,7 @@ def scene_lamp():
     std_camera(sc)
     sc.expect_emitter_visible = True
     sc.claims = ("Survey section 2 / 4: a visible light source makes linear max-to-1 (and mean value) images "
-                 "too dark; 'largest non-self-emitting pixel to 1' fixes it. Measured by tests/survey_claims.rs, "
+                 "too dark; 'largest non-self-emitting pixel to 1' fixes it. Measured by tests/it/survey_claims.rs, "
                  "lamp_visible_linear_max.")
     sc.description = ("Same 3 x 2.5 x 4 m room, walls and ceiling white 0.75, floor grey 0.5. The only light is a "
                       "bare bulb: an emissive UV sphere (32 x 16) of r 0.08 m at (0.35, 1.75, -1.0), 20 000 cd/m2, "

@@ -3,7 +3,7 @@
 
 Plain Python (f64, standard library only), written from the formulas in docs/operators.md and
 not from tonemeter's code, so it checks the document and the vectors that
-tests/tonemap_vectors.rs asserts. Prints each row to 5 decimals and exits 1 if any value
+tests/it/tonemap_vectors.rs asserts. Prints each row to 5 decimals and exits 1 if any value
 differs from the table below by more than 6e-6 (the tests' tolerance).
 
     python3 scripts/operator_vectors.py

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Generate the malformed-input corpus in this folder (run once; the files are committed).
 
-Each file is tiny and broken in exactly one way. tests/malformed.rs runs the CLI on every
+Each file is tiny and broken in exactly one way. tests/it/malformed.rs runs the CLI on every
 file and checks the message against its table. `good/` holds the valid pieces the broken
 files lean on (a triangle OBJ, a small EXR with a variance channel).
 """

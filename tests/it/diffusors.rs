@@ -1,9 +1,9 @@
 //! Virtual diffusors with analytic answers (the diffusor issue), through the public API:
 //! each scene, its diffusors included, is written as a glTF file and loaded through the
 //! loader. Tolerances: within 1 % and 3 standard errors of the closed form, as in
-//! tests/analytic.rs.
+//! tests/it/analytic.rs.
 
-mod common;
+use crate::common;
 use common::*;
 use glam::DVec3;
 use std::f64::consts::PI;

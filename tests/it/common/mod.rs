@@ -5,14 +5,22 @@
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 use tonemeter::scene::SceneDesc;
 // Each test file uses a different part of the builder.
 #[allow(unused_imports)]
 pub use tonemeter::scene_builder::{closed_emissive_box, inward_box, quad_facing, Gltf, Pbr, View};
 
-/// A fresh scratch folder for one test (removed and recreated).
+/// A fresh scratch folder for one test (removed and recreated). Unique per call: every
+/// integration test runs in one process, on parallel threads, and two modules may pick the
+/// same name.
 pub fn scratch_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("tonemeter-test-{}-{name}", std::process::id()));
+    static NEXT: AtomicU64 = AtomicU64::new(0);
+    let d = std::env::temp_dir().join(format!(
+        "tonemeter-test-{}-{}-{name}",
+        std::process::id(),
+        NEXT.fetch_add(1, Ordering::Relaxed)
+    ));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).expect("create scratch folder");
     d

@@ -12,9 +12,9 @@
 //! * `KHR_materials_transmission` (thin-walled, roughness 0): a pane in a window passes
 //!   1 − F(θ) of the light crossing it at incidence θ.
 //!
-//! `cargo test --release --test materials_reference -- --nocapture` prints the tables.
+//! `cargo test --release --test it materials_reference -- --nocapture` prints the tables.
 
-mod common;
+use crate::common;
 use common::*;
 use glam::DVec3;
 use std::f64::consts::PI;

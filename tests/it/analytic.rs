@@ -4,7 +4,7 @@
 //! tolerance is whichever is larger: the estimate must be both unbiased and precise enough
 //! for the 1 % claim to be meaningful).
 
-mod common;
+use crate::common;
 use common::*;
 use glam::DVec3;
 use tonemeter::render::{render, NoProgress, RenderSettings};

@@ -356,7 +356,7 @@ fn latency_1mp_in(d: &Path) {
     );
 }
 
-/// The 1-megapixel latency alone: `cargo test --release --test view_e2e latency_1mp --
+/// The 1-megapixel latency alone: `cargo test --release --test it latency_1mp --
 /// --ignored --nocapture`.
 #[test]
 #[ignore]

@@ -5,7 +5,7 @@
 //! from the renderer. Each test's doc comment says how it fails without its feature; each
 //! was run once with the feature's code disabled and failed as stated.
 
-mod common;
+use crate::common;
 use glam::Vec3;
 use serde_json::{json, Value};
 use std::f64::consts::PI;
