@@ -270,6 +270,29 @@ fn clip01(v: f64) -> f32 {
 }
 
 impl Prepared {
+    /// Operator `op`'s mapping by `curve` in `colour_mode`, once the mode is checked to suit
+    /// the curve; its parameters and derived values follow with [`Self::with`].
+    pub(crate) fn checked(op: &'static str, colour_mode: ColourMode, curve: Curve) -> Result<Self> {
+        check_colour_mode(op, colour_mode, &curve)?;
+        Ok(Prepared {
+            name: op.into(),
+            colour_mode,
+            params: serde_json::Value::Null,
+            derived: Vec::new(),
+            curve,
+            blur_sigma_px: None,
+        })
+    }
+
+    /// The same mapping with the operator's parameters and derived values.
+    pub(crate) fn with(self, params: serde_json::Value, derived: Vec<Derived>) -> Self {
+        Prepared {
+            params,
+            derived,
+            ..self
+        }
+    }
+
     /// A derived value by name.
     pub fn derived(&self, name: &str) -> Option<f64> {
         self.derived
@@ -553,16 +576,61 @@ fn map_generic<F: Fn(f64) -> f64>(
     }
 }
 
+/// What an operator's formulas need of their input beyond a non-black image.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Requires {
+    /// Absolute units (cd/m²): the operator models the eye's response to real luminances.
+    pub absolute_units: bool,
+    /// A valid [`Display`]: the operator reads the display's luminance or contrast.
+    pub valid_display: bool,
+}
+
+impl Requires {
+    /// Nothing beyond a non-black image.
+    pub const NOTHING: Requires = Requires {
+        absolute_units: false,
+        valid_display: false,
+    };
+    /// A valid display.
+    pub const DISPLAY: Requires = Requires {
+        absolute_units: false,
+        valid_display: true,
+    };
+    /// Absolute units and a valid display (the psychophysical operators).
+    pub const ABSOLUTE_UNITS_AND_DISPLAY: Requires = Requires {
+        absolute_units: true,
+        valid_display: true,
+    };
+}
+
 /// A global tone mapping operator.
 pub trait ToneMapper: Send + Sync {
     /// The operator's name (one of [`ALL_OPERATOR_NAMES`]).
     fn name(&self) -> &'static str;
-    /// Derive the curve from the statistics and the display; errors for invalid parameters.
-    fn prepare(&self, stats: &ImageStats, display: &Display) -> Result<Prepared>;
+    /// What the operator needs of the image and the display ([`Self::prepare`] checks it).
+    fn requires(&self) -> Requires {
+        Requires::NOTHING
+    }
+    /// Derive the curve from the statistics and the display, whose [`Self::requires`] hold;
+    /// errors for invalid parameters. Callers use [`Self::prepare`].
+    fn derive(&self, stats: &ImageStats, display: &Display) -> Result<Prepared>;
+    /// Check the operator's requirements, then derive its curve. The one place the
+    /// preconditions are checked, in the same order for every operator; not overridden.
+    fn prepare(&self, stats: &ImageStats, display: &Display) -> Result<Prepared> {
+        stats.require_nonblack()?;
+        let requires = self.requires();
+        if requires.absolute_units {
+            stats.require_absolute(self.name())?;
+        }
+        if requires.valid_display {
+            display.validate()?;
+        }
+        self.derive(stats, display)
+    }
 }
 
 /// Common check: a colour mode allowed for a curve.
-pub(crate) fn check_colour_mode(op: &str, mode: ColourMode, curve: &Curve) -> Result<()> {
+fn check_colour_mode(op: &str, mode: ColourMode, curve: &Curve) -> Result<()> {
     match mode {
         ColourMode::Scale if !curve.is_linear() => Err(Error::Config(format!(
             "{op}: colour mode scale needs a linear curve; use ratio or channel"
@@ -582,6 +650,15 @@ pub(crate) fn finite(op: &str, what: &str, v: f64) -> Result<f64> {
         Err(Error::Config(format!(
             "{op}: {what} must be finite, got {v}"
         )))
+    }
+}
+
+/// Check a parameter (a contrast) is finite and > 1.
+pub(crate) fn above_one(op: &str, what: &str, v: f64) -> Result<f64> {
+    if v > 1.0 && v.is_finite() {
+        Ok(v)
+    } else {
+        Err(Error::Config(format!("{op}: {what} must be > 1, got {v}")))
     }
 }
 

@@ -1,8 +1,6 @@
 //! Exponential mapping [FERS94] (survey §3.2; docs/operators.md): `n = 1 − exp(−L/Lave)`.
 
-use crate::tonemap::{
-    check_colour_mode, ColourMode, Curve, Derived, Display, ImageStats, Prepared, ToneMapper,
-};
+use crate::tonemap::{ColourMode, Curve, Derived, Display, ImageStats, Prepared, ToneMapper};
 use crate::Result;
 use serde_json::json;
 
@@ -28,22 +26,17 @@ impl ToneMapper for Exponential {
     fn name(&self) -> &'static str {
         "exponential"
     }
-    fn prepare(&self, stats: &ImageStats, _display: &Display) -> Result<Prepared> {
-        stats.require_nonblack()?;
+    fn derive(&self, stats: &ImageStats, _display: &Display) -> Result<Prepared> {
         let (lave, se) = if self.log_average {
             (stats.log_average, stats.log_average_std_error)
         } else {
             (stats.mean_luminance, stats.mean_luminance_std_error)
         };
         let curve = Curve::Exponential { lave };
-        check_colour_mode(self.name(), self.colour_mode, &curve)?;
-        Ok(Prepared {
-            name: self.name().into(),
-            colour_mode: self.colour_mode,
-            params: json!({ "lave_mode": if self.log_average { "log" } else { "arithmetic" } }),
-            derived: vec![Derived::with_se("Lave", lave, "cd/m²", se)],
-            curve,
-            blur_sigma_px: None,
-        })
+        let prepared = Prepared::checked(self.name(), self.colour_mode, curve)?;
+        Ok(prepared.with(
+            json!({ "lave_mode": if self.log_average { "log" } else { "arithmetic" } }),
+            vec![Derived::with_se("Lave", lave, "cd/m²", se)],
+        ))
     }
 }

@@ -3,8 +3,8 @@
 //! acuity blur and time course.
 
 use crate::tonemap::{
-    check_colour_mode, delta_se, positive, ColourMode, Curve, Derived, Display, ImageStats,
-    Prepared, ToneMapper,
+    delta_se, positive, ColourMode, Curve, Derived, Display, ImageStats, Prepared, Requires,
+    ToneMapper,
 };
 use crate::{Error, Result};
 use rayon::prelude::*;
@@ -220,10 +220,10 @@ impl ToneMapper for Ferwerda96 {
     fn name(&self) -> &'static str {
         "ferwerda96"
     }
-    fn prepare(&self, stats: &ImageStats, display: &Display) -> Result<Prepared> {
-        stats.require_nonblack()?;
-        stats.require_absolute(self.name())?;
-        display.validate()?;
+    fn requires(&self) -> Requires {
+        Requires::ABSOLUTE_UNITS_AND_DISPLAY
+    }
+    fn derive(&self, stats: &ImageStats, display: &Display) -> Result<Prepared> {
         // Standard error of L_wa: only for the log average (½ max has no delta-method SE).
         let se = match self.adaptation {
             Adaptation::LogAverage => stats.log_average_std_error,
@@ -263,7 +263,7 @@ impl ToneMapper for Ferwerda96 {
         let k = mesopic_k(lwa);
         let curve = Curve::Ferwerda { mp, ms, k, ldmax };
         let mode = self.colour_mode_override.unwrap_or(ColourMode::Ferwerda);
-        check_colour_mode(self.name(), mode, &curve)?;
+        let prepared = Prepared::checked(self.name(), mode, curve)?;
         let mut derived = vec![
             Derived::with_se("Lwa", lwa, "cd/m²", se),
             Derived::with_se(
@@ -294,13 +294,12 @@ impl ToneMapper for Ferwerda96 {
             derived.push(Derived::new("blur_sigma", blur.unwrap_or(0.0), "pixels"));
         }
         Ok(Prepared {
-            name: self.name().into(),
-            colour_mode: mode,
-            params: json!({ "ldmax_cd_m2": ldmax, "adaptation": format!("{:?}", self.adaptation),
-                            "ms_mode": if self.ms_ts { "ts" } else { "tp" }, "acuity_pixels_per_degree": self.acuity_pixels_per_degree }),
-            derived,
-            curve,
             blur_sigma_px: blur,
+            ..prepared.with(
+                json!({ "ldmax_cd_m2": ldmax, "adaptation": format!("{:?}", self.adaptation),
+                        "ms_mode": if self.ms_ts { "ts" } else { "tp" }, "acuity_pixels_per_degree": self.acuity_pixels_per_degree }),
+                derived,
+            )
         })
     }
 }

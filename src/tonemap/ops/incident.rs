@@ -5,8 +5,7 @@
 //! (a white Lambertian diffusor under Ẽ has luminance Ẽ/π and displays as 1).
 
 use crate::tonemap::{
-    check_colour_mode, positive, ColourMode, Curve, Derived, Display, ImageStats, Prepared,
-    ToneMapper,
+    positive, ColourMode, Curve, Derived, Display, ImageStats, Prepared, ToneMapper,
 };
 use crate::{Error, Result};
 use serde_json::json;
@@ -34,8 +33,7 @@ impl ToneMapper for Incident {
     fn name(&self) -> &'static str {
         "incident"
     }
-    fn prepare(&self, stats: &ImageStats, _display: &Display) -> Result<Prepared> {
-        stats.require_nonblack()?;
+    fn derive(&self, stats: &ImageStats, _display: &Display) -> Result<Prepared> {
         let catm = positive("incident", "atmosphere", self.atmosphere)?;
         let e = stats.median_diffusor_lux.ok_or_else(|| {
             Error::Config("incident needs diffusor illuminances: render with diffusors or pass --diffusors FILE.json".into())
@@ -50,19 +48,15 @@ impl ToneMapper for Incident {
         let se_e = stats.median_diffusor_std_error_lux;
         let rel = se_e.map(|s| s / e);
         let curve = Curve::linear(catm * m);
-        check_colour_mode(self.name(), self.colour_mode, &curve)?;
-        Ok(Prepared {
-            name: self.name().into(),
-            colour_mode: self.colour_mode,
-            params: json!({ "atmosphere": catm, "diffusors": stats.diffusors_lux.len() }),
-            derived: vec![
+        let prepared = Prepared::checked(self.name(), self.colour_mode, curve)?;
+        Ok(prepared.with(
+            json!({ "atmosphere": catm, "diffusors": stats.diffusors_lux.len() }),
+            vec![
                 Derived::with_se("E_median", e, "lux", se_e),
                 Derived::with_se("white_luminance", e / PI, "cd/m²", rel.map(|r| r * e / PI)),
                 Derived::with_se("m", m, "1/(cd/m²)", rel.map(|r| r * m)),
                 Derived::with_se("sf", catm * m, "1/(cd/m²)", rel.map(|r| r * catm * m)),
             ],
-            curve,
-            blur_sigma_px: None,
-        })
+        ))
     }
 }

@@ -1,7 +1,7 @@
 //! Interactive calibration [MATK96] (survey §2.2; docs/operators.md): clip to [s, e], `n = C/e`.
 
 use crate::tonemap::{
-    check_colour_mode, finite, ColourMode, Curve, Derived, Display, ImageStats, Prepared,
+    above_one, finite, ColourMode, Curve, Derived, Display, ImageStats, Prepared, Requires,
     ToneMapper,
 };
 use crate::{Error, Result};
@@ -39,16 +39,16 @@ impl ToneMapper for Interactive {
     fn name(&self) -> &'static str {
         "interactive"
     }
-    fn prepare(&self, stats: &ImageStats, display: &Display) -> Result<Prepared> {
-        stats.require_nonblack()?;
-        display.validate()?;
+    fn requires(&self) -> Requires {
+        Requires::DISPLAY
+    }
+    fn derive(&self, stats: &ImageStats, display: &Display) -> Result<Prepared> {
         let a = finite("interactive", "aperture", self.aperture)?;
-        let c = self.contrast.unwrap_or(display.contrast);
-        if !(c > 1.0 && c.is_finite()) {
-            return Err(Error::Config(format!(
-                "interactive: contrast must be > 1, got {c}"
-            )));
-        }
+        let c = above_one(
+            self.name(),
+            "contrast",
+            self.contrast.unwrap_or(display.contrast),
+        )?;
         let lave = stats.mean_luminance;
         // s and e are proportional to Lave: the same relative standard error.
         let rel = stats.mean_luminance_std_error.map(|se| se / lave);
@@ -93,18 +93,14 @@ impl ToneMapper for Interactive {
                 }
             }
         };
-        check_colour_mode(self.name(), self.colour_mode, &curve)?;
-        Ok(Prepared {
-            name: self.name().into(),
-            colour_mode: self.colour_mode,
-            params: json!({ "aperture": a, "contrast": c, "exponent": self.exponent, "thesis_affine": self.thesis_affine }),
-            derived: vec![
+        let prepared = Prepared::checked(self.name(), self.colour_mode, curve)?;
+        Ok(prepared.with(
+            json!({ "aperture": a, "contrast": c, "exponent": self.exponent, "thesis_affine": self.thesis_affine }),
+            vec![
                 Derived::with_se("Lave", lave, "cd/m²", rel.map(|r| r * lave)),
                 Derived::with_se("s", s, "cd/m²", rel.map(|r| r * s)),
                 Derived::with_se("e", e, "cd/m²", rel.map(|r| r * e)),
             ],
-            curve,
-            blur_sigma_px: None,
-        })
+        ))
     }
 }

@@ -4,9 +4,7 @@
 //! estimate, so every derived value's `std_error` is `None`; the `stability` command
 //! measures its seed-to-seed spread.
 
-use crate::tonemap::{
-    check_colour_mode, ColourMode, Curve, Derived, Display, ImageStats, Prepared, ToneMapper,
-};
+use crate::tonemap::{ColourMode, Curve, Derived, Display, ImageStats, Prepared, ToneMapper};
 use crate::Result;
 use serde_json::json;
 
@@ -39,8 +37,7 @@ impl ToneMapper for LinearMax {
             "linear-max"
         }
     }
-    fn prepare(&self, stats: &ImageStats, _display: &Display) -> Result<Prepared> {
-        stats.require_nonblack()?;
+    fn derive(&self, stats: &ImageStats, _display: &Display) -> Result<Prepared> {
         let all = if self.max_of_luminance {
             stats.max_luminance
         } else {
@@ -58,7 +55,7 @@ impl ToneMapper for LinearMax {
             (false, _) => (all, false),
         };
         let curve = Curve::linear(1.0 / lmax);
-        check_colour_mode(self.name(), self.colour_mode, &curve)?;
+        let prepared = Prepared::checked(self.name(), self.colour_mode, curve)?;
         let mut derived = vec![
             Derived::new("Lmax", lmax, "cd/m²"),
             Derived::new("sf", 1.0 / lmax, "1/(cd/m²)"),
@@ -75,13 +72,9 @@ impl ToneMapper for LinearMax {
                 "1",
             ));
         }
-        Ok(Prepared {
-            name: self.name().into(),
-            colour_mode: self.colour_mode,
-            params: json!({ "max_of": if self.max_of_luminance { "luminance" } else { "component" } }),
+        Ok(prepared.with(
+            json!({ "max_of": if self.max_of_luminance { "luminance" } else { "component" } }),
             derived,
-            curve,
-            blur_sigma_px: None,
-        })
+        ))
     }
 }

@@ -1,8 +1,6 @@
 //! Mean value mapping (survey §2.1; docs/operators.md): `n = clip(0.5·C/Lave)`.
 
-use crate::tonemap::{
-    check_colour_mode, ColourMode, Curve, Derived, Display, ImageStats, Prepared, ToneMapper,
-};
+use crate::tonemap::{ColourMode, Curve, Derived, Display, ImageStats, Prepared, ToneMapper};
 use crate::{Error, Result};
 use serde_json::json;
 
@@ -19,8 +17,7 @@ impl ToneMapper for MeanValue {
     fn name(&self) -> &'static str {
         "mean-value"
     }
-    fn prepare(&self, stats: &ImageStats, _display: &Display) -> Result<Prepared> {
-        stats.require_nonblack()?;
+    fn derive(&self, stats: &ImageStats, _display: &Display) -> Result<Prepared> {
         let (lave, se) = if self.hot {
             (
                 stats.mean_luminance_below_hot,
@@ -36,12 +33,10 @@ impl ToneMapper for MeanValue {
             )));
         }
         let curve = Curve::linear(0.5 / lave);
-        check_colour_mode(self.name(), self.colour_mode, &curve)?;
-        Ok(Prepared {
-            name: self.name().into(),
-            colour_mode: self.colour_mode,
-            params: json!({ "hot_cd_m2": if self.hot { Some(stats.hot_cd_m2) } else { None } }),
-            derived: vec![
+        let prepared = Prepared::checked(self.name(), self.colour_mode, curve)?;
+        Ok(prepared.with(
+            json!({ "hot_cd_m2": if self.hot { Some(stats.hot_cd_m2) } else { None } }),
+            vec![
                 Derived::with_se("Lave", lave, "cd/m²", se),
                 Derived::with_se(
                     "sf",
@@ -50,8 +45,6 @@ impl ToneMapper for MeanValue {
                     se.map(|e| 0.5 * e / (lave * lave)),
                 ),
             ],
-            curve,
-            blur_sigma_px: None,
-        })
+        ))
     }
 }

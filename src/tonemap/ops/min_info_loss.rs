@@ -7,7 +7,7 @@
 //! is `None`; the `stability` command measures the seed-to-seed spread.
 
 use crate::tonemap::{
-    check_colour_mode, ColourMode, Curve, Derived, Display, ImageStats, Prepared, ToneMapper,
+    above_one, ColourMode, Curve, Derived, Display, ImageStats, Prepared, ToneMapper,
 };
 use crate::{Error, Result};
 use serde::Serialize;
@@ -162,14 +162,12 @@ impl ToneMapper for MinInfoLoss {
     fn name(&self) -> &'static str {
         "min-info-loss"
     }
-    fn prepare(&self, stats: &ImageStats, display: &Display) -> Result<Prepared> {
-        stats.require_nonblack()?;
-        let c = self.contrast.unwrap_or(display.contrast);
-        if !(c > 1.0 && c.is_finite()) {
-            return Err(Error::Config(format!(
-                "min-info-loss: contrast must be > 1, got {c}"
-            )));
-        }
+    fn derive(&self, stats: &ImageStats, display: &Display) -> Result<Prepared> {
+        let c = above_one(
+            self.name(),
+            "contrast",
+            self.contrast.unwrap_or(display.contrast),
+        )?;
         let h = &stats.histogram;
         let clip = clip_bins(c, h.bin_width);
         let w = match self.unit {
@@ -195,12 +193,10 @@ impl ToneMapper for MinInfoLoss {
                 offset: 0.0,
             }
         };
-        check_colour_mode(self.name(), self.colour_mode, &curve)?;
-        Ok(Prepared {
-            name: self.name().into(),
-            colour_mode: self.colour_mode,
-            params: json!({ "contrast": c, "unit": self.unit, "affine": self.affine, "bin_width_log2": h.bin_width }),
-            derived: vec![
+        let prepared = Prepared::checked(self.name(), self.colour_mode, curve)?;
+        Ok(prepared.with(
+            json!({ "contrast": c, "unit": self.unit, "affine": self.affine, "bin_width_log2": h.bin_width }),
+            vec![
                 Derived::new("A", a, "cd/m²"),
                 Derived::new("B", b, "cd/m²"),
                 Derived::new("window_start_bin", w.start as f64, "bins"),
@@ -216,8 +212,6 @@ impl ToneMapper for MinInfoLoss {
                 ),
                 Derived::new("lost_fraction", w.lost as f64 / w.total.max(1) as f64, "1"),
             ],
-            curve,
-            blur_sigma_px: None,
-        })
+        ))
     }
 }

@@ -5,9 +5,7 @@
 //! pixels), which have no delta-method estimate, so `std_error` is `None`; the
 //! `stability` command measures the seed-to-seed spread.
 
-use crate::tonemap::{
-    check_colour_mode, ColourMode, Curve, Derived, Display, ImageStats, Prepared, ToneMapper,
-};
+use crate::tonemap::{ColourMode, Curve, Derived, Display, ImageStats, Prepared, ToneMapper};
 use crate::{Error, Result};
 use serde_json::json;
 
@@ -47,8 +45,7 @@ impl ToneMapper for Schlick94 {
     fn name(&self) -> &'static str {
         "schlick94"
     }
-    fn prepare(&self, stats: &ImageStats, _display: &Display) -> Result<Prepared> {
-        stats.require_nonblack()?;
+    fn derive(&self, stats: &ImageStats, _display: &Display) -> Result<Prepared> {
         let (lmin, lmax) = if self.colour_mode == ColourMode::Channel {
             (stats.min_nonzero_component, stats.max_component)
         } else {
@@ -83,18 +80,14 @@ impl ToneMapper for Schlick94 {
             k: self.nonuniform_k,
             geo_mean: (lmin * lmax).sqrt(),
         };
-        check_colour_mode(self.name(), self.colour_mode, &curve)?;
-        Ok(Prepared {
-            name: self.name().into(),
-            colour_mode: self.colour_mode,
-            params: json!({ "p": self.p, "M": self.m, "N": self.n, "nonuniform_k": self.nonuniform_k }),
-            derived: vec![
+        let prepared = Prepared::checked(self.name(), self.colour_mode, curve)?;
+        Ok(prepared.with(
+            json!({ "p": self.p, "M": self.m, "N": self.n, "nonuniform_k": self.nonuniform_k }),
+            vec![
                 Derived::new("p", p, "1"),
                 Derived::new("Lmin", lmin, "cd/m²"),
                 Derived::new("Lmax", lmax, "cd/m²"),
             ],
-            curve,
-            blur_sigma_px: None,
-        })
+        ))
     }
 }

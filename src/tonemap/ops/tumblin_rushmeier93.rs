@@ -7,8 +7,8 @@
 //! L" is loose).
 
 use crate::tonemap::{
-    check_colour_mode, delta_se, positive, ColourMode, Curve, Derived, Display, ImageStats,
-    Prepared, ToneMapper,
+    above_one, delta_se, positive, ColourMode, Curve, Derived, Display, ImageStats, Prepared,
+    Requires, ToneMapper,
 };
 use crate::{Error, Result};
 use serde_json::json;
@@ -59,16 +59,11 @@ impl ToneMapper for TumblinRushmeier93 {
     fn name(&self) -> &'static str {
         "tumblin-rushmeier93"
     }
-    fn prepare(&self, stats: &ImageStats, display: &Display) -> Result<Prepared> {
-        stats.require_nonblack()?;
-        stats.require_absolute(self.name())?;
-        display.validate()?;
-        let cmax = self.cmax;
-        if !(cmax > 1.0 && cmax.is_finite()) {
-            return Err(Error::Config(format!(
-                "tumblin-rushmeier93: Cmax must be > 1, got {cmax}"
-            )));
-        }
+    fn requires(&self) -> Requires {
+        Requires::ABSOLUTE_UNITS_AND_DISPLAY
+    }
+    fn derive(&self, stats: &ImageStats, display: &Display) -> Result<Prepared> {
+        let cmax = above_one(self.name(), "Cmax", self.cmax)?;
         let ldmax = display.max_luminance_cd_m2;
         let lda = match self.display_adaptation_cd_m2 {
             Some(l) => positive(self.name(), "display adaptation", l)?,
@@ -105,13 +100,11 @@ impl ToneMapper for TumblinRushmeier93 {
             exponent: r,
             offset,
         };
-        check_colour_mode(self.name(), self.colour_mode, &curve)?;
-        Ok(Prepared {
-            name: self.name().into(),
-            colour_mode: self.colour_mode,
-            params: json!({ "ldmax_cd_m2": ldmax, "cmax": cmax, "tumblin_cal": self.tumblin_cal,
-                            "display_adaptation_cd_m2": self.display_adaptation_cd_m2, "adaptation_cd_m2": self.adaptation_cd_m2 }),
-            derived: vec![
+        let prepared = Prepared::checked(self.name(), self.colour_mode, curve)?;
+        Ok(prepared.with(
+            json!({ "ldmax_cd_m2": ldmax, "cmax": cmax, "tumblin_cal": self.tumblin_cal,
+                    "display_adaptation_cd_m2": self.display_adaptation_cd_m2, "adaptation_cd_m2": self.adaptation_cd_m2 }),
+            vec![
                 Derived::with_se("Lwa", lwa, "cd/m²", se),
                 Derived::new("Lda", lda, "cd/m²"),
                 Derived::with_se("alpha_w", aw, "1", delta_se(lwa, se, alpha)),
@@ -120,8 +113,6 @@ impl ToneMapper for TumblinRushmeier93 {
                 Derived::new("beta_d", bd, "1"),
                 Derived::with_se("exponent", r, "1", delta_se(lwa, se, |l| alpha(l) / ad)),
             ],
-            curve,
-            blur_sigma_px: None,
-        })
+        ))
     }
 }

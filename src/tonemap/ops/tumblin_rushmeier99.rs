@@ -1,8 +1,8 @@
 //! Revised Tumblin–Rushmeier (Tumblin, Hodgins, Guenter 1999; docs/operators.md).
 
 use crate::tonemap::{
-    check_colour_mode, delta_se, positive, ColourMode, Curve, Derived, Display, ImageStats,
-    Prepared, ToneMapper,
+    above_one, delta_se, positive, ColourMode, Curve, Derived, Display, ImageStats, Prepared,
+    Requires, ToneMapper,
 };
 use crate::{Error, Result};
 use serde_json::json;
@@ -48,16 +48,11 @@ impl ToneMapper for TumblinRushmeier99 {
     fn name(&self) -> &'static str {
         "tumblin-rushmeier99"
     }
-    fn prepare(&self, stats: &ImageStats, display: &Display) -> Result<Prepared> {
-        stats.require_nonblack()?;
-        stats.require_absolute(self.name())?;
-        display.validate()?;
-        if !(self.cmax > 1.0 && self.cmax.is_finite()) {
-            return Err(Error::Config(format!(
-                "tumblin-rushmeier99: Cmax must be > 1, got {}",
-                self.cmax
-            )));
-        }
+    fn requires(&self) -> Requires {
+        Requires::ABSOLUTE_UNITS_AND_DISPLAY
+    }
+    fn derive(&self, stats: &ImageStats, display: &Display) -> Result<Prepared> {
+        above_one(self.name(), "Cmax", self.cmax)?;
         let lda = positive(
             self.name(),
             "display adaptation",
@@ -93,13 +88,11 @@ impl ToneMapper for TumblinRushmeier99 {
             exponent: r,
             offset: 0.0,
         };
-        check_colour_mode(self.name(), self.colour_mode, &curve)?;
-        Ok(Prepared {
-            name: self.name().into(),
-            colour_mode: self.colour_mode,
-            params: json!({ "ldmax_cd_m2": ldmax, "cmax": self.cmax, "display_adaptation_cd_m2": lda,
-                            "adaptation_cd_m2": self.adaptation_cd_m2, "log_base": if self.natural_log { "e" } else { "10" } }),
-            derived: vec![
+        let prepared = Prepared::checked(self.name(), self.colour_mode, curve)?;
+        Ok(prepared.with(
+            json!({ "ldmax_cd_m2": ldmax, "cmax": self.cmax, "display_adaptation_cd_m2": lda,
+                    "adaptation_cd_m2": self.adaptation_cd_m2, "log_base": if self.natural_log { "e" } else { "10" } }),
+            vec![
                 Derived::with_se("Lwa", lwa, "cd/m²", se),
                 Derived::new("Lda", lda, "cd/m²"),
                 Derived::with_se("gamma_w", gw, "1", delta_se(lwa, se, gamma)),
@@ -107,8 +100,6 @@ impl ToneMapper for TumblinRushmeier99 {
                 Derived::with_se("gamma_wd", gwd, "1", delta_se(lwa, se, gwd_of)),
                 Derived::with_se("m", m, "1", delta_se(lwa, se, m_of)),
             ],
-            curve,
-            blur_sigma_px: None,
-        })
+        ))
     }
 }

@@ -4,8 +4,8 @@
 //! `(Ldmax/2)^0.4`, as in Ward's Radiance `sf.cal`.
 
 use crate::tonemap::{
-    check_colour_mode, delta_se, positive, ColourMode, Curve, Derived, Display, ImageStats,
-    Prepared, ToneMapper,
+    delta_se, positive, ColourMode, Curve, Derived, Display, ImageStats, Prepared, Requires,
+    ToneMapper,
 };
 use crate::{Error, Result};
 use serde_json::json;
@@ -37,10 +37,10 @@ impl ToneMapper for Ward94 {
     fn name(&self) -> &'static str {
         "ward94"
     }
-    fn prepare(&self, stats: &ImageStats, display: &Display) -> Result<Prepared> {
-        stats.require_nonblack()?;
-        stats.require_absolute(self.name())?;
-        display.validate()?;
+    fn requires(&self) -> Requires {
+        Requires::ABSOLUTE_UNITS_AND_DISPLAY
+    }
+    fn derive(&self, stats: &ImageStats, display: &Display) -> Result<Prepared> {
         let (lwa, se) = match self.adaptation_cd_m2 {
             Some(l) => (positive("ward94", "adaptation luminance", l)?, None),
             None => (stats.log_average, stats.log_average_std_error),
@@ -51,12 +51,10 @@ impl ToneMapper for Ward94 {
         let ldmax = display.max_luminance_cd_m2;
         let sf = scalefactor(ldmax, lwa);
         let curve = Curve::linear(sf);
-        check_colour_mode(self.name(), self.colour_mode, &curve)?;
-        Ok(Prepared {
-            name: self.name().into(),
-            colour_mode: self.colour_mode,
-            params: json!({ "ldmax_cd_m2": ldmax, "adaptation_cd_m2": self.adaptation_cd_m2 }),
-            derived: vec![
+        let prepared = Prepared::checked(self.name(), self.colour_mode, curve)?;
+        Ok(prepared.with(
+            json!({ "ldmax_cd_m2": ldmax, "adaptation_cd_m2": self.adaptation_cd_m2 }),
+            vec![
                 Derived::with_se("Lwa", lwa, "cd/m²", se),
                 Derived::with_se(
                     "sf",
@@ -65,8 +63,6 @@ impl ToneMapper for Ward94 {
                     delta_se(lwa, se, |l| scalefactor(ldmax, l)),
                 ),
             ],
-            curve,
-            blur_sigma_px: None,
-        })
+        ))
     }
 }
