@@ -91,3 +91,19 @@ impl Error {
         }
     }
 }
+
+/// Run `f`, turning a panic inside it into `Err` with the panic's message (or `unknown` when
+/// the payload is not a string): the last-resort guard around third-party decoders, so that
+/// malformed input gives an error naming the file rather than taking the program down.
+pub(crate) fn catch_panic<T>(
+    f: impl FnOnce() -> T,
+    unknown: &str,
+) -> std::result::Result<T, String> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).map_err(|panic| {
+        panic
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| panic.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| unknown.into())
+    })
+}

@@ -31,7 +31,6 @@
 //! # Ok(()) }
 //! ```
 
-use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
 
 use exr::meta::attribute::{AttributeValue, Text};
@@ -42,6 +41,7 @@ use exr::prelude::{
 };
 
 use super::{DiffusorReading, ImageMeta, RadianceImage, Units};
+use crate::error::catch_panic;
 use crate::{Error, Result};
 
 /// Largest data window (width × height of one layer) [`read`] accepts. Checked on the header
@@ -201,18 +201,11 @@ pub fn write(path: &Path, image: &RadianceImage) -> Result<()> {
 /// rayon pool without a panic handler, where a panic would abort the process rather than
 /// unwind to this boundary.
 fn guarded<T>(path: &Path, f: impl FnOnce() -> exr::error::Result<T>) -> Result<T> {
-    match catch_unwind(AssertUnwindSafe(f)) {
+    match catch_panic(f, "the EXR decoder panicked") {
         Ok(Ok(v)) => Ok(v),
         Ok(Err(exr::error::Error::Io(e))) => Err(Error::io(path, e)),
         Ok(Err(e)) => Err(Error::image(path, format!("malformed EXR: {e}"))),
-        Err(panic) => {
-            let msg = panic
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| panic.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "the EXR decoder panicked".into());
-            Err(Error::image(path, format!("malformed EXR: {msg}")))
-        }
+        Err(msg) => Err(Error::image(path, format!("malformed EXR: {msg}"))),
     }
 }
 

@@ -39,20 +39,12 @@ pub fn load(path: &Path) -> crate::Result<SceneDesc> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     // Last-resort guard: a panic inside the gltf crate (or an arithmetic edge we missed)
     // must not take the program down. The default panic hook still prints the panic.
-    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| load_bytes(path, &bytes))) {
-        Ok(r) => r,
-        Err(p) => {
-            let what = p
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| p.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "unknown panic".into());
-            Err(Error::scene(
-                path,
-                format!("malformed glTF: the reader failed ({what})"),
-            ))
-        }
-    }
+    crate::error::catch_panic(|| load_bytes(path, &bytes), "unknown panic").unwrap_or_else(|what| {
+        Err(Error::scene(
+            path,
+            format!("malformed glTF: the reader failed ({what})"),
+        ))
+    })
 }
 
 fn load_bytes(path: &Path, bytes: &[u8]) -> crate::Result<SceneDesc> {
