@@ -55,14 +55,7 @@ pub fn min_info_loss_interval<'a>(
     let m = mapped
         .into_iter()
         .find(|m| m.report.name == "min-info-loss")?;
-    let g = |k: &str| {
-        m.report
-            .derived
-            .iter()
-            .find(|d| d.name == k)
-            .map(|d| d.value)
-    };
-    Some((g("A")?, g("B")?))
+    Some((m.report.derived("A")?, m.report.derived("B")?))
 }
 
 static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");

@@ -230,6 +230,18 @@ pub struct OperatorReport {
     pub clipped_fraction: f64,
 }
 
+impl OperatorReport {
+    /// A derived value by name.
+    pub fn derived(&self, name: &str) -> Option<f64> {
+        find_derived(&self.derived, name).map(|d| d.value)
+    }
+}
+
+/// The derived value named `name`, if the operator derived one.
+fn find_derived<'a>(derived: &'a [Derived], name: &str) -> Option<&'a Derived> {
+    derived.iter().find(|d| d.name == name)
+}
+
 /// A prepared global mapping: the curve plus what was derived.
 #[derive(Debug, Clone)]
 pub struct Prepared {
@@ -295,18 +307,12 @@ impl Prepared {
 
     /// A derived value by name.
     pub fn derived(&self, name: &str) -> Option<f64> {
-        self.derived
-            .iter()
-            .find(|d| d.name == name)
-            .map(|d| d.value)
+        find_derived(&self.derived, name).map(|d| d.value)
     }
 
     /// A derived value's standard error by name (`None`: unknown or not estimable).
     pub fn derived_std_error(&self, name: &str) -> Option<f64> {
-        self.derived
-            .iter()
-            .find(|d| d.name == name)
-            .and_then(|d| d.std_error)
+        find_derived(&self.derived, name).and_then(|d| d.std_error)
     }
 
     /// Map one pixel to clipped linear n; the bool says whether something clipped.

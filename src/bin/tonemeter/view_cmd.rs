@@ -169,13 +169,7 @@ impl App {
             Err(e) => return error(422, e),
         };
         let (m, [map_s, encode_s]) = (&frame.mapped, frame.secs);
-        let d = |n: &str| {
-            m.report
-                .derived
-                .iter()
-                .find(|x| x.name == n)
-                .map(|x| x.value)
-        };
+        let d = |n: &str| m.report.derived(n);
         let interval = match (d("s"), d("e"), d("A"), d("B")) {
             (Some(s), Some(e), _, _) => json!({"names": ["s", "e"], "lo_cd_m2": s, "hi_cd_m2": e}),
             (_, _, Some(a), Some(b)) => json!({"names": ["A", "B"], "lo_cd_m2": a, "hi_cd_m2": b}),
