@@ -341,6 +341,21 @@ impl ChartResult {
         s
     }
 
+    /// (render time, value) of the estimate named `name` in each rung's list `of`.
+    fn named_curve(
+        &self,
+        name: &str,
+        of: impl Fn(&Rung) -> &[(String, Estimate)],
+    ) -> Vec<(f64, f64)> {
+        self.rungs
+            .iter()
+            .filter_map(|r| {
+                let e = of(r).iter().find(|(m, _)| m == name)?;
+                Some((r.render_s, e.1.value))
+            })
+            .collect()
+    }
+
     /// Chart panels: image and diffusor errors (left), display errors per operator (right).
     pub fn panels(&self) -> Vec<super::plot::Panel> {
         use super::plot::{Panel, Series};
@@ -357,27 +372,13 @@ impl ChartResult {
             for (n, _) in &r0.diffusor_rel_error {
                 left.push(Series {
                     label: format!("diffusor {n}: |E - E_ref| / E_ref"),
-                    points: self
-                        .rungs
-                        .iter()
-                        .filter_map(|r| {
-                            let e = r.diffusor_rel_error.iter().find(|(m, _)| m == n)?;
-                            Some((r.render_s, e.1.value))
-                        })
-                        .collect(),
+                    points: self.named_curve(n, |r| &r.diffusor_rel_error),
                 });
             }
             for (n, _) in &r0.display_rmse {
                 right.push(Series {
                     label: n.clone(),
-                    points: self
-                        .rungs
-                        .iter()
-                        .filter_map(|r| {
-                            let e = r.display_rmse.iter().find(|(m, _)| m == n)?;
-                            Some((r.render_s, e.1.value))
-                        })
-                        .collect(),
+                    points: self.named_curve(n, |r| &r.display_rmse),
                 });
             }
         }
