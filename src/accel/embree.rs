@@ -535,17 +535,19 @@ mod tests {
         assert_eq!(std::mem::offset_of!(RTCHit, inst_prim_id), 32);
     }
 
+    /// A unit quad in the z = 0 plane, front face +z (CCW seen from +z).
+    const QUAD_POSITIONS: [[f32; 3]; 4] = [
+        [-1.0, -1.0, 0.0],
+        [1.0, -1.0, 0.0],
+        [1.0, 1.0, 0.0],
+        [-1.0, 1.0, 0.0],
+    ];
+    const QUAD_TRIANGLES: [[u32; 3]; 2] = [[0, 1, 2], [0, 2, 3]];
+
     fn quad_scene() -> Scene {
         let device = Device::new(1).unwrap();
-        // A unit quad in the z = 0 plane, front face +z (CCW seen from +z).
-        let pos = [
-            [-1.0, -1.0, 0.0],
-            [1.0, -1.0, 0.0],
-            [1.0, 1.0, 0.0],
-            [-1.0, 1.0, 0.0],
-        ];
-        let tris = [[0, 1, 2], [0, 2, 3]];
-        Scene::build(&device, vec![TriangleBuffers::new(&pos, &tris)], true, true).unwrap()
+        let quad = TriangleBuffers::new(&QUAD_POSITIONS, &QUAD_TRIANGLES);
+        Scene::build(&device, vec![quad], true, true).unwrap()
     }
 
     #[test]
@@ -620,14 +622,7 @@ mod tests {
         let calls = std::sync::Arc::new(AtomicU32::new(0));
         let counted = calls.clone();
         let device = Device::new(1).unwrap();
-        let pos = [
-            [-1.0, -1.0, 0.0],
-            [1.0, -1.0, 0.0],
-            [1.0, 1.0, 0.0],
-            [-1.0, 1.0, 0.0],
-        ];
-        let tris = [[0, 1, 2], [0, 2, 3]];
-        let quad = TriangleBuffers::new(&pos, &tris).with_filter(Box::new(move |c| {
+        let quad = TriangleBuffers::new(&QUAD_POSITIONS, &QUAD_TRIANGLES).with_filter(Box::new(move |c| {
             counted.fetch_add(1, Ordering::Relaxed);
             // The hit point's x from the ray (the quad is at z = 0).
             let t = -c.org[2] / c.dir[2];
