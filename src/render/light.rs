@@ -86,6 +86,31 @@ pub struct LightSample {
     pub is_delta: bool,
 }
 
+impl LightSample {
+    /// A sample of a delta light (point, spot, directional): `value` is irradiance, no pdf.
+    #[inline(always)]
+    fn delta(wi: Vec3A, distance: f32, point: Vec3A, value: Vec3A) -> Self {
+        LightSample {
+            wi,
+            distance,
+            point,
+            value,
+            pdf: 0.0,
+            is_delta: true,
+        }
+    }
+}
+
+/// Direction, distance and squared distance from `p` to a point light at `position`; the
+/// squared distance is kept ≥ 10⁻¹² so a receiver on the light stays finite.
+#[inline(always)]
+fn towards_point(p: Vec3A, position: Vec3A) -> (Vec3A, f32, f32) {
+    let d = position - p;
+    let dist2 = d.length_squared().max(1e-12);
+    let dist = dist2.sqrt();
+    (d / dist, dist, dist2)
+}
+
 /// The fields of a [`Light::Triangle`] of constant emission (see [`LightSet::flat_triangle`]).
 #[derive(Debug, Clone, Copy)]
 pub struct FlatTriangle {
@@ -360,17 +385,13 @@ impl LightSet {
                 position,
                 intensity_cd,
             } => {
-                let d = position - p;
-                let dist2 = d.length_squared().max(1e-12);
-                let dist = dist2.sqrt();
-                Some(LightSample {
-                    wi: d / dist,
-                    distance: dist,
-                    point: position,
-                    value: intensity_cd / (dist2 * prob),
-                    pdf: 0.0,
-                    is_delta: true,
-                })
+                let (wi, dist, dist2) = towards_point(p, position);
+                Some(LightSample::delta(
+                    wi,
+                    dist,
+                    position,
+                    intensity_cd / (dist2 * prob),
+                ))
             }
             Light::Spot {
                 position,
@@ -379,36 +400,29 @@ impl LightSet {
                 scale,
                 offset,
             } => {
-                let d = position - p;
-                let dist2 = d.length_squared().max(1e-12);
-                let dist = dist2.sqrt();
-                let wi = d / dist;
+                let (wi, dist, dist2) = towards_point(p, position);
                 let cd = direction.dot(-wi);
                 let a = (cd * scale + offset).clamp(0.0, 1.0);
                 let atten = a * a;
                 if atten <= 0.0 {
                     return None;
                 }
-                Some(LightSample {
+                Some(LightSample::delta(
                     wi,
-                    distance: dist,
-                    point: position,
-                    value: intensity_cd * (atten / (dist2 * prob)),
-                    pdf: 0.0,
-                    is_delta: true,
-                })
+                    dist,
+                    position,
+                    intensity_cd * (atten / (dist2 * prob)),
+                ))
             }
             Light::Directional {
                 direction,
                 illuminance_lux,
-            } => Some(LightSample {
-                wi: -direction,
-                distance: f32::INFINITY,
-                point: p,
-                value: illuminance_lux / prob,
-                pdf: 0.0,
-                is_delta: true,
-            }),
+            } => Some(LightSample::delta(
+                -direction,
+                f32::INFINITY,
+                p,
+                illuminance_lux / prob,
+            )),
             Light::Sky { luminance_cd_m2 } => {
                 let wi = Frame::new(n).to_world(cosine_hemisphere(u.0, u.1));
                 let pdf = prob * wi.dot(n).max(0.0) / PI;
