@@ -130,7 +130,7 @@ fn irradiance_batches_match(desc: &SceneDesc, integ: &PathIntegrator, per_call: 
 
 #[test]
 fn irradiance_batches_equal_one_sample_at_a_time() {
-    let mut default = scene::load(&manifest("scenes/default.gltf")).expect("default scene");
+    let mut default = load("scenes/default.gltf");
     for (depth, per_call) in [(1, 64), (2, 5), (8, 1), (8, 64), (8, 150)] {
         assert_irradiance_batches_match(&default, depth, per_call);
     }
@@ -142,11 +142,8 @@ fn irradiance_batches_equal_one_sample_at_a_time() {
         intensity_cd: [50.0, 40.0, 30.0],
     });
     assert_irradiance_batches_match(&default, 8, 64);
-    let details = with_surface_details(scene::load(&manifest("scenes/default.gltf")).unwrap());
-    assert_irradiance_batches_match(&details, 8, 64);
-    let stairs = scene::load(&manifest("../shared/scenes/staircase/staircase.glb"))
-        .expect("../shared/scenes/staircase/staircase.glb");
-    assert_irradiance_batches_match(&stairs, 8, 100);
+    assert_irradiance_batches_match(&with_surface_details(load("scenes/default.gltf")), 8, 64);
+    assert_irradiance_batches_match(&load(STAIRCASE), 8, 100);
 }
 
 /// The default scene with every surface detail that changes what a hit computes: a
@@ -238,13 +235,17 @@ fn with_surface_details(mut d: SceneDesc) -> SceneDesc {
     d
 }
 
-fn manifest(rel: &str) -> std::path::PathBuf {
-    FsPath::new(env!("CARGO_MANIFEST_DIR")).join(rel)
+/// Textured, large: the staircase from ../shared.
+const STAIRCASE: &str = "../shared/scenes/staircase/staircase.glb";
+
+/// A scene file (path relative to the crate root), loaded as a user's file is.
+fn load(rel: &str) -> SceneDesc {
+    scene::load(&FsPath::new(env!("CARGO_MANIFEST_DIR")).join(rel)).expect(rel)
 }
 
 #[test]
 fn batches_equal_one_path_at_a_time() {
-    let mut default = scene::load(&manifest("scenes/default.gltf")).expect("default scene");
+    let mut default = load("scenes/default.gltf");
     for (depth, batch) in [(1, 64), (2, 5), (8, 1), (8, 7), (8, 64), (8, 100)] {
         assert_batches_match(&default, depth, batch);
     }
@@ -273,10 +274,6 @@ fn batches_equal_one_path_at_a_time() {
         },
     ]);
     assert_batches_match(&default, 8, 64);
-    let details = with_surface_details(scene::load(&manifest("scenes/default.gltf")).unwrap());
-    assert_batches_match(&details, 8, 64);
-    // Textured, large: the staircase from ../shared.
-    let stairs = scene::load(&manifest("../shared/scenes/staircase/staircase.glb"))
-        .expect("../shared/scenes/staircase/staircase.glb");
-    assert_batches_match(&stairs, 8, 64);
+    assert_batches_match(&with_surface_details(load("scenes/default.gltf")), 8, 64);
+    assert_batches_match(&load(STAIRCASE), 8, 64);
 }
