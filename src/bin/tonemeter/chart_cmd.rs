@@ -42,10 +42,7 @@ pub fn run(args: ChartArgs) -> anyhow::Result<u8> {
         diffusor_factor: args.diffusor_factor,
         seed: args.seed,
         threads: args.threads,
-        operators: tonemeter::tonemap::ALL_OPERATOR_NAMES
-            .iter()
-            .map(|s| s.to_string())
-            .collect(),
+        operators: crate::all_operators(),
     };
     let stem = crate::output_stem(&args.out, &args.scene)?;
     let result = chart::run(&desc, &args.scene, &settings, &args.out, &mut |spp| {

@@ -42,6 +42,14 @@ enum Command {
     View(view_cmd::ViewArgs),
 }
 
+/// Every operator's name, for the commands that compare all of them (chart, stability).
+pub(crate) fn all_operators() -> Vec<String> {
+    tonemeter::tonemap::ALL_OPERATOR_NAMES
+        .iter()
+        .map(|s| s.to_string())
+        .collect()
+}
+
 /// Create the output folder and return the file stem outputs are named after (the scene's).
 pub(crate) fn output_stem(
     out: &std::path::Path,

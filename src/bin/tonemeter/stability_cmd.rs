@@ -37,10 +37,7 @@ pub fn run(args: StabilityArgs) -> anyhow::Result<u8> {
         height: args.resolution.1,
         diffusor_spp: args.diffusor_spp,
         threads: args.threads,
-        operators: tonemeter::tonemap::ALL_OPERATOR_NAMES
-            .iter()
-            .map(|s| s.to_string())
-            .collect(),
+        operators: crate::all_operators(),
     };
     let result = stability::run(&desc, &settings, &mut |spp, seed| {
         eprint!("\rrendering {spp} spp, seed {seed}/{}   ", args.seeds)
