@@ -1,6 +1,7 @@
 //! Colour science, defined once for the crate: linear Rec.709 RGB in absolute photometric
 //! units, its luminance weights, the RGB → CIE XYZ matrix and the scotopic luminance it
-//! feeds, and the sRGB transfer function.
+//! feeds, the sRGB transfer function, and the display encodings (sRGB or a power law) with
+//! their 8-bit codes.
 //!
 //! Convention (the render issue): every RGB channel is in cd/m² and
 //! Y = 0.2126 R + 0.7152 G + 0.0722 B is luminance in cd/m². [`LUMA`] holds the exact
@@ -104,6 +105,31 @@ pub fn linear_to_srgb(n: f32) -> f32 {
     } else {
         1.055 * n.powf(1.0 / 2.4) - 0.055
     }
+}
+
+/// How linear display values n ∈ [0, 1] are encoded for the file.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub enum Encoding {
+    /// IEC 61966-2-1 sRGB transfer function.
+    Srgb,
+    /// Pure power law `n^(1/γ)`.
+    Gamma(f64),
+}
+
+/// Encode a linear value with `encoding` (clipped to [0, 1] first; NaN → 0).
+#[inline]
+pub fn encode(encoding: Encoding, n: f32) -> f32 {
+    let n = if n > 0.0 { n.min(1.0) } else { 0.0 };
+    match encoding {
+        Encoding::Srgb => linear_to_srgb(n),
+        Encoding::Gamma(g) => n.powf((1.0 / g) as f32),
+    }
+}
+
+/// 8-bit code `round(255 V)`.
+#[inline]
+pub fn encode_8bit(encoding: Encoding, n: f32) -> u8 {
+    (encode(encoding, n) * 255.0).round().clamp(0.0, 255.0) as u8
 }
 
 #[cfg(test)]

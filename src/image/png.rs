@@ -1,6 +1,6 @@
 //! 8-bit PNG output of display values, written atomically.
 
-use crate::tonemap::display::{encode_8bit, Encoding};
+use crate::color::{encode_8bit, Encoding};
 use crate::{Error, Result};
 use std::path::Path;
 

@@ -1,7 +1,7 @@
 //! The diffusor overlay: the preview image with each diffusor drawn as a marker with its
 //! name and reading in lux, so a user placing probes sees where they are.
 
-use crate::tonemap::display::{encode_8bit, Encoding};
+use crate::color::{encode_8bit, Encoding};
 use crate::Result;
 use plotters::prelude::*;
 use std::path::Path;

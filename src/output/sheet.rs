@@ -1,6 +1,6 @@
 //! Contact sheet: every tile side by side in a grid, each labelled (like the survey's colour plates).
 
-use crate::tonemap::display::{encode_8bit, Encoding};
+use crate::color::{encode_8bit, Encoding};
 use crate::Result;
 use plotters::prelude::*;
 use std::path::Path;

@@ -1,16 +1,10 @@
-//! The display model (docs/operators.md; Radiance pcond's `ldmax`/`lddyn`) and the final
-//! encoding.
+//! The display model (docs/operators.md; Radiance pcond's `ldmax`/`lddyn`). The encodings
+//! themselves are colour science and live in [`crate::color`]; they are re-exported here on
+//! purpose, since a display is described by its encoding.
 
 use serde::Serialize;
 
-/// How linear display values n ∈ [0, 1] are encoded for the file.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub enum Encoding {
-    /// IEC 61966-2-1 sRGB transfer function.
-    Srgb,
-    /// Pure power law `n^(1/γ)`.
-    Gamma(f64),
-}
+pub use crate::color::{encode, encode_8bit, Encoding};
 
 /// A display: maximum luminance, contrast (dynamic range) and encoding.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -69,20 +63,4 @@ impl Display {
     pub fn encode_8bit(&self, n: f32) -> u8 {
         encode_8bit(self.encoding, n)
     }
-}
-
-/// Encode a linear value with `encoding` (clipped to [0, 1] first; NaN → 0).
-#[inline]
-pub fn encode(encoding: Encoding, n: f32) -> f32 {
-    let n = if n > 0.0 { n.min(1.0) } else { 0.0 };
-    match encoding {
-        Encoding::Srgb => crate::color::linear_to_srgb(n),
-        Encoding::Gamma(g) => n.powf((1.0 / g) as f32),
-    }
-}
-
-/// 8-bit code `round(255 V)`.
-#[inline]
-pub fn encode_8bit(encoding: Encoding, n: f32) -> u8 {
-    (encode(encoding, n) * 255.0).round().clamp(0.0, 255.0) as u8
 }

@@ -7,7 +7,7 @@
 //! [`Display::encode`] as a separate last step (e.g. [`crate::image::png::write_srgb8`]).
 //!
 //! docs/operators.md gives each operator's formulas as implemented here, its defaults and
-//! references, and the test vectors `tests/tonemap_vectors.rs` checks.
+//! references, and the test vectors `tests/it/tonemap_vectors.rs` checks.
 
 use crate::image::RadianceImage;
 use crate::{Error, Result};
@@ -696,7 +696,7 @@ mod tests {
     use crate::image::Units;
 
     /// The f32 kernels of `apply` agree with the f64 reference `map_pixel` to 1e-5 (the
-    /// tolerance of the test vectors in `tests/tonemap_vectors.rs`) and on the clipped count,
+    /// tolerance of the test vectors in `tests/it/tonemap_vectors.rs`) and on the clipped count,
     /// for every operator and colour mode, on pixels spanning 10 decades with zeros and
     /// saturated colours.
     #[test]

@@ -4,7 +4,7 @@
 //! without recomputing them. No HTTP here: the server lives in the CLI.
 
 use crate::image::RadianceImage;
-use crate::tonemap::display::encode_8bit;
+use crate::color::encode_8bit;
 use crate::tonemap::{self, ColourMode, Display, Encoding, ImageStats, Mapped, Params};
 use crate::{Error, Result};
 use rayon::prelude::*;
@@ -405,7 +405,7 @@ impl Session {
     }
 
     /// Map with `p` and encode to 8-bit codes (`channels` 3: RGB, 4: RGBA) with the PNG
-    /// writer's per-value function ([`crate::tonemap::display::encode_8bit`]), rows in
+    /// writer's per-value function ([`crate::color::encode_8bit`]), rows in
     /// parallel. With `preview` (and an image larger than [`PREVIEW_MAX_SIDE`]) the
     /// box-filtered preview is mapped instead, with the same curve (prepared from the full
     /// image's statistics; a blur pre-step's σ is divided by the factor), so its codes are

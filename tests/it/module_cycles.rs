@@ -23,21 +23,11 @@ struct Site {
     path: String,
 }
 
-/// Cycles known to exist outside the part of issue 24 that added this test, each to be
-/// removed here when it is broken: (crate, level, members). The test fails on any other
-/// cycle, and on an entry here that no longer is one.
-const KNOWN_CYCLES: &[(&str, &str, &[&str])] = &[
-    // `image::png` writes display values with `tonemap::display`'s encodings, while tone
-    // mapping reads `image::RadianceImage`: the encodings belong below both.
-    ("library", "crate", &["image", "tonemap"]),
-];
-
 #[test]
 fn no_import_cycles_between_modules() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut report = Vec::new();
     let mut summary = Vec::new();
-    let mut known_seen = Vec::new();
     for (name, dir, root_file) in [
         ("library", root.join("src"), "lib.rs"),
         ("binary", root.join("src/bin/tonemeter"), "main.rs"),
@@ -55,25 +45,11 @@ fn no_import_cycles_between_modules() {
             files.len()
         ));
         for c in cycles {
-            let known = KNOWN_CYCLES.iter().position(|&(krate, at, members)| {
-                krate == name && c.at == at && c.members.iter().eq(members.iter())
-            });
-            match known {
-                Some(k) => known_seen.push(k),
-                None => report.push(format!("{name}: {}", c.message)),
-            }
+            report.push(format!("{name}: {}", c.message));
         }
     }
     println!("{}", summary.join("; "));
     assert!(report.is_empty(), "import cycles:\n{}", report.join("\n"));
-    for (k, (krate, at, members)) in KNOWN_CYCLES.iter().enumerate() {
-        assert!(
-            known_seen.contains(&k),
-            "{krate}: {{{}}} among the modules of {at} no longer depend on each other: \
-             remove the entry from KNOWN_CYCLES",
-            members.join(", ")
-        );
-    }
 }
 
 /// The checker on a made-up crate: a cycle through `use super::…` and a path written in
