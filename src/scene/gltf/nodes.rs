@@ -227,10 +227,10 @@ impl Ctx<'_> {
                 .unwrap_or_else(|| format!("diffusor{nd}"))
         };
         let y_axis = world.transform_vector3(Vec3::Y).normalize_or_zero();
-        let (name, normal) = match d {
-            Value::Bool(false) => return Ok(()),
-            Value::Bool(true) => (default_name(), y_axis),
-            Value::Object(o) => {
+        let (name, normal) = match (switch(d), d) {
+            (Some(false), _) => return Ok(()),
+            (Some(true), _) => (default_name(), y_axis),
+            (None, Value::Object(o)) => {
                 for w in unknown_keys(o, &loc, &["name", "normal"]) {
                     self.warn(w);
                 }
@@ -250,10 +250,14 @@ impl Ctx<'_> {
                 };
                 (name, normal)
             }
-            _ => {
+            (None, other) => {
                 return Err(self.err(
                     loc,
-                    "must be true, false or an object {\"name\": ..., \"normal\": [x, y, z]}",
+                    format!(
+                        "node '{}': {other} is not a diffusor switch; use true (or 1, 1.0, \"true\"), \
+                         false (or 0, \"false\") or an object {{\"name\": ..., \"normal\": [x, y, z]}}",
+                        default_name()
+                    ),
                 ))
             }
         };
@@ -315,5 +319,25 @@ impl Ctx<'_> {
             }
         }
         Ok(())
+    }
+}
+
+/// `extras.diffusor` as an on/off switch: a boolean, or the forms a Blender custom property
+/// takes (its default is the float 1.0, and a string is the other easy choice), so `1`,
+/// `1.0` and `"true"` mean true and `0`, `"false"` false. `None` for anything else.
+fn switch(v: &Value) -> Option<bool> {
+    match v {
+        Value::Bool(b) => Some(*b),
+        Value::Number(n) => match n.as_f64() {
+            Some(x) if x == 1.0 => Some(true),
+            Some(x) if x == 0.0 => Some(false),
+            _ => None,
+        },
+        Value::String(t) => match t.trim().to_ascii_lowercase().as_str() {
+            "true" | "1" => Some(true),
+            "false" | "0" => Some(false),
+            _ => None,
+        },
+        _ => None,
     }
 }

@@ -118,10 +118,15 @@ fn gltf_hostile_data_errors() {
     // diffusor of a wrong form
     let mut g = G::default();
     let doc = one_triangle_doc(&mut g, json!({"extras": {"diffusor": "yes"}}));
+    let r = scene::load(&g.write_data_uri(&dir, "dform.gltf", doc));
+    assert_err(r, "dform.gltf", "nodes[0].extras.diffusor");
+    // a number other than Blender's 1.0 / 0.0: the message names the node and the forms
+    let mut g = G::default();
+    let doc = one_triangle_doc(&mut g, json!({"name": "probe", "extras": {"diffusor": 2.5}}));
     assert_err(
-        scene::load(&g.write_data_uri(&dir, "dform.gltf", doc)),
-        "dform.gltf",
-        "nodes[0].extras.diffusor",
+        scene::load(&g.write_data_uri(&dir, "dnumber.gltf", doc)),
+        "dnumber.gltf",
+        "node 'probe': 2.5 is not a diffusor switch; use true (or 1, 1.0, \"true\"), false (or 0, \"false\")",
     );
     let mut g = G::default();
     let doc = one_triangle_doc(

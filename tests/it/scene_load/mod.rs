@@ -629,19 +629,28 @@ fn gltf_diffusor_extras_all_forms_and_sky() {
         "scenes": [{"nodes": [0, 1], "extras": {"tonemeter": {"sky_luminance_cd_m2": 500.0, "sky_color": [1.0, 0.5, 0.25]}}}],
         "nodes": [
             {"mesh": 0},
-            {"name": "group", "translation": [0.0, 1.0, 0.0], "children": [2, 3, 4, 5, 6]},
+            {"name": "group", "translation": [0.0, 1.0, 0.0], "children": [2, 3, 4, 5, 6, 7, 8, 9, 10, 11]},
             {"name": "probeA", "translation": [1.0, 0.0, 0.0], "extras": {"diffusor": true}},
             {"name": "nodeB", "extras": {"diffusor": {"name": "custom", "normal": [0.0, 0.0, 2.0]}}},
             // +90° about X takes +Y to +Z
             {"name": "tilted", "rotation": [s45, 0.0, 0.0, s45], "extras": {"diffusor": {}}},
             {"name": "notone", "extras": {"diffusor": false, "other": 1}},
-            {"extras": {"diffusor": true}, "mesh": 0}
+            {"extras": {"diffusor": true}, "mesh": 0},
+            // the forms a Blender custom property takes
+            {"name": "blender_float", "extras": {"diffusor": 1.0}},
+            {"name": "blender_int", "extras": {"diffusor": 1}},
+            {"name": "blender_string", "extras": {"diffusor": "True"}},
+            {"name": "blender_off", "extras": {"diffusor": 0.0}},
+            {"name": "blender_off_string", "extras": {"diffusor": "false"}}
         ],
         "meshes": [{"primitives": [prim]}]
     });
     let s = scene::load(&g.write_data_uri(&dir, "probes.gltf", doc)).unwrap();
     let names: Vec<&str> = s.diffusors.iter().map(|d| d.name.as_str()).collect();
-    assert_eq!(names, ["probeA", "custom", "tilted", "diffusor3"]);
+    assert_eq!(
+        names,
+        ["probeA", "custom", "tilted", "diffusor3", "blender_float", "blender_int", "blender_string"]
+    );
     assert!(s.diffusors.iter().all(|d| d.source == DiffusorSource::Gltf));
     assert!(close(s.diffusors[0].position, Vec3::new(1.0, 1.0, 0.0)));
     assert!(close(s.diffusors[0].normal, Vec3::Y));
