@@ -221,3 +221,58 @@ const DARK_GLTF: &str = r#"{"asset":{"version":"2.0"},"scene":0,"scenes":[{"node
 "accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}],
 "bufferViews":[{"buffer":0,"byteLength":36}],
 "buffers":[{"byteLength":36,"uri":"data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAA"}]}"#;
+
+/// A scene without diffusors asked for the incident-light operator (as a Blender export
+/// without Custom Properties comes out): the render finishes, the operator is skipped with
+/// a warning that is also in the report, the report lists no diffusors, and no empty
+/// contact sheet is attempted.
+#[test]
+fn incident_without_diffusors_warns_and_still_writes_the_report() {
+    let out = out_dir("no-diffusors");
+    let mut doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(scene("scenes/default.gltf")).unwrap())
+            .unwrap();
+    for node in doc["nodes"].as_array_mut().unwrap() {
+        if let Some(extras) = node.get_mut("extras").and_then(|e| e.as_object_mut()) {
+            extras.remove("diffusor");
+        }
+    }
+    let file = out.join("nodiff.gltf");
+    std::fs::write(&file, doc.to_string()).unwrap();
+    let dest = out.join("render");
+    let r = render(&[
+        file.to_str().unwrap(),
+        "--spp",
+        "2",
+        "--resolution",
+        "48x36",
+        "--tonemap",
+        "incident",
+        "--out",
+        dest.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&r.stderr);
+    assert!(r.status.success(), "stderr: {stderr}");
+    assert!(
+        stderr.contains("tone mapping with incident skipped: incident needs diffusor illuminances"),
+        "stderr: {stderr}"
+    );
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dest.join("nodiff.json")).unwrap()).unwrap();
+    assert_eq!(report["diffusors"], serde_json::json!([]));
+    let warnings: Vec<&str> = report["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|w| w.as_str())
+        .collect();
+    assert!(
+        warnings.iter().any(|w| w.contains("tone mapping with incident skipped")),
+        "{warnings:?}"
+    );
+    assert_eq!(report["warning_count"].as_u64(), Some(warnings.len() as u64));
+    assert!(dest.join("nodiff.exr").is_file() && dest.join("nodiff.png").is_file());
+    assert!(!dest.join("nodiff.incident.png").exists());
+    assert!(!dest.join("nodiff.sheet.png").exists());
+    let _ = std::fs::remove_dir_all(&out);
+}

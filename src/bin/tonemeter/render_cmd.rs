@@ -320,8 +320,14 @@ fn write_display_images(
     let display = Display::default();
     let encoding = display.encoding;
     let mut written = Vec::new();
+    // A warning here is printed and kept in the report, like the loader's and the render's.
+    let warn = |report: &mut tonemeter::report::RenderReport, w: String| {
+        eprintln!("tonemeter: warning: {w}");
+        report.warnings.push(w);
+        report.warning_count = report.warnings.len();
+    };
     if stats.max_luminance <= 0.0 {
-        eprintln!("tonemeter: warning: the image is black; no PNG previews were written");
+        warn(report, "the image is black; no PNG previews were written".into());
         return Ok(written);
     }
     let params = Params::default();
@@ -359,7 +365,7 @@ fn write_display_images(
                 }
                 mapped.push(m);
             }
-            Err(e) => eprintln!("tonemeter: warning: tone mapping with {name} skipped: {e}"),
+            Err(e) => warn(report, format!("tone mapping with {name} skipped: {e}")),
         }
     }
     let Some(preview) = mapped.iter().find(|m| m.report.name == "mean-value") else {
@@ -408,9 +414,17 @@ fn write_display_images(
                 display_linear: &m.display_linear,
             })
             .collect();
-        let p = path("sheet.png");
-        sheet::write(&p, &tiles, 4, img.width.min(320), encoding)?;
-        written.push(p);
+        if tiles.is_empty() {
+            warn(
+                report,
+                "no operator asked for could tone map the image; no contact sheet was written"
+                    .into(),
+            );
+        } else {
+            let p = path("sheet.png");
+            sheet::write(&p, &tiles, 4, img.width.min(320), encoding)?;
+            written.push(p);
+        }
         let p = path("histogram.png");
         let mil = tonemeter::output::min_info_loss_interval(&mapped);
         histogram::write(
