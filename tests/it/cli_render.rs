@@ -276,3 +276,47 @@ fn incident_without_diffusors_warns_and_still_writes_the_report() {
     assert!(!dest.join("nodiff.sheet.png").exists());
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// A render whose image is black (the camera looks at the empty sky above a lit floor):
+/// the warning says no PNG was written, it is in the report, and no "wrote" line names a
+/// PNG that is not there.
+#[test]
+fn black_image_names_no_png_it_did_not_write() {
+    use tonemeter::scene_builder::{Gltf, Pbr, View};
+    let out = out_dir("black");
+    let mut g = Gltf::default();
+    let grey = g.material(&Pbr::lambert("grey", 0.5));
+    g.floor_plane(1.0, grey);
+    g.point_light("bulb", [0.0, 1.0, 0.0], 10.0);
+    g.camera("up", &View::look_at([0.0, 2.0, 0.0], [0.0, 10.0, 1.0], 40.0));
+    let file = g.write(&out, "black.gltf").unwrap();
+    let dest = out.join("render");
+    let r = render(&[
+        file.to_str().unwrap(),
+        "--spp",
+        "2",
+        "--resolution",
+        "32x24",
+        "--out",
+        dest.to_str().unwrap(),
+    ]);
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&r.stdout),
+        String::from_utf8_lossy(&r.stderr),
+    );
+    assert!(r.status.success(), "stderr: {stderr}");
+    assert!(stderr.contains("the image is black; no PNG previews were written"), "{stderr}");
+    assert!(!stdout.contains(".png"), "stdout names a PNG: {stdout}");
+    assert!(!dest.join("black.png").exists());
+    assert!(dest.join("black.exr").is_file());
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dest.join("black.json")).unwrap()).unwrap();
+    assert!(
+        report["warnings"].as_array().unwrap().iter().any(|w| w
+            .as_str()
+            .is_some_and(|w| w.contains("the image is black"))),
+        "{}",
+        report["warnings"]
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -378,6 +378,7 @@ fn write_display_images(
         &preview.display_linear,
         encoding,
     )?;
+    written.insert(0, path("png"));
     if !out.diffusors.is_empty() {
         let marks: Vec<markers::Marker> = out
             .diffusors
@@ -484,9 +485,7 @@ fn print_summary(scene: &Path, r: &tonemeter::report::RenderReport, out: &Path, 
     if let Some(m) = r.median_illuminance_lux {
         println!("median diffusor illuminance: {m:.4} lux");
     }
-    println!(
-        "wrote {0}/{1}.exr, {0}/{1}.png, {0}/{1}.json",
-        out.display(),
-        stem
-    );
+    // The PNGs, the preview among them, are listed by the caller as they were written: a
+    // black image has none.
+    println!("wrote {0}/{1}.exr, {0}/{1}.json", out.display(), stem);
 }
