@@ -27,6 +27,14 @@ fn render(args: &[&str]) -> std::process::Output {
         .expect("run tonemeter")
 }
 
+/// `render FILE` at 2 spp and 32×24 px into `dest`, plus `extra` options.
+fn render_small(file: &Path, dest: &Path, extra: &[&str]) -> std::process::Output {
+    let mut args = vec![file.to_str().unwrap(), "--spp", "2", "--resolution", "32x24"];
+    args.extend_from_slice(extra);
+    args.extend_from_slice(&["--out", dest.to_str().unwrap()]);
+    render(&args)
+}
+
 #[test]
 fn default_scene_outputs_and_report_keys() {
     let out = out_dir("default");
@@ -240,17 +248,7 @@ fn incident_without_diffusors_warns_and_still_writes_the_report() {
     let file = out.join("nodiff.gltf");
     std::fs::write(&file, doc.to_string()).unwrap();
     let dest = out.join("render");
-    let r = render(&[
-        file.to_str().unwrap(),
-        "--spp",
-        "2",
-        "--resolution",
-        "48x36",
-        "--tonemap",
-        "incident",
-        "--out",
-        dest.to_str().unwrap(),
-    ]);
+    let r = render_small(&file, &dest, &["--tonemap", "incident"]);
     let stderr = String::from_utf8_lossy(&r.stderr);
     assert!(r.status.success(), "stderr: {stderr}");
     assert!(
@@ -291,15 +289,7 @@ fn black_image_names_no_png_it_did_not_write() {
     g.camera("up", &View::look_at([0.0, 2.0, 0.0], [0.0, 10.0, 1.0], 40.0));
     let file = g.write(&out, "black.gltf").unwrap();
     let dest = out.join("render");
-    let r = render(&[
-        file.to_str().unwrap(),
-        "--spp",
-        "2",
-        "--resolution",
-        "32x24",
-        "--out",
-        dest.to_str().unwrap(),
-    ]);
+    let r = render_small(&file, &dest, &[]);
     let (stdout, stderr) = (
         String::from_utf8_lossy(&r.stdout),
         String::from_utf8_lossy(&r.stderr),
