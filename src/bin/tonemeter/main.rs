@@ -42,6 +42,15 @@ enum Command {
     View(view_cmd::ViewArgs),
 }
 
+/// `n` things in words: "1 thread", "2 threads".
+pub(crate) fn count(n: usize, thing: &str) -> String {
+    if n == 1 {
+        format!("1 {thing}")
+    } else {
+        format!("{n} {thing}s")
+    }
+}
+
 /// Every operator's name, for the commands that compare all of them (chart, stability).
 pub(crate) fn all_operators() -> Vec<String> {
     tonemeter::tonemap::ALL_OPERATOR_NAMES

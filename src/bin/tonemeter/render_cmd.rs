@@ -442,12 +442,12 @@ fn write_display_images(
 
 fn print_summary(scene: &Path, r: &tonemeter::report::RenderReport, out: &Path, stem: &str) {
     println!(
-        "rendered {}: {}x{} px, {} spp, {} threads, camera '{}'",
+        "rendered {}: {}x{} px, {} spp, {}, camera '{}'",
         scene.display(),
         r.resolution[0],
         r.resolution[1],
         r.spp,
-        r.threads,
+        crate::count(r.threads, "thread"),
         r.camera
     );
     println!(

@@ -225,8 +225,8 @@ pub fn run(mut a: TonemapArgs) -> anyhow::Result<u8> {
     );
     if let Some(e) = stats.median_diffusor_lux {
         println!(
-            "  {} diffusors, median E {:.6}{} lux (white diffusor luminance {:.6} cd/m²)",
-            stats.diffusors_lux.len(),
+            "  {}, median E {:.6}{} lux (white diffusor luminance {:.6} cd/m²)",
+            crate::count(stats.diffusors_lux.len(), "diffusor"),
             e,
             pm(stats.median_diffusor_std_error_lux),
             e / std::f64::consts::PI

@@ -296,13 +296,13 @@ pub fn run(a: ViewArgs) -> anyhow::Result<u8> {
     let port = listener.local_addr()?.port();
     let s = &session.stats;
     println!(
-        "{}: {}×{} px, mean {:.6} cd/m², max {:.6} cd/m², {} diffusors",
+        "{}: {}×{} px, mean {:.6} cd/m², max {:.6} cd/m², {}",
         a.input.display(),
         session.image.width,
         session.image.height,
         s.mean_luminance,
         s.max_luminance,
-        session.image.meta.diffusors.len()
+        crate::count(session.image.meta.diffusors.len(), "diffusor")
     );
     println!("serving http://127.0.0.1:{port}/ (Ctrl-C to stop)");
     let app = App {
