@@ -289,7 +289,7 @@ fn black_image_names_no_png_it_did_not_write() {
     g.camera("up", &View::look_at([0.0, 2.0, 0.0], [0.0, 10.0, 1.0], 40.0));
     let file = g.write(&out, "black.gltf").unwrap();
     let dest = out.join("render");
-    let r = render_small(&file, &dest, &[]);
+    let r = render_small(&file, &dest, &["--threads", "1"]);
     let (stdout, stderr) = (
         String::from_utf8_lossy(&r.stdout),
         String::from_utf8_lossy(&r.stderr),
@@ -297,6 +297,7 @@ fn black_image_names_no_png_it_did_not_write() {
     assert!(r.status.success(), "stderr: {stderr}");
     assert!(stderr.contains("the image is black; no PNG previews were written"), "{stderr}");
     assert!(!stdout.contains(".png"), "stdout names a PNG: {stdout}");
+    assert!(stdout.contains(", 1 thread, "), "counts in words: {stdout}");
     assert!(!dest.join("black.png").exists());
     assert!(dest.join("black.exr").is_file());
     let report: serde_json::Value =
