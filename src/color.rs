@@ -153,7 +153,10 @@ mod tests {
     #[test]
     fn xyz_white_is_d65() {
         let [x, y, z] = rgb_to_xyz([1.0; 3]);
-        assert!((x - 0.95047).abs() < 1e-6 && (y - 1.0).abs() < 1e-6, "{x} {y}");
+        assert!(
+            (x - 0.95047).abs() < 1e-6 && (y - 1.0).abs() < 1e-6,
+            "{x} {y}"
+        );
         assert!((z - 1.08883).abs() < 1e-5, "{z}");
         for (w, l) in RGB_TO_XYZ[1].iter().zip(LUMA) {
             assert!((w - l).abs() < 1e-4);

@@ -55,7 +55,11 @@ impl Footprint {
 /// the weight of the second. Texel `i`'s centre is at (i + ½)/n.
 #[inline(always)]
 fn axis(c: f32, n: usize, wrap: Wrap, nearest: bool) -> ([usize; 2], f32) {
-    let x = if nearest { c * n as f32 } else { c * n as f32 - 0.5 };
+    let x = if nearest {
+        c * n as f32
+    } else {
+        c * n as f32 - 0.5
+    };
     let floor = x.floor();
     let frac = if nearest { 0.0 } else { x - floor };
     let i = floor as i64;

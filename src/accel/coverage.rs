@@ -142,8 +142,7 @@ impl MeshCoverage {
     /// The coverage at barycentrics (b1, b2) of triangle `triangle`.
     #[inline]
     pub fn alpha_at(&self, triangle: u32, b1: f32, b2: f32) -> f32 {
-        let Some(&[(uv0, a0), (uv1, a1), (uv2, a2)]) = self.corners.get(triangle as usize)
-        else {
+        let Some(&[(uv0, a0), (uv1, a1), (uv2, a2)]) = self.corners.get(triangle as usize) else {
             return self.alpha;
         };
         let vertex = a0 + (a1 - a0) * b1 + (a2 - a0) * b2;
@@ -227,8 +226,14 @@ mod tests {
             below += (u < 0.3) as u32;
         }
         let mean = sum / n as f64;
-        assert!((mean - 0.5).abs() < 4.0 * (1.0 / 12.0f64 / n as f64).sqrt(), "{mean}");
+        assert!(
+            (mean - 0.5).abs() < 4.0 * (1.0 / 12.0f64 / n as f64).sqrt(),
+            "{mean}"
+        );
         let share = below as f64 / n as f64;
-        assert!((share - 0.3).abs() < 4.0 * (0.21 / n as f64).sqrt(), "{share}");
+        assert!(
+            (share - 0.3).abs() < 4.0 * (0.21 / n as f64).sqrt(),
+            "{share}"
+        );
     }
 }

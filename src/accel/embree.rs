@@ -622,12 +622,14 @@ mod tests {
         let calls = std::sync::Arc::new(AtomicU32::new(0));
         let counted = calls.clone();
         let device = Device::new(1).unwrap();
-        let quad = TriangleBuffers::new(&QUAD_POSITIONS, &QUAD_TRIANGLES).with_filter(Box::new(move |c| {
-            counted.fetch_add(1, Ordering::Relaxed);
-            // The hit point's x from the ray (the quad is at z = 0).
-            let t = -c.org[2] / c.dir[2];
-            c.org[0] + t * c.dir[0] >= 0.0
-        }));
+        let quad = TriangleBuffers::new(&QUAD_POSITIONS, &QUAD_TRIANGLES).with_filter(Box::new(
+            move |c| {
+                counted.fetch_add(1, Ordering::Relaxed);
+                // The hit point's x from the ray (the quad is at z = 0).
+                let t = -c.org[2] / c.dir[2];
+                c.org[0] + t * c.dir[0] >= 0.0
+            },
+        ));
         let scene = Scene::build(&device, vec![quad], true, true).unwrap();
         let down = [0.0, 0.0, -1.0];
         let mut left = RTCRayHit::new([-0.5, 0.3, 5.0], down, 0.0, f32::INFINITY);

@@ -390,8 +390,10 @@ fn material(
             tex.trim()
         };
         let what = format!("map_Kd of material '{name}' in {mtl_name}");
-        let bytes = read_image_file(&folder_of(mtl), file, &what).map_err(|m| Error::scene(obj, m))?;
-        let t = decode_texture(&bytes, file.to_string(), &what).map_err(|m| Error::scene(obj, m))?;
+        let bytes =
+            read_image_file(&folder_of(mtl), file, &what).map_err(|m| Error::scene(obj, m))?;
+        let t =
+            decode_texture(&bytes, file.to_string(), &what).map_err(|m| Error::scene(obj, m))?;
         scene.textures.push(t);
         mat.base_color_texture = Some(TextureRef::new(scene.textures.len() - 1));
     }

@@ -3,8 +3,8 @@
 //! [`Session`] that keeps an image and its statistics so each new parameter set maps
 //! without recomputing them. No HTTP here: the server lives in the CLI.
 
-use crate::image::RadianceImage;
 use crate::color::encode_8bit;
+use crate::image::RadianceImage;
 use crate::tonemap::{self, ColourMode, Display, Encoding, ImageStats, Mapped, Params};
 use crate::{Error, Result};
 use rayon::prelude::*;

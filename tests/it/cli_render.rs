@@ -29,7 +29,13 @@ fn render(args: &[&str]) -> std::process::Output {
 
 /// `render FILE` at 2 spp and 32×24 px into `dest`, plus `extra` options.
 fn render_small(file: &Path, dest: &Path, extra: &[&str]) -> std::process::Output {
-    let mut args = vec![file.to_str().unwrap(), "--spp", "2", "--resolution", "32x24"];
+    let mut args = vec![
+        file.to_str().unwrap(),
+        "--spp",
+        "2",
+        "--resolution",
+        "32x24",
+    ];
     args.extend_from_slice(extra);
     args.extend_from_slice(&["--out", dest.to_str().unwrap()]);
     render(&args)
@@ -265,10 +271,15 @@ fn incident_without_diffusors_warns_and_still_writes_the_report() {
         .filter_map(|w| w.as_str())
         .collect();
     assert!(
-        warnings.iter().any(|w| w.contains("tone mapping with incident skipped")),
+        warnings
+            .iter()
+            .any(|w| w.contains("tone mapping with incident skipped")),
         "{warnings:?}"
     );
-    assert_eq!(report["warning_count"].as_u64(), Some(warnings.len() as u64));
+    assert_eq!(
+        report["warning_count"].as_u64(),
+        Some(warnings.len() as u64)
+    );
     assert!(dest.join("nodiff.exr").is_file() && dest.join("nodiff.png").is_file());
     assert!(!dest.join("nodiff.incident.png").exists());
     assert!(!dest.join("nodiff.sheet.png").exists());
@@ -286,7 +297,10 @@ fn black_image_names_no_png_it_did_not_write() {
     let grey = g.material(&Pbr::lambert("grey", 0.5));
     g.floor_plane(1.0, grey);
     g.point_light("bulb", [0.0, 1.0, 0.0], 10.0);
-    g.camera("up", &View::look_at([0.0, 2.0, 0.0], [0.0, 10.0, 1.0], 40.0));
+    g.camera(
+        "up",
+        &View::look_at([0.0, 2.0, 0.0], [0.0, 10.0, 1.0], 40.0),
+    );
     let file = g.write(&out, "black.gltf").unwrap();
     let dest = out.join("render");
     let r = render_small(&file, &dest, &["--threads", "1"]);
@@ -295,7 +309,10 @@ fn black_image_names_no_png_it_did_not_write() {
         String::from_utf8_lossy(&r.stderr),
     );
     assert!(r.status.success(), "stderr: {stderr}");
-    assert!(stderr.contains("the image is black; no PNG previews were written"), "{stderr}");
+    assert!(
+        stderr.contains("the image is black; no PNG previews were written"),
+        "{stderr}"
+    );
     assert!(!stdout.contains(".png"), "stdout names a PNG: {stdout}");
     assert!(stdout.contains(", 1 thread, "), "counts in words: {stdout}");
     assert!(!dest.join("black.png").exists());
@@ -303,9 +320,11 @@ fn black_image_names_no_png_it_did_not_write() {
     let report: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dest.join("black.json")).unwrap()).unwrap();
     assert!(
-        report["warnings"].as_array().unwrap().iter().any(|w| w
-            .as_str()
-            .is_some_and(|w| w.contains("the image is black"))),
+        report["warnings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|w| w.as_str().is_some_and(|w| w.contains("the image is black"))),
         "{}",
         report["warnings"]
     );

@@ -69,9 +69,8 @@ impl Doc {
         while !self.bin.len().is_multiple_of(4) {
             self.bin.push(0);
         }
-        self.views.push(
-            json!({"buffer": 0, "byteOffset": self.bin.len(), "byteLength": bytes.len()}),
-        );
+        self.views
+            .push(json!({"buffer": 0, "byteOffset": self.bin.len(), "byteLength": bytes.len()}));
         self.bin.extend_from_slice(bytes);
         let mut acc = acc;
         acc["bufferView"] = json!(self.views.len() - 1);
@@ -120,9 +119,8 @@ impl Doc {
     fn texture(&mut self, uri: String, sampler: Value) -> usize {
         self.images.push(json!({ "uri": uri }));
         self.samplers.push(sampler);
-        self.textures.push(
-            json!({"source": self.images.len() - 1, "sampler": self.samplers.len() - 1}),
-        );
+        self.textures
+            .push(json!({"source": self.images.len() - 1, "sampler": self.samplers.len() - 1}));
         self.textures.len() - 1
     }
 
@@ -299,7 +297,11 @@ fn sampler_wrap_modes_per_axis() {
         let uv = [[-1.0, -1.0], [2.0, -1.0], [2.0, 2.0], [-1.0, 2.0]];
         let t = doc.floats(&uv, "VEC2");
         doc.mesh(&SCREEN, &SCREEN_TRIS, json!({"TEXCOORD_0": t}), mat);
-        let path = doc.write(&dir, &format!("wrap-{wrap_s}-{wrap_t}.gltf"), json!({"cameras": camera}));
+        let path = doc.write(
+            &dir,
+            &format!("wrap-{wrap_s}-{wrap_t}.gltf"),
+            json!({"cameras": camera}),
+        );
         let out = render_file(&path, &settings(2, 64, 1), &[]);
         // The pixel column holding u = c and the row holding v = c.
         let column = |c: f64| (((c - 0.5) / 1.5 + 1.0) * 32.0).floor() as usize;
@@ -322,7 +324,9 @@ fn sampler_wrap_modes_per_axis() {
                         0.0,
                     ];
                     assert_rgb(
-                        &format!("wrapS {wrap_s} wrapT {wrap_t} at uv ({cu}, {cv}), pixel ({pi}, {pj})"),
+                        &format!(
+                            "wrapS {wrap_s} wrapT {wrap_t} at uv ({cu}, {cv}), pixel ({pi}, {pj})"
+                        ),
                         pixel(&out, pi, pj),
                         want,
                         1e-4,
@@ -476,8 +480,8 @@ fn vertex_colors_multiply_the_base_colour() {
                 // colour per pixel along each axis it varies on).
                 let axes = [2.0f64, 1.0, 1.0];
                 for k in 0..3 {
-                    let jitter = base[k] * sky_rgb[k] * axes[k].sqrt() / 64.0
-                        / (12.0 * spp as f64).sqrt();
+                    let jitter =
+                        base[k] * sky_rgb[k] * axes[k].sqrt() / 64.0 / (12.0 * spp as f64).sqrt();
                     let tol = 4.0 * jitter + 3.0 * se + 1e-3 * sky * base[k];
                     assert!(
                         (got[k] - want[k]).abs() <= tol,
@@ -524,11 +528,20 @@ fn normal_texture_tilts_the_shading_normal() {
             .normalize()
     };
     let flat = radiance(Vec3::Z);
-    let (up, down) = (radiance(mapped(Vec3::X, Vec3::Y)), radiance(mapped(Vec3::X, -Vec3::Y)));
+    let (up, down) = (
+        radiance(mapped(Vec3::X, Vec3::Y)),
+        radiance(mapped(Vec3::X, -Vec3::Y)),
+    );
     for e in [up, down] {
-        assert!((e - flat).abs() > 0.1 * flat, "the tilt must change the radiance: {e} vs {flat}");
+        assert!(
+            (e - flat).abs() > 0.1 * flat,
+            "the tilt must change the radiance: {e} vs {flat}"
+        );
     }
-    assert!((up - down).abs() > 0.05 * up, "the handedness must matter: {up} vs {down}");
+    assert!(
+        (up - down).abs() > 0.05 * up,
+        "the handedness must matter: {up} vs {down}"
+    );
     let uri = png_uri(2, 2, |_, _| [texel[0], texel[1], texel[2], 255]);
     for (tangent, expected) in [(None, up), (Some(1.0f32), up), (Some(-1.0), down)] {
         let mut doc = Doc::default();
@@ -539,7 +552,10 @@ fn normal_texture_tilts_the_shading_normal() {
             "normalTexture": {"index": tex, "scale": scale},
             "extensions": {"KHR_materials_specular": {"specularFactor": 0}}
         }));
-        let big: Vec<[f32; 3]> = SCREEN.iter().map(|p| [p[0] * 5.0, p[1] * 5.0, 0.0]).collect();
+        let big: Vec<[f32; 3]> = SCREEN
+            .iter()
+            .map(|p| [p[0] * 5.0, p[1] * 5.0, 0.0])
+            .collect();
         let uv: Vec<[f32; 2]> = SCREEN
             .iter()
             .map(|p| [(p[0] + 1.0) / 2.0, (1.0 - p[1]) / 2.0])
@@ -551,7 +567,9 @@ fn normal_texture_tilts_the_shading_normal() {
             attrs["TANGENT"] = json!(doc.floats(&[[1.0, 0.0, 0.0, w]; 4], "VEC4"));
         }
         doc.mesh(&big, &SCREEN_TRIS, attrs, mat);
-        doc.nodes.push(json!({"translation": light, "extensions": {"KHR_lights_punctual": {"light": 0}}}));
+        doc.nodes.push(
+            json!({"translation": light, "extensions": {"KHR_lights_punctual": {"light": 0}}}),
+        );
         let path = doc.write(
             &dir,
             &format!("normal-{}.gltf", tangent.unwrap_or(0.0)),
@@ -588,7 +606,10 @@ fn mask_cuts_out_where_alpha_is_below_the_cutoff() {
         // Looking down: −Z turned onto −Y (−90° about X).
         let s = std::f32::consts::FRAC_1_SQRT_2;
         let camera = doc.camera(eye, [-s, 0.0, 0.0, s], 1f32.to_radians());
-        let tex = doc.texture(uri.clone(), json!({"magFilter": 9728, "wrapS": CLAMP_TO_EDGE, "wrapT": CLAMP_TO_EDGE}));
+        let tex = doc.texture(
+            uri.clone(),
+            json!({"magFilter": 9728, "wrapS": CLAMP_TO_EDGE, "wrapT": CLAMP_TO_EDGE}),
+        );
         let floor_mat = doc.material(json!({
             "pbrMetallicRoughness": {"baseColorFactor": [rho, rho, rho, 1], "metallicFactor": 0},
             "extensions": {"KHR_materials_specular": {"specularFactor": 0}}
@@ -599,11 +620,26 @@ fn mask_cuts_out_where_alpha_is_below_the_cutoff() {
                                      "baseColorTexture": {"index": tex}},
             "extensions": {"KHR_materials_specular": {"specularFactor": 0}}
         }));
-        let floor = [[-20.0, 0.0, -20.0], [-20.0, 0.0, 20.0], [20.0, 0.0, 20.0], [20.0, 0.0, -20.0]];
+        let floor = [
+            [-20.0, 0.0, -20.0],
+            [-20.0, 0.0, 20.0],
+            [20.0, 0.0, 20.0],
+            [20.0, 0.0, -20.0],
+        ];
         doc.mesh(&floor, &[0, 1, 2, 0, 2, 3], json!({}), floor_mat);
-        let quad = [[-1.0, 2.0, -1.0], [1.0, 2.0, -1.0], [1.0, 2.0, 1.0], [-1.0, 2.0, 1.0]];
+        let quad = [
+            [-1.0, 2.0, -1.0],
+            [1.0, 2.0, -1.0],
+            [1.0, 2.0, 1.0],
+            [-1.0, 2.0, 1.0],
+        ];
         let uv = doc.floats(&[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]], "VEC2");
-        doc.mesh(&quad, &[0, 2, 1, 0, 3, 2], json!({"TEXCOORD_0": uv}), mask_mat);
+        doc.mesh(
+            &quad,
+            &[0, 2, 1, 0, 3, 2],
+            json!({"TEXCOORD_0": uv}),
+            mask_mat,
+        );
         doc.nodes.push(json!({"translation": [0.0, h, 0.0], "extensions": {"KHR_lights_punctual": {"light": 0}}}));
         let path = doc.write(
             &dir,
@@ -626,7 +662,12 @@ fn mask_cuts_out_where_alpha_is_below_the_cutoff() {
     let d2 = h * h + 2.0;
     let e_open = intensity * (h / d2.sqrt()) / d2;
     let r = &out.diffusors;
-    assert_close("diffusor under a cut-out cell", r[0].illuminance_lux, r[0].std_error_lux, e_open);
+    assert_close(
+        "diffusor under a cut-out cell",
+        r[0].illuminance_lux,
+        r[0].std_error_lux,
+        e_open,
+    );
     assert!(
         r[1].illuminance_lux.abs() < 1e-3 * e_open,
         "diffusor under an opaque cell: {} lux",
@@ -640,7 +681,10 @@ fn mask_cuts_out_where_alpha_is_below_the_cutoff() {
     assert_close("camera through a cut-out", m, se, l_floor);
     let out = render_from("mask-opaque.gltf", [0.5, 3.5, 0.5], &[]);
     let (m, _) = common::region_mean(&out.image, 0, 0, 8, 8);
-    assert!(m.abs() < 1e-6, "camera on an opaque cell sees the black quad, got {m}");
+    assert!(
+        m.abs() < 1e-6,
+        "camera on an opaque cell sees the black quad, got {m}"
+    );
 }
 
 /// An emitter of 100 cd/m² behind a plane with `alphaMode: BLEND` and base colour alpha
@@ -699,5 +743,10 @@ fn blend_is_partial_coverage_on_average() {
     let a = half as f64;
     let e = PI * (alpha * le_plane * f(a, 0.5) + (1.0 - alpha) * le_back * f(a, 1.5));
     let r = &out.diffusors[0];
-    assert_close("diffusor facing the plane", r.illuminance_lux, r.std_error_lux, e);
+    assert_close(
+        "diffusor facing the plane",
+        r.illuminance_lux,
+        r.std_error_lux,
+        e,
+    );
 }

@@ -3,11 +3,11 @@
 //! claims as direction tests on small synthetic images.
 
 use proptest::prelude::*;
+use tonemeter::color::luminance_f64;
 use tonemeter::image::{RadianceImage, Units};
 use tonemeter::tonemap::ops::min_info_loss::{
     clip_bins, search_component, search_pixel, MinInfoLoss, Unit,
 };
-use tonemeter::color::luminance_f64;
 use tonemeter::tonemap::{by_name, ColourMode, Display, ImageStats, Params, ALL_OPERATOR_NAMES};
 
 fn image(px: Vec<[f32; 3]>, w: usize) -> RadianceImage {

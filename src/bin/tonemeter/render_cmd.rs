@@ -327,7 +327,10 @@ fn write_display_images(
         report.warning_count = report.warnings.len();
     };
     if stats.max_luminance <= 0.0 {
-        warn(report, "the image is black; no PNG previews were written".into());
+        warn(
+            report,
+            "the image is black; no PNG previews were written".into(),
+        );
         return Ok(written);
     }
     let params = Params::default();

@@ -235,7 +235,7 @@ fn with_surface_details(mut d: SceneDesc) -> SceneDesc {
     d
 }
 
-/// Textured, large: the staircase from ../shared.
+/// Textured, large: the real staircase scene kept beside the repository.
 const STAIRCASE: &str = "../shared/scenes/staircase/staircase.glb";
 
 /// A scene file (path relative to the crate root), loaded as a user's file is.

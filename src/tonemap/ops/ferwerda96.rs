@@ -231,7 +231,10 @@ impl ToneMapper for Ferwerda96 {
         };
         let (lwa, lwas) = match self.adaptation {
             Adaptation::HalfMax => (0.5 * stats.max_luminance, 0.5 * stats.max_scotopic),
-            Adaptation::LogAverage => (stats.log_average, stats.log_average * crate::color::grey_scotopic_ratio()),
+            Adaptation::LogAverage => (
+                stats.log_average,
+                stats.log_average * crate::color::grey_scotopic_ratio(),
+            ),
             Adaptation::Given(l) => {
                 let l = positive(self.name(), "adaptation luminance", l)?;
                 (l, l * crate::color::grey_scotopic_ratio())

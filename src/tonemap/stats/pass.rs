@@ -174,7 +174,10 @@ pub(super) fn fused_pass(
                     }
                     // Compare-selects, not a branch per channel.
                     let nz = |v: f32| if v > 0.0 { v } else { f32::INFINITY };
-                    p.min_c = min_sel(p.min_c, min_sel(min_sel(nz(c[0]), nz(c[1])), nz(c[2])) as f64);
+                    p.min_c = min_sel(
+                        p.min_c,
+                        min_sel(min_sel(nz(c[0]), nz(c[1])), nz(c[2])) as f64,
+                    );
                     p.sum_y += y;
                     if y > LOG_AVERAGE_MIN_CD_M2 {
                         p.sum_ln += ln_y;

@@ -107,7 +107,14 @@ fn pane_scene(case: &PaneCase, pane: Pane) -> SceneDesc {
                 (DVec3::NEG_Z, DVec3::Y, hy, 0.5 * t, zw),
             ];
             for (k, (n, u, half_u, half_v, off)) in faces.into_iter().enumerate() {
-                let name = ["slab_in", "slab_out", "slab_top", "slab_bottom", "slab_z+", "slab_z-"][k];
+                let name = [
+                    "slab_in",
+                    "slab_out",
+                    "slab_top",
+                    "slab_bottom",
+                    "slab_z+",
+                    "slab_z-",
+                ][k];
                 g.quad(name, quad_facing(c + n * off, n, u, half_u, half_v), glass);
             }
         }
@@ -316,14 +323,17 @@ fn check_pane(case: PaneCase, pane: Pane) {
 
 #[test]
 fn glass_pane_near_normal_incidence() {
-    check_pane(PaneCase {
-        name: "normal",
-        panel_centre: DVec3::new(2.5, 1.5, 0.0),
-        panel_normal: DVec3::NEG_X,
-        panel_half: 0.5,
-        diffusor: DVec3::new(-1.5, 1.5, 0.0),
-        diffusor_normal: DVec3::X,
-    }, Pane::Thin);
+    check_pane(
+        PaneCase {
+            name: "normal",
+            panel_centre: DVec3::new(2.5, 1.5, 0.0),
+            panel_normal: DVec3::NEG_X,
+            panel_half: 0.5,
+            diffusor: DVec3::new(-1.5, 1.5, 0.0),
+            diffusor_normal: DVec3::X,
+        },
+        Pane::Thin,
+    );
 }
 
 /// A 5 cm slab of glass (a volume: it refracts) in the window, near-normal incidence.
@@ -364,12 +374,15 @@ fn glass_slab_at_65_degrees() {
 fn glass_pane_at_65_degrees() {
     let (s, c) = 65f64.to_radians().sin_cos();
     let axis = DVec3::new(c, 0.0, s);
-    check_pane(PaneCase {
-        name: "oblique_65deg",
-        panel_centre: window_centre() + axis * 2.7,
-        panel_normal: -axis,
-        panel_half: 0.35,
-        diffusor: window_centre() - axis * 0.3,
-        diffusor_normal: axis,
-    }, Pane::Thin);
+    check_pane(
+        PaneCase {
+            name: "oblique_65deg",
+            panel_centre: window_centre() + axis * 2.7,
+            panel_normal: -axis,
+            panel_half: 0.35,
+            diffusor: window_centre() - axis * 0.3,
+            diffusor_normal: axis,
+        },
+        Pane::Thin,
+    );
 }

@@ -122,7 +122,10 @@ fn gltf_hostile_data_errors() {
     assert_err(r, "dform.gltf", "nodes[0].extras.diffusor");
     // a number other than Blender's 1.0 / 0.0: the message names the node and the forms
     let mut g = G::default();
-    let doc = one_triangle_doc(&mut g, json!({"name": "probe", "extras": {"diffusor": 2.5}}));
+    let doc = one_triangle_doc(
+        &mut g,
+        json!({"name": "probe", "extras": {"diffusor": 2.5}}),
+    );
     assert_err(
         scene::load(&g.write_data_uri(&dir, "dnumber.gltf", doc)),
         "dnumber.gltf",

@@ -119,7 +119,9 @@ fn staircase_glb_loads() {
     assert_eq!(glass.transmission, 1.0);
     assert!(!glass.thin_walled);
     assert!(
-        !s.warnings.iter().any(|w| w.contains("KHR_materials_volume")),
+        !s.warnings
+            .iter()
+            .any(|w| w.contains("KHR_materials_volume")),
         "{:?}",
         s.warnings
     );
@@ -649,7 +651,15 @@ fn gltf_diffusor_extras_all_forms_and_sky() {
     let names: Vec<&str> = s.diffusors.iter().map(|d| d.name.as_str()).collect();
     assert_eq!(
         names,
-        ["probeA", "custom", "tilted", "diffusor3", "blender_float", "blender_int", "blender_string"]
+        [
+            "probeA",
+            "custom",
+            "tilted",
+            "diffusor3",
+            "blender_float",
+            "blender_int",
+            "blender_string"
+        ]
     );
     assert!(s.diffusors.iter().all(|d| d.source == DiffusorSource::Gltf));
     assert!(close(s.diffusors[0].position, Vec3::new(1.0, 1.0, 0.0)));

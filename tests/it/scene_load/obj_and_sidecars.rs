@@ -394,12 +394,16 @@ fn documented_sidecar_example_loads() {
             .unwrap();
     let start = doc.find("```toml\n").expect("a toml block") + "```toml\n".len();
     let block = &doc[start..start + doc[start..].find("```").unwrap()];
-    let rel = "../../shared/scenes/cornell_box/cornell_box.obj";
+    let rel = "\"cornell_box.obj\"";
     assert!(block.contains(rel));
     let obj = shared("scenes/cornell_box/cornell_box.obj");
     let dir = tmp("doc-example");
     let p = dir.join("example.toml");
-    std::fs::write(&p, block.replace(rel, &obj.display().to_string())).unwrap();
+    std::fs::write(
+        &p,
+        block.replace(rel, &format!("{:?}", obj.display().to_string())),
+    )
+    .unwrap();
     let s = scene::load(&p).unwrap();
     assert_eq!(s.lights.len(), 3);
     assert_eq!(s.diffusors.len(), 1);
