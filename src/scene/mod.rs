@@ -8,6 +8,7 @@
 use glam::{Affine2, Mat4, Vec2, Vec3};
 use std::path::{Path, PathBuf};
 
+pub mod emission;
 mod files;
 pub mod gltf;
 mod images;
@@ -393,44 +394,62 @@ impl SceneDesc {
 /// [`LoadLimits`] (the CLI's `--max-texture-pixels`).
 pub const MAX_TEXTURE_TEXELS: u64 = 1 << 26;
 
-/// Limits a load enforces before allocating (the CLI raises them with flags).
+/// Limits a load enforces before allocating (the CLI raises them with flags), and the
+/// emission scale it applies.
 #[derive(Debug, Clone, Copy)]
 pub struct LoadLimits {
     /// Largest texture, in texels (width × height), checked on the image header before
     /// decoding. Default [`MAX_TEXTURE_TEXELS`].
     pub max_texture_texels: u64,
+    /// Factor on the geometry file's emission (see [`emission`]), replacing a sidecar's
+    /// `emission_scale`; a sidecar's `[[emitter]]` luminances are not scaled. None = the
+    /// sidecar's, else 1.
+    pub emission_scale: Option<f32>,
 }
 
 impl Default for LoadLimits {
     fn default() -> Self {
         LoadLimits {
             max_texture_texels: MAX_TEXTURE_TEXELS,
+            emission_scale: None,
         }
     }
 }
 
 /// [`load`] with explicit [`LoadLimits`].
 pub fn load_with(path: &Path, limits: &LoadLimits) -> crate::Result<SceneDesc> {
-    images::with_texel_limit(limits.max_texture_texels, || load(path))
+    images::with_texel_limit(limits.max_texture_texels, || {
+        load_scaled(path, limits.emission_scale)
+    })
 }
 
 /// Load a scene: `.gltf`/`.glb` through [`gltf`], `.obj` through [`obj`] with defaults,
 /// `.toml` through [`sidecar`] (which names the geometry file and adds what it lacks).
 /// A `.obj` with a `.toml` of the same stem beside it uses that sidecar.
 pub fn load(path: &Path) -> crate::Result<SceneDesc> {
+    load_scaled(path, None)
+}
+
+fn load_scaled(path: &Path, emission_scale: Option<f32>) -> crate::Result<SceneDesc> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
         .map(|e| e.to_ascii_lowercase());
+    let direct = |mut scene: SceneDesc| {
+        if let Some(k) = emission_scale {
+            emission::apply(&mut scene, k);
+        }
+        scene
+    };
     let scene = match ext.as_deref() {
-        Some("gltf") | Some("glb") => gltf::load(path)?,
-        Some("toml") => sidecar::load(path)?,
+        Some("gltf") | Some("glb") => direct(gltf::load(path)?),
+        Some("toml") => sidecar::load_scaled(path, emission_scale)?,
         Some("obj") => {
             let side = path.with_extension("toml");
             if side.is_file() {
-                sidecar::load(&side)?
+                sidecar::load_scaled(&side, emission_scale)?
             } else {
-                obj::load(path, &obj::ObjOptions::default())?
+                direct(obj::load(path, &obj::ObjOptions::default())?)
             }
         }
         _ => {

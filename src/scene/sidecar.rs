@@ -14,6 +14,8 @@ use toml::Spanned;
 #[serde(deny_unknown_fields)]
 struct File {
     geometry: Spanned<String>,
+    /// A number or a name (`"blender"`), checked in [`load_scaled`].
+    emission_scale: Option<Spanned<toml::Value>>,
     metres_per_unit: Option<Spanned<f32>>,
     camera: Option<Spanned<CameraT>>,
     render: Option<Spanned<RenderT>>,
@@ -168,6 +170,11 @@ fn unit(src: &Src, span: std::ops::Range<usize>, v: [f32; 3], what: &str) -> cra
 
 /// Load a sidecar and the geometry file it names.
 pub fn load(path: &Path) -> crate::Result<SceneDesc> {
+    load_scaled(path, None)
+}
+
+/// [`load`], with an emission scale that replaces the sidecar's `emission_scale`.
+pub(crate) fn load_scaled(path: &Path, emission_scale: Option<f32>) -> crate::Result<SceneDesc> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     let src = Src { path, text: &text };
     let file: File = toml::from_str(&text).map_err(|e| src.toml_err(&e))?;
@@ -242,6 +249,26 @@ pub fn load(path: &Path) -> crate::Result<SceneDesc> {
         );
     }
     scene.source = path.to_path_buf();
+
+    // ---- emission scale (the geometry's emitters only: [[emitter]] luminances are absolute)
+    let file_scale = match &file.emission_scale {
+        Some(k) => Some(
+            match k.get_ref() {
+                toml::Value::Float(v) => super::emission::check(*v as f32),
+                toml::Value::Integer(v) => super::emission::check(*v as f32),
+                toml::Value::String(n) => super::emission::parse(n),
+                v => Err(format!(
+                    "emission_scale must be a number or \"blender\", got a {}",
+                    v.type_str()
+                )),
+            }
+            .map_err(|m| src.err(k.span(), m))?,
+        ),
+        None => None,
+    };
+    if let Some(k) = emission_scale.or(file_scale) {
+        super::emission::apply(&mut scene, k);
+    }
 
     // ---- camera (becomes the first, so it is the default)
     if let Some(c) = &file.camera {

@@ -114,6 +114,24 @@ fn shipped_scenes_warn_only_about_what_they_lose() {
     assert!(files.len() >= 10, "{files:?}");
     for f in &files {
         let s = scene::load(f).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+        if f.ends_with("blender-export.gltf") {
+            // A real Blender export, loaded without its sidecar's emission scale.
+            assert_eq!(s.warnings.len(), 1, "{:#?}", s.warnings);
+            assert!(
+                s.warnings[0].contains("written by Blender's exporter with emissive materials"),
+                "{:#?}",
+                s.warnings
+            );
+            let side = f.with_extension("toml");
+            let s = scene::load(&side).unwrap_or_else(|e| panic!("{}: {e}", side.display()));
+            assert!(
+                s.warnings.is_empty(),
+                "{}: {:#?}",
+                side.display(),
+                s.warnings
+            );
+            continue;
+        }
         assert!(s.warnings.is_empty(), "{}: {:#?}", f.display(), s.warnings);
     }
     let dropped = |n: usize| {

@@ -47,6 +47,12 @@ pub struct RenderArgs {
     /// Camera name (glTF camera or node name) [default: the first].
     #[arg(long)]
     pub camera: Option<String>,
+    /// Multiply every emission of the geometry file by this (a number, or `blender` = 683
+    /// for a glTF from Blender's exporter, whose Emission Strength is in W/(m²·sr) while its
+    /// lights are in candela); replaces a sidecar's `emission_scale` [default: the
+    /// sidecar's, else 1].
+    #[arg(long, value_parser = tonemeter::scene::emission::parse)]
+    pub emission_scale: Option<f32>,
     /// Output folder.
     #[arg(long, default_value = "out")]
     pub out: PathBuf,
@@ -211,6 +217,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
     let t_load = Instant::now();
     let limits = scene::LoadLimits {
         max_texture_texels: args.max_texture_pixels,
+        emission_scale: args.emission_scale,
     };
     let desc = scene::load_with(&args.scene, &limits)?;
     let load_s = t_load.elapsed().as_secs_f64();

@@ -79,6 +79,13 @@ fn load_bytes(path: &Path, bytes: &[u8]) -> crate::Result<SceneDesc> {
     if let Some(w) = degenerate_warning(ctx.degenerate) {
         ctx.warn(w);
     }
+    let generator = raw
+        .get("asset")
+        .and_then(|a| a.get("generator"))
+        .and_then(Value::as_str);
+    if let Some(w) = crate::scene::emission::blender_warning(generator, &ctx.scene) {
+        ctx.warn(w);
+    }
     Ok(ctx.scene)
 }
 
