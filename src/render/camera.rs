@@ -38,20 +38,9 @@ impl PinholeCamera {
         }
     }
 
-    /// A camera that frames the scene's bounding box from +Z (used when a scene has none).
+    /// The automatic camera of a scene without one ([`super::framing`] states its rule).
     pub fn framing(desc: &SceneDesc) -> Camera {
-        let (lo, hi) = bounds(desc);
-        let centre = (lo + hi) * 0.5;
-        let radius = ((hi - lo).length() * 0.5).max(1e-3);
-        let yfov = 40f32.to_radians();
-        let distance = radius / (0.5 * yfov).sin();
-        let eye = Vec3::from(centre) + Vec3::new(0.0, 0.0, distance);
-        Camera {
-            name: "auto".into(),
-            world_from_camera: world_from_look_at(eye, Vec3::from(centre), Vec3::Y),
-            yfov_rad: yfov,
-            aspect_ratio: None,
-        }
+        super::framing::camera(desc)
     }
 
     /// Camera position.

@@ -2,8 +2,9 @@
 //!
 //! - [`simd`]: the lane width and the per-lane helpers of the batched kernels;
 //! - [`sampler`], [`sampling`]: deterministic random numbers, Monte Carlo warps;
-//! - [`bsdf`], [`light`], [`shading`], [`camera`]: the reflection model, the lights, the
-//!   scene as the integrator reads it at hits, the pinhole camera;
+//! - [`bsdf`], [`light`], [`shading`], [`camera`], [`framing`]: the reflection model, the
+//!   lights, the scene as the integrator reads it at hits, the pinhole camera and the
+//!   automatic one of a scene without a camera;
 //! - [`settings`]: what a render is asked to do;
 //! - [`vertex`]: the path vertex and the stages of extending a path — the contract of
 //! - [`path`]: the path tracer one path at a time, the readable reference, and
@@ -17,6 +18,7 @@
 pub(crate) mod batch;
 pub(crate) mod bsdf;
 pub(crate) mod camera;
+pub(crate) mod framing;
 pub(crate) mod light;
 pub(crate) mod pass;
 pub(crate) mod path;

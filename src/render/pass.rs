@@ -144,7 +144,10 @@ fn render_with<Q: RayQuery>(
     if settings.integrator == IntegratorKind::Path && !desc.has_light() {
         return Err(crate::Error::scene(
             &desc.source,
-            "the scene has no lights, no emissive materials and no sky: nothing to render",
+            format!(
+                "the scene has no lights, no emissive materials and no sky: nothing to render{}",
+                desc.missing_light_advice()
+            ),
         ));
     }
     let mut warnings = Vec::new();
@@ -176,11 +179,17 @@ fn render_with<Q: RayQuery>(
             ));
         }
         (None, None) => {
+            let auto = PinholeCamera::framing(desc);
+            let eye = auto.world_from_camera.transform_point3(glam::Vec3::ZERO);
             warnings.push(format!(
-                "{}: no camera in the scene; framing the bounding box from +Z",
-                desc.source.display()
+                "{}: the file has no camera{}; rendering with an automatic camera 'auto' at ({:.3}, {:.3}, {:.3}) m looking at the centre of the scene's bounding box from the diagonal that sees the most lit surface",
+                desc.source.display(),
+                desc.missing_camera_advice(),
+                eye.x,
+                eye.y,
+                eye.z
             ));
-            PinholeCamera::framing(desc)
+            auto
         }
     };
     let (w, h) = (settings.width, settings.height);
@@ -205,10 +214,11 @@ fn render_with<Q: RayQuery>(
         &cam,
         (w, h),
     )?;
+    let extent = placement::extent(desc);
     let placement_warnings: Vec<Option<String>> = diffusors
         .iter()
         .enumerate()
-        .map(|(i, d)| placement::warning(accel, i, d, settings.seed, scene_radius))
+        .map(|(i, d)| placement::warning(accel, i, d, settings.seed, scene_radius, extent))
         .collect();
 
     let mut film = Film::new(w, h);
@@ -297,11 +307,21 @@ fn render_with<Q: RayQuery>(
             } => {
                 stats.rays += rays;
                 stats.diffusor_thread_s += seconds;
-                // The placement's warning first, then the estimate's own (non-finite samples).
-                reading.warning = match (placement_warnings[index].clone(), reading.warning) {
-                    (Some(a), Some(b)) => Some(format!("{a}; {b}")),
-                    (a, b) => a.or(b),
-                };
+                // The placement's warning first, then the estimate's own (non-finite
+                // samples), then a reading of exactly nothing: no sample found light.
+                let nothing = (reading.samples > 0
+                    && reading.illuminance_lux == 0.0
+                    && reading.std_error_lux == 0.0)
+                    .then(|| format!("it reads exactly 0 lux with zero standard error: none of its {} samples reached any light (does its normal face away from the lit side, or is it outside the scene or inside an object?)", reading.samples));
+                let parts: Vec<String> = [
+                    placement_warnings[index].clone(),
+                    reading.warning.take(),
+                    nothing,
+                ]
+                .into_iter()
+                .flatten()
+                .collect();
+                reading.warning = (!parts.is_empty()).then(|| parts.join("; "));
                 readings[index] = Some(*reading);
             }
         }

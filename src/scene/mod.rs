@@ -8,6 +8,7 @@
 use glam::{Affine2, Mat4, Vec2, Vec3};
 use std::path::{Path, PathBuf};
 
+mod advice;
 mod files;
 pub mod gltf;
 mod images;
@@ -15,6 +16,7 @@ mod names;
 pub mod obj;
 mod obj_check;
 pub mod sidecar;
+mod sniff;
 mod triangles;
 
 /// A triangle mesh in world space with one material.
@@ -362,6 +364,9 @@ pub struct SceneDesc {
     pub hints: RenderHints,
     /// Non-fatal problems found while loading (also counted in the report).
     pub warnings: Vec<String>,
+    /// The program that wrote the file, when it says (glTF `asset.generator`), for advice
+    /// that names the exporter's settings.
+    pub generator: Option<String>,
 }
 
 impl SceneDesc {

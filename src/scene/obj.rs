@@ -82,6 +82,12 @@ fn load_inner(path: &Path, options: &ObjOptions) -> crate::Result<SceneDesc> {
         ));
     }
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    if let Some(what) = super::sniff::binary_kind(&bytes) {
+        return Err(Error::scene(
+            path,
+            format!("not an OBJ file: it is {what}, and an OBJ file is text"),
+        ));
+    }
     let text = String::from_utf8_lossy(&bytes);
     let folder = folder_of(path);
     let mtls: RefCell<Vec<MtlRecord>> = RefCell::new(Vec::new());

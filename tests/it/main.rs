@@ -4,6 +4,7 @@
 mod common;
 
 mod analytic;
+mod blender_mistakes;
 mod cli_render;
 mod compare;
 mod diffusors;

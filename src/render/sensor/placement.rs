@@ -1,6 +1,6 @@
 //! Where the diffusors of a render are: the scene file's, the caller's and the automatic
 //! grid's, checked for finite positions and normals, and each one's placement judged (a
-//! warning when it faces into a surface or sits inside an object).
+//! warning when it faces into a surface, sits inside an object or lies outside the scene).
 
 use glam::Vec3A;
 
@@ -80,23 +80,54 @@ fn auto_grid<Q: RayQuery>(
 /// Rays that decide whether a diffusor sits inside geometry.
 const PLACEMENT_RAYS: u64 = 64;
 
-/// A warning when most of a diffusor's hemisphere is blocked within a tiny distance (it
-/// faces into the surface it sits on, or is buried in it), or when nearly every ray hits
-/// the back of a surface (it is inside a closed object). 90 % rather than 100 %: a closed
-/// mesh can have small gaps; an open single-sided sheet above a diffusor (a table top)
-/// covers far less of the hemisphere. `index` selects the rays' random stream.
+/// Distances below this fraction of the scene's radius count as "at" the diffusor: a
+/// surface that close in front of it hides the scene (1 mm in front of a probe in a 10 cm
+/// scene, 1 cm in a 1 m room).
+const NEAR_FRACTION: f32 = 1e-2;
+
+/// How far (as a fraction of the scene's radius) a diffusor may lie outside the box around
+/// the geometry and the point and spot lights before it is called outside the scene.
+const OUTSIDE_FRACTION: f32 = 1e-2;
+
+/// The box a diffusor is expected in: the geometry's bounds, grown to hold the point and
+/// spot lights (a floor lit by a lamp above it has a flat bounding box).
+pub(crate) fn extent(desc: &SceneDesc) -> (Vec3A, Vec3A) {
+    let (mut lo, mut hi) = crate::render::camera::bounds(desc);
+    for l in &desc.lights {
+        if let crate::scene::Light::Point { position, .. }
+        | crate::scene::Light::Spot { position, .. } = l
+        {
+            lo = lo.min(Vec3A::from(*position));
+            hi = hi.max(Vec3A::from(*position));
+        }
+    }
+    (lo, hi)
+}
+
+/// Warnings about a diffusor's placement, joined by "; " (None when it looks right):
+/// * it faces a surface within [`NEAR_FRACTION`] of the scene's radius — the ray along its
+///   normal hits one that close, or most of its hemisphere is blocked that close (it faces
+///   into the surface it sits on or just above, or is buried in geometry);
+/// * nearly every hemisphere ray hits the back of a surface (it is inside a closed
+///   object): 90 % rather than 100 %, as a closed mesh can have small gaps and an open
+///   single-sided sheet above a diffusor (a table top) covers far less of the hemisphere;
+/// * it lies outside `extent` (see [`extent`]) by more than [`OUTSIDE_FRACTION`] of the
+///   scene's radius.
+///
+/// `index` selects the rays' random stream.
 pub(crate) fn warning(
     accel: &Accel,
     index: usize,
     d: &Diffusor,
     seed: u64,
     scene_radius: f32,
+    extent: (Vec3A, Vec3A),
 ) -> Option<String> {
     let p = Vec3A::from(d.position);
     let n = Vec3A::from(d.normal).normalize_or(Vec3A::Y);
     let frame = Frame::new(n);
     let origin = p + n * ray_epsilon(p);
-    let near = 1e-3 * scene_radius;
+    let near = NEAR_FRACTION * scene_radius;
     let (mut blocked_near, mut back_faces) = (0u64, 0u64);
     for k in 0..PLACEMENT_RAYS {
         let mut s = Sampler::new(seed, Stream::DiffusorCheck(index as u64), k);
@@ -107,11 +138,23 @@ pub(crate) fn warning(
             back_faces += (hit.ng.dot(dir) > 0.0) as u64;
         }
     }
-    if blocked_near * 2 > PLACEMENT_RAYS {
-        Some(format!("{blocked_near} of {PLACEMENT_RAYS} hemisphere rays are blocked within {near:.2e} m: the diffusor faces into the surface it sits on or is buried in geometry"))
+    let mut found = Vec::new();
+    let ahead = accel.intersect(origin, n, 0.0, near).map(|h| h.t);
+    if blocked_near * 2 > PLACEMENT_RAYS || ahead.is_some() {
+        let along = ahead
+            .map(|t| format!("a surface {t:.2e} m in front of it along its normal, "))
+            .unwrap_or_default();
+        found.push(format!("it faces into a surface: {along}{blocked_near} of {PLACEMENT_RAYS} hemisphere rays are blocked within {near:.2e} m (it faces into the surface it sits on or just above, or is buried in geometry; check the direction of its normal)"));
     } else if back_faces * 10 >= PLACEMENT_RAYS * 9 {
-        Some(format!("{back_faces} of {PLACEMENT_RAYS} hemisphere rays hit the back of a surface: the diffusor is probably inside a closed object"))
-    } else {
-        None
+        found.push(format!("{back_faces} of {PLACEMENT_RAYS} hemisphere rays hit the back of a surface: the diffusor is probably inside a closed object"));
     }
+    let (lo, hi) = extent;
+    let outside = (lo - p).max(p - hi).max(Vec3A::ZERO).length();
+    if outside > OUTSIDE_FRACTION * scene_radius {
+        found.push(format!(
+            "it lies {outside:.3} m outside the scene: the box around its geometry and lights spans ({:.3}, {:.3}, {:.3}) to ({:.3}, {:.3}, {:.3}) m, the diffusor is at ({:.3}, {:.3}, {:.3}) m",
+            lo.x, lo.y, lo.z, hi.x, hi.y, hi.z, p.x, p.y, p.z
+        ));
+    }
+    (!found.is_empty()).then(|| found.join("; "))
 }

@@ -33,6 +33,12 @@ pub(super) fn open(path: &Path, bytes: &[u8]) -> crate::Result<Container> {
     let (json_bytes, _bin) = if is_glb || ext_glb {
         split_glb(path, bytes)?
     } else {
+        if let Some(what) = crate::scene::sniff::binary_kind(bytes) {
+            return Err(Error::scene(
+                path,
+                format!("not a glTF file: it is {what}, and a .gltf file is JSON text"),
+            ));
+        }
         (bytes, None)
     };
     let raw: Value = serde_json::from_slice(json_bytes).map_err(|e| {

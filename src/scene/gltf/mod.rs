@@ -62,6 +62,10 @@ fn load_bytes(path: &Path, bytes: &[u8]) -> crate::Result<SceneDesc> {
         buffers: &buffers,
         scene: SceneDesc {
             source: path.to_path_buf(),
+            generator: raw
+                .pointer("/asset/generator")
+                .and_then(Value::as_str)
+                .map(str::to_owned),
             ..Default::default()
         },
         image_cache: HashMap::new(),
