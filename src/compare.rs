@@ -1,7 +1,7 @@
 //! Statistical comparison of a test render with a reference, after Mitsuba 3's
 //! `src/render/tests/test_renders.py`.
 //!
-//! All tests work on luminance Y. Two hypothesis tests are run, each at level `alpha`:
+//! The first two tests work on luminance Y, each at level `alpha`:
 //!
 //! 1. **Per-pixel z-test** (Mitsuba's): z = (t − r) / sqrt(var_t + var_r), where var_t and
 //!    var_r are the variances of the two pixel mean estimates. A pixel fails if its
@@ -15,8 +15,18 @@
 //!    difference D = Σ(t − r)/N is divided by its standard error sqrt(Σ(var_t + var_r))/N
 //!    and compared, two-sided, with the uncorrected level `alpha`.
 //!
-//! The comparison passes only if both pass. The p-values use [`erfc`], implemented here
-//! (series below 2, continued fraction above) to about 1e-13 relative accuracy.
+//! 3. **Colour test** ([`ChannelTest`]): luminance alone passes an object recoloured at equal
+//!    luminance, so the same two tests also run on each of R, G and B with each channel's
+//!    own variance (the `variance.R/G/B` channels tonemeter writes, or the RGB of a
+//!    Mitsuba-style reference variance image). The per-pixel test is Šidák-corrected over
+//!    the 3N (pixel, channel) pairs and passes if at most `max_fail_fraction` of them fail;
+//!    the image-level mean test is Šidák-corrected over the three channels. Without
+//!    per-channel variances on both sides the colour test cannot run: the report says why
+//!    (`channel_test_skipped`) and the verdict rests on luminance alone.
+//!
+//! The comparison passes only if every test that ran passed. The p-values use [`erfc`],
+//! implemented here (series below 2, continued fraction above) to about 1e-13 relative
+//! accuracy.
 
 use std::path::Path;
 
@@ -91,7 +101,11 @@ pub struct CompareReport {
     pub image_z_threshold: f64,
     /// Whether the image-level mean test passed.
     pub image_test_passed: bool,
-    /// Both tests passed.
+    /// The colour test (None when it could not run; see `channel_test_skipped`).
+    pub channel_test: Option<ChannelTest>,
+    /// Why the colour test did not run.
+    pub channel_test_skipped: Option<String>,
+    /// Every test that ran passed.
     pub passed: bool,
     /// Per-pixel signed z-scores, row-major (±inf for a zero-variance mismatch).
     #[serde(skip)]
@@ -99,6 +113,112 @@ pub struct CompareReport {
     /// Per-pixel failure flags, row-major.
     #[serde(skip)]
     pub pixel_failed: Vec<bool>,
+}
+
+/// Channel names of [`ChannelTest`]'s arrays.
+pub const CHANNEL_NAMES: [&str; 3] = ["R", "G", "B"];
+
+/// The colour test of [`compare`]: the per-pixel and the image-level tests on each of R, G
+/// and B. Arrays are per channel, in [`CHANNEL_NAMES`] order; values in the images' units.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct ChannelTest {
+    /// Šidák-corrected level per (pixel, channel) pair, 1 − (1 − alpha)^(1/(3N)).
+    pub pixel_alpha: f64,
+    /// |z| above which a (pixel, channel) pair fails.
+    pub pixel_z_threshold: f64,
+    /// Failing pixels per channel (NaN input counts as failing).
+    pub failed_pixels: [usize; 3],
+    /// Failing (pixel, channel) pairs / 3N (fraction).
+    pub fail_fraction: f64,
+    /// Whether the per-pixel test passed (fail fraction at most `max_fail_fraction`).
+    pub pixel_test_passed: bool,
+    /// Mean difference Σ(t − r)/N per channel.
+    pub mean_difference: [f64; 3],
+    /// Standard error of `mean_difference` per channel.
+    pub mean_difference_std_error: [f64; 3],
+    /// mean_difference / its standard error, per channel.
+    pub image_z: [f64; 3],
+    /// Two-sided p-value of each `image_z`.
+    pub image_p_value: [f64; 3],
+    /// Šidák-corrected level per channel of the mean test, 1 − (1 − alpha)^(1/3).
+    pub image_alpha: f64,
+    /// |z| above which a channel's mean test fails.
+    pub image_z_threshold: f64,
+    /// Whether every channel's mean test passed.
+    pub image_test_passed: bool,
+    /// Both passed.
+    pub passed: bool,
+}
+
+/// The z of a difference `d` with variance `var` (the per-pixel rule of the module docs:
+/// zero variance fails iff |d| > 1e-6·`scale`; NaN input gives NaN).
+fn z_score(d: f64, var: f64, scale: f64) -> f64 {
+    if !(d.is_finite() && var.is_finite() && var >= 0.0) {
+        f64::NAN
+    } else if var > 0.0 {
+        d / var.sqrt()
+    } else if d.abs() <= 1e-6 * scale {
+        0.0
+    } else {
+        d.signum() * f64::INFINITY
+    }
+}
+
+/// The colour test on per-channel values and variances (see the module docs).
+fn channel_test(
+    test: &[[f32; 3]],
+    test_var: &[[f32; 3]],
+    reference: &[[f32; 3]],
+    ref_var: &[[f32; 3]],
+    opts: &CompareOptions,
+) -> ChannelTest {
+    let n = test.len();
+    let pixel_alpha = sidak_alpha(opts.alpha, 3 * n);
+    let pixel_z_threshold = two_sided_z_threshold(pixel_alpha);
+    let image_alpha = sidak_alpha(opts.alpha, 3);
+    let image_z_threshold = two_sided_z_threshold(image_alpha);
+    let (mut failed, mut sum_d, mut sum_var, mut sum_t, mut sum_r) =
+        ([0usize; 3], [0f64; 3], [0f64; 3], [0f64; 3], [0f64; 3]);
+    for i in 0..n {
+        for c in 0..3 {
+            let (t, r) = (test[i][c] as f64, reference[i][c] as f64);
+            let var = test_var[i][c] as f64 + ref_var[i][c] as f64;
+            let z = z_score(t - r, var, t.abs().max(r.abs()));
+            failed[c] += !(z.abs() <= pixel_z_threshold) as usize;
+            sum_d[c] += t - r;
+            sum_var[c] += var;
+            sum_t[c] += t;
+            sum_r[c] += r;
+        }
+    }
+    let nf = n as f64;
+    let mean_difference = sum_d.map(|d| d / nf);
+    let mean_difference_std_error = sum_var.map(|v| v.max(0.0).sqrt() / nf);
+    let image_z: [f64; 3] = [0, 1, 2].map(|c| {
+        z_score(
+            mean_difference[c],
+            mean_difference_std_error[c].powi(2),
+            (sum_t[c] / nf).abs().max((sum_r[c] / nf).abs()),
+        )
+    });
+    let fail_fraction = failed.iter().sum::<usize>() as f64 / (3.0 * nf);
+    let pixel_test_passed = fail_fraction <= opts.max_fail_fraction;
+    let image_test_passed = image_z.iter().all(|z| z.abs() <= image_z_threshold);
+    ChannelTest {
+        pixel_alpha,
+        pixel_z_threshold,
+        failed_pixels: failed,
+        fail_fraction,
+        pixel_test_passed,
+        mean_difference,
+        mean_difference_std_error,
+        image_z,
+        image_p_value: image_z.map(two_sided_p),
+        image_alpha,
+        image_z_threshold,
+        image_test_passed,
+        passed: pixel_test_passed && image_test_passed,
+    }
 }
 
 /// Complementary error function erfc(x) in f64, relative error about 1e-13.
@@ -222,6 +342,22 @@ pub fn compare(
             Error::Config("the reference has no variance channel and no separate reference variance was given".into())
         })?,
     };
+    // Per-channel variances: the test's own; the reference's from a Mitsuba-style variance
+    // image (its RGB) or the reference's own channels.
+    let ref_channel_var: Option<Vec<[f32; 3]>> = match reference_variance {
+        Some(v) if v.variance.is_none() => Some(v.rgb.clone()),
+        Some(v) => v.channel_variance.clone(),
+        None => reference.channel_variance.clone(),
+    };
+    let channel_var = match (&test.channel_variance, &ref_channel_var) {
+        (Some(t), Some(r)) => Ok((t, r)),
+        (None, _) => Err("the test image has no per-channel variance (variance.R/G/B)"),
+        (_, None) => Err(if reference_variance.is_some() {
+            "the reference variance image has no per-channel variance (variance.R/G/B)"
+        } else {
+            "the reference has no per-channel variance (variance.R/G/B)"
+        }),
+    };
     for (what, len) in [
         ("test rgb", test.rgb.len()),
         ("test variance", var_t.len()),
@@ -232,6 +368,18 @@ pub fn compare(
             return Err(Error::Config(format!(
                 "{what} buffer has {len} values for {n} pixels"
             )));
+        }
+    }
+    if let Ok((t, r)) = channel_var {
+        for (what, len) in [
+            ("test per-channel variance", t.len()),
+            ("reference per-channel variance", r.len()),
+        ] {
+            if len != n {
+                return Err(Error::Config(format!(
+                    "{what} buffer has {len} values for {n} pixels"
+                )));
+            }
         }
     }
 
@@ -253,18 +401,9 @@ pub fn compare(
         sum_abs += (t - r).abs();
         sum_d += t - r;
         sum_var += var;
-        let ok_input = t.is_finite() && r.is_finite() && var.is_finite() && var >= 0.0;
-        let z = if !ok_input {
-            f64::NAN
-        } else if var > 0.0 {
-            (t - r) / var.sqrt()
-        } else if (t - r).abs() <= 1e-6 * t.abs().max(r.abs()) {
-            0.0
-        } else {
-            (t - r).signum() * f64::INFINITY
-        };
-        let fail = !ok_input || z.abs() > pixel_z_threshold;
-        invalid += !ok_input as usize;
+        let z = z_score(t - r, var, t.abs().max(r.abs()));
+        let fail = !(z.abs() <= pixel_z_threshold); // NaN input fails
+        invalid += z.is_nan() as usize;
         failed += fail as usize;
         pixel_z.push(z as f32);
         pixel_failed.push(fail);
@@ -286,16 +425,18 @@ pub fn compare(
 
     let mean_difference = sum_d / nf;
     let se = sum_var.max(0.0).sqrt() / nf;
-    let image_z = if se > 0.0 {
-        mean_difference / se
-    } else if mean_difference.abs() <= 1e-6 * mean_t.abs().max(mean_r.abs()) {
-        0.0
-    } else {
-        mean_difference.signum() * f64::INFINITY
-    };
+    let image_z = z_score(mean_difference, se * se, mean_t.abs().max(mean_r.abs()));
     let image_test_passed = image_z.abs() <= image_z_threshold; // NaN fails
     let fail_fraction = failed as f64 / nf;
     let pixel_test_passed = fail_fraction <= opts.max_fail_fraction;
+    let (channel_test, channel_test_skipped) = match channel_var {
+        Ok((t, r)) => (
+            Some(channel_test(&test.rgb, t, &reference.rgb, r, opts)),
+            None,
+        ),
+        Err(why) => (None, Some(format!("{why}: colours were not compared"))),
+    };
+    let channels_passed = channel_test.as_ref().is_none_or(|c| c.passed);
     Ok(CompareReport {
         width: test.width,
         height: test.height,
@@ -320,7 +461,9 @@ pub fn compare(
         image_p_value: two_sided_p(image_z),
         image_z_threshold,
         image_test_passed,
-        passed: pixel_test_passed && image_test_passed,
+        channel_test,
+        channel_test_skipped,
+        passed: pixel_test_passed && image_test_passed && channels_passed,
         pixel_z,
         pixel_failed,
     })

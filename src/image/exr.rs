@@ -10,6 +10,7 @@
 //! | `R`, `G`, `B` | linear Rec.709, cd/m² per channel when absolute |
 //! | `emitter` | fraction of samples whose first hit was self-emitting (if present) |
 //! | `variance` | variance of the pixel's mean luminance estimate, (cd/m²)² (if present) |
+//! | `variance.R`, `variance.G`, `variance.B` | variance of each channel's mean estimate, (cd/m²)² (if present) |
 //!
 //! Header attributes: the standard `whiteLuminance` = 1.0 for absolute images (cd/m² per
 //! unit value), `software` = `tonemeter <version>`, and ONE custom text attribute
@@ -88,6 +89,8 @@ pub const UNITS_RELATIVE: &str = "relative";
 pub const CHANNEL_EMITTER: &str = "emitter";
 /// Name of the luminance-variance channel.
 pub const CHANNEL_VARIANCE: &str = "variance";
+/// Names of the per-channel variance channels (R, G, B).
+pub const CHANNELS_CHANNEL_VARIANCE: [&str; 3] = ["variance.R", "variance.G", "variance.B"];
 
 fn text(s: &str) -> Text {
     // OpenEXR text attribute values are length-prefixed bytes; store UTF-8.
@@ -129,6 +132,9 @@ pub fn write(path: &Path, image: &RadianceImage) -> Result<()> {
     if let Some(v) = &image.variance {
         check("variance", v.len())?;
     }
+    if let Some(v) = &image.channel_variance {
+        check("channel_variance", v.len())?;
+    }
     let plane = |c: usize| FlatSamples::F32(image.rgb.iter().map(|p| p[c]).collect());
     let mut channels = vec![
         AnyChannel::new("R", plane(0)),
@@ -146,6 +152,14 @@ pub fn write(path: &Path, image: &RadianceImage) -> Result<()> {
             CHANNEL_VARIANCE,
             FlatSamples::F32(v.clone()),
         ));
+    }
+    if let Some(v) = &image.channel_variance {
+        for (c, name) in CHANNELS_CHANNEL_VARIANCE.iter().enumerate() {
+            channels.push(AnyChannel::new(
+                *name,
+                FlatSamples::F32(v.iter().map(|p| p[c]).collect()),
+            ));
+        }
     }
 
     let meta = &image.meta;
@@ -367,6 +381,18 @@ pub fn read(path: &Path) -> Result<RadianceImage> {
     };
     let emitter_fraction = plane(&format!("{prefix}{CHANNEL_EMITTER}"))?;
     let mut variance = plane(&format!("{prefix}{CHANNEL_VARIANCE}"))?;
+    let mut channel_variance =
+        match CHANNELS_CHANNEL_VARIANCE.map(|name| plane(&format!("{prefix}{name}"))) {
+            [Ok(Some(r)), Ok(Some(g)), Ok(Some(b))] => {
+                Some((0..n).map(|i| [r[i], g[i], b[i]]).collect::<Vec<_>>())
+            }
+            [r, g, b] => {
+                r?;
+                g?;
+                b?;
+                None
+            }
+        };
 
     // Attributes: the layer's own, then image-level ones (the exr crate copies image-level
     // custom attributes into every layer; look at both to be safe).
@@ -412,6 +438,9 @@ pub fn read(path: &Path) -> Result<RadianceImage> {
                     if let Some(var) = variance.as_mut() {
                         var.iter_mut().for_each(|v| *v *= k * k);
                     }
+                    if let Some(var) = channel_variance.as_mut() {
+                        var.iter_mut().flatten().for_each(|v| *v *= k * k);
+                    }
                 }
                 Units::AbsoluteCdM2
             }
@@ -435,6 +464,7 @@ pub fn read(path: &Path) -> Result<RadianceImage> {
         rgb,
         emitter_fraction,
         variance,
+        channel_variance,
         meta: ImageMeta {
             units,
             spp,

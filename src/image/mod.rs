@@ -85,6 +85,9 @@ pub struct RadianceImage {
     pub emitter_fraction: Option<Vec<f32>>,
     /// Per-pixel variance of the pixel's mean luminance estimate, (cd/m²)².
     pub variance: Option<Vec<f32>>,
+    /// Per-pixel variance of each channel's mean estimate (R, G, B), (cd/m²)²: what the
+    /// colour test of [`crate::compare`] needs.
+    pub channel_variance: Option<Vec<[f32; 3]>>,
     /// Units, render settings, diffusor readings.
     pub meta: ImageMeta,
 }
@@ -98,6 +101,7 @@ impl RadianceImage {
             rgb: vec![[0.0; 3]; width * height],
             emitter_fraction: None,
             variance: None,
+            channel_variance: None,
             meta: ImageMeta::default(),
         }
     }

@@ -1,4 +1,5 @@
-//! The statistical comparison of two renders of a case: the image by [`compare::compare`],
+//! The statistical comparison of two renders of a case: the image by [`compare::compare`]
+//! (luminance and colour; a reference without per-channel variances fails),
 //! the diffusor readings by Šidák-corrected z-tests, the tone mapping values by relative
 //! tolerance.
 
@@ -207,7 +208,7 @@ pub fn compare_tonemap(
 /// A full comparison of one render with another (image, diffusors, tone mapping).
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct Comparison {
-    /// The image z-tests and metrics.
+    /// The image z-tests (luminance and colour) and metrics.
     pub image: CompareReport,
     /// The diffusor z-tests.
     pub diffusors: DiffusorReport,
@@ -234,7 +235,9 @@ pub fn compare_rendered(
         &reference.data.tonemap,
         opts.tonemap_rel_tol,
     );
-    let passed = image.passed && diffusors.passed && tonemap.passed;
+    // A reference without per-channel variances (written before the colour test existed)
+    // fails: it could not see a recoloured object. `--update` writes them.
+    let passed = image.passed && image.channel_test.is_some() && diffusors.passed && tonemap.passed;
     Ok(Comparison {
         image,
         diffusors,

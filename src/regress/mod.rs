@@ -18,8 +18,9 @@
 //! A check renders the case at `spp` and compares it with the committed reference, rendered
 //! at `reference_spp` with a different seed (so the two estimates are independent):
 //!
-//! * the image by [`compare::compare`] (per-pixel Šidák z-test + image-level mean test), with
-//!   the reference's own `variance` channel;
+//! * the image by [`compare::compare`] (per-pixel Šidák z-test + image-level mean test, on
+//!   luminance and on each of R, G, B), with the reference's own `variance` and
+//!   `variance.R/G/B` channels (a reference without the latter fails: `--update` it);
 //! * every diffusor reading by a two-sided z-test on E with both standard errors,
 //!   z = (E_t − E_r) / sqrt(se_t² + se_r²), Šidák-corrected over the readings of the case;
 //! * every operator's derived values (scalefactors, curve parameters) by relative

@@ -26,6 +26,11 @@ fn sample_image() -> RadianceImage {
         rgb,
         emitter_fraction: Some((0..n).map(|i| (i % 4) as f32 / 4.0).collect()),
         variance: Some((0..n).map(|i| 0.01 * i as f32).collect()),
+        channel_variance: Some(
+            (0..n)
+                .map(|i| [0.02 * i as f32, 3.0e4 + i as f32, 1.0e-12 * (i + 1) as f32])
+                .collect(),
+        ),
         meta: ImageMeta {
             units: Units::AbsoluteCdM2,
             spp: Some(64),
@@ -58,6 +63,7 @@ fn round_trip_keeps_pixels_and_metadata() {
     assert_eq!(back.rgb, img.rgb, "f32 RGB must round-trip bit-exactly");
     assert_eq!(back.emitter_fraction, img.emitter_fraction);
     assert_eq!(back.variance, img.variance);
+    assert_eq!(back.channel_variance, img.channel_variance);
     assert_eq!(back.meta.units, Units::AbsoluteCdM2);
     assert_eq!(back.meta.spp, Some(64));
     assert_eq!(back.meta.seed, Some(u64::MAX - 7));
@@ -81,7 +87,19 @@ fn round_trip_keeps_pixels_and_metadata() {
         .iter()
         .map(|c| c.name.to_string())
         .collect();
-    assert_eq!(names, ["B", "G", "R", "emitter", "variance"]);
+    assert_eq!(
+        names,
+        [
+            "B",
+            "G",
+            "R",
+            "emitter",
+            "variance",
+            "variance.B",
+            "variance.G",
+            "variance.R"
+        ]
+    );
     assert!(meta.headers[0]
         .channels
         .list
@@ -100,6 +118,7 @@ fn relative_image_without_optional_channels() {
     assert_eq!(back.meta.units, Units::Relative);
     assert_eq!(back.rgb, img.rgb);
     assert!(back.emitter_fraction.is_none() && back.variance.is_none());
+    assert!(back.channel_variance.is_none());
     assert!(back.meta.spp.is_none() && back.meta.seed.is_none() && back.meta.diffusors.is_empty());
     let meta = MetaData::read_from_file(&p, false).unwrap();
     assert_eq!(meta.headers[0].own_attributes.white_luminance, None);

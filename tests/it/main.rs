@@ -7,6 +7,7 @@ mod analytic;
 mod blender_mistakes;
 mod cli_render;
 mod compare;
+mod compare_colour;
 mod diffusors;
 mod exr_io;
 mod gltf_surface_detail;

@@ -117,8 +117,8 @@ fn object_colour_change_fails() {
     describe("tall box grey -> red", &c);
     assert!(!c.image.passed && !c.passed);
 
-    // A limitation, measured and printed, not asserted: compare works on luminance only,
-    // so a colour change that keeps the luminance of the object is invisible to it.
+    // A colour change that keeps the object's luminance passes the luminance tests; the
+    // colour test (R, G, B) fails it.
     let (case, mut desc, reference) = setup();
     let blue = desc
         .materials
@@ -130,10 +130,24 @@ fn object_colour_change_fails() {
     let k = y / tonemeter::color::luminance(red);
     blue.base_color = red.map(|c| c * k);
     let c = check(&render_with_seed(&desc, &case, case.seed), &reference);
-    describe(
-        "short box blue -> red of the same luminance (not detected by design)",
-        &c,
+    describe("short box blue -> red of the same luminance", &c);
+    let colour = c.image.channel_test.as_ref().expect("the colour test ran");
+    println!(
+        "  luminance: image z = {:.3} (p = {:.3e}), failing pixels {}; colour: image z (R, G, B) = {:.3?}, p = {:.3?}, failing pixel channels {:?} (limit {:.2} % of {})",
+        c.image.image_z,
+        c.image.image_p_value,
+        c.image.failed_pixels,
+        colour.image_z,
+        colour.image_p_value,
+        colour.failed_pixels,
+        100.0 * c.image.max_fail_fraction,
+        3 * c.image.width * c.image.height
     );
+    assert!(
+        c.image.pixel_test_passed && c.image.image_test_passed,
+        "the luminance tests cannot see it"
+    );
+    assert!(!colour.passed && !c.image.passed && !c.passed);
 }
 
 #[test]

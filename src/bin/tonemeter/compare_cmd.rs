@@ -1,5 +1,6 @@
 //! `tonemeter compare`: statistical comparison of a test EXR with a reference EXR.
 //!
+//! Luminance tests and the colour test (R, G, B) of [`compare::compare`].
 //! Exit codes: 0 the images agree, 1 they differ, 2 any error (unreadable file, different
 //! resolution, missing channels, differing units). Errors are reported here, not returned,
 //! because `main` maps `Err` to exit code 1.
@@ -127,8 +128,54 @@ fn print_report(r: &CompareReport) {
         r.image_p_value,
         verdict(r.image_test_passed)
     );
+    for line in channel_lines(r) {
+        println!("{line}");
+    }
+    if let Some(why) = &r.channel_test_skipped {
+        eprintln!("tonemeter: warning: {why}");
+    }
     println!(
         "result                     {}",
         if r.passed { "agree" } else { "DIFFER" }
     );
+}
+
+/// The colour test's lines (the same two tests on R, G and B), for `compare` and `regress`.
+pub(crate) fn channel_lines(r: &CompareReport) -> Vec<String> {
+    let Some(c) = &r.channel_test else {
+        return vec![format!(
+            "colour test                not run: {}",
+            r.channel_test_skipped
+                .as_deref()
+                .unwrap_or("no per-channel variance")
+        )];
+    };
+    let per = |f: &dyn Fn(usize) -> String| {
+        (0..3)
+            .map(|k| format!("{} {}", compare::CHANNEL_NAMES[k], f(k)))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let n = r.width * r.height;
+    vec![
+        format!(
+            "colour per-pixel z-test    failed pixels {} of {n} each = {:.6} (fraction of pixel channels), allowed {} (fraction); Šidák α = {:.3e} over 3 × {n} (|z| > {:.3}): {}",
+            per(&|k| c.failed_pixels[k].to_string()),
+            c.fail_fraction,
+            r.max_fail_fraction,
+            c.pixel_alpha,
+            c.pixel_z_threshold,
+            verdict(c.pixel_test_passed)
+        ),
+        format!(
+            "colour mean test           {} (|z| limit {:.3}, Šidák α = {:.3e} over 3 channels): {}",
+            per(&|k| format!(
+                "z = {:.3}, p = {:.3e}",
+                c.image_z[k], c.image_p_value[k]
+            )),
+            c.image_z_threshold,
+            c.image_alpha,
+            verdict(c.image_test_passed)
+        ),
+    ]
 }

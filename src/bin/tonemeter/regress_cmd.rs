@@ -193,6 +193,14 @@ fn print_details(c: &Comparison, all: bool) {
             verdict(i.image_test_passed)
         );
     }
+    if all || !i.channel_test.as_ref().is_some_and(|t| t.passed) {
+        for line in crate::compare_cmd::channel_lines(i) {
+            println!(
+                "  {}",
+                line.split_whitespace().collect::<Vec<_>>().join(" ")
+            );
+        }
+    }
     let d = &c.diffusors;
     for k in d.checks.iter().filter(|k| all || k.failed) {
         println!(

@@ -1,5 +1,6 @@
 //! The running sums of one sensor element — a pixel or a diffusor — over its samples, and
-//! what they give: the mean per channel and the variance of the mean luminance.
+//! what they give: the mean per channel, the variance of the mean luminance and the
+//! variance of each channel's mean.
 
 use glam::Vec3A;
 
@@ -13,6 +14,8 @@ pub(crate) struct Accumulator {
     sum: [f64; 3],
     /// Σ Y², Y the luminance of one sample.
     sum_y2: f64,
+    /// Σ of each channel's square.
+    sum_sq: [f64; 3],
     /// Samples added.
     n: u32,
 }
@@ -26,8 +29,9 @@ impl Accumulator {
         }
         self.n += 1;
         let rgb = sample.to_array();
-        for (acc, &v) in self.sum.iter_mut().zip(&rgb) {
+        for ((acc, sq), &v) in self.sum.iter_mut().zip(&mut self.sum_sq).zip(&rgb) {
             *acc += v as f64;
+            *sq += v as f64 * v as f64;
         }
         let y = luminance(rgb) as f64;
         self.sum_y2 += y * y;
@@ -57,11 +61,22 @@ impl Accumulator {
     /// over n, about `mean_y` — the luminance of the mean as the sensor reports it. Zero
     /// with fewer than two samples.
     pub(crate) fn variance_of_mean(&self, mean_y: f64) -> f64 {
+        self.spread(self.sum_y2, mean_y)
+    }
+
+    /// The variance of each channel's mean, as [`Self::variance_of_mean`] is of the
+    /// luminance's, about `mean` (the channels as the sensor reports them).
+    pub(crate) fn channel_variance_of_mean(&self, mean: [f64; 3]) -> [f64; 3] {
+        [0, 1, 2].map(|c| self.spread(self.sum_sq[c], mean[c]))
+    }
+
+    /// The sample variance (Bessel-corrected) over n, from Σ x² and the mean it is about.
+    fn spread(&self, sum_sq: f64, mean: f64) -> f64 {
         if self.n <= 1 {
             return 0.0;
         }
         let nf = self.n as f64;
-        ((self.sum_y2 / nf - mean_y * mean_y) * nf / (nf - 1.0)).max(0.0) / nf
+        ((sum_sq / nf - mean * mean) * nf / (nf - 1.0)).max(0.0) / nf
     }
 }
 
@@ -102,6 +117,15 @@ mod tests {
         let var = ys.iter().map(|v| (v - my) * (v - my)).sum::<f64>() / (n - 1.0);
         let got = acc.variance_of_mean(acc.mean_luminance());
         assert!((got - var / n).abs() < 1e-6 * var, "{got} vs {}", var / n);
+        let per_channel = acc.channel_variance_of_mean(acc.mean());
+        for c in 0..3 {
+            let v = samples
+                .iter()
+                .map(|s| (s[c] as f64 - mean[c]).powi(2))
+                .sum::<f64>()
+                / (n - 1.0);
+            assert!((per_channel[c] - v / n).abs() < 1e-9 * v, "channel {c}");
+        }
     }
 
     #[test]
@@ -110,6 +134,7 @@ mod tests {
         assert_eq!((acc.mean(), acc.mean_luminance()), ([0.0; 3], 0.0));
         assert_eq!(acc.variance_of_mean(0.0), 0.0);
         acc.add(Vec3A::splat(3.0));
+        assert_eq!(acc.channel_variance_of_mean(acc.mean()), [0.0; 3]);
         assert_eq!(acc.variance_of_mean(acc.mean_luminance()), 0.0);
     }
 }

@@ -1,6 +1,7 @@
 //! The camera's film: the image cut into tiles (the pass's work items), the samples of a
 //! tile's pixels traced and accumulated, and the finished tiles assembled into the image
-//! (radiance, variance of each pixel's mean luminance, emitter fraction).
+//! (radiance, variance of each pixel's mean luminance and of each channel's mean, emitter
+//! fraction).
 
 use crate::accel::RayQuery;
 use crate::image::RadianceImage;
@@ -21,6 +22,7 @@ pub(crate) const TILE: u32 = 16;
 pub(crate) struct PixelOut {
     rgb: [f32; 3],
     variance: f32,
+    channel_variance: [f32; 3],
     emitter: f32,
 }
 
@@ -40,6 +42,7 @@ pub(crate) struct Film {
     tiles_x: u32,
     image: RadianceImage,
     variance: Vec<f32>,
+    channel_variance: Vec<[f32; 3]>,
     emitter: Vec<f32>,
 }
 
@@ -54,6 +57,7 @@ impl Film {
             tiles_x: width.div_ceil(TILE),
             image,
             variance: vec![0.0; n],
+            channel_variance: vec![[0.0; 3]; n],
             emitter: vec![0.0; n],
         }
     }
@@ -150,6 +154,7 @@ impl Film {
             let i = (y * self.width + x) as usize;
             self.image.rgb[i] = px.rgb;
             self.variance[i] = px.variance;
+            self.channel_variance[i] = px.channel_variance;
             self.emitter[i] = px.emitter;
         }
     }
@@ -159,6 +164,7 @@ impl Film {
         let mut image = self.image;
         image.emitter_fraction = Some(self.emitter);
         image.variance = Some(self.variance);
+        image.channel_variance = Some(self.channel_variance);
         image
     }
 }
@@ -181,15 +187,20 @@ impl PixelSum {
         true
     }
 
-    /// Mean, variance of the mean and emitter fraction over `spp` samples. The variance is
-    /// about the luminance of the pixel as stored (its f32 mean).
+    /// Mean, variances of the mean and emitter fraction over `spp` samples. The variances
+    /// are about the pixel as stored (its f32 mean and that mean's luminance).
     fn finish(self, spp: u32) -> PixelOut {
         let mean = self.radiance.mean();
         let rgb = [mean[0] as f32, mean[1] as f32, mean[2] as f32];
         let y = crate::color::luminance(rgb) as f64;
+        let channel_variance = self
+            .radiance
+            .channel_variance_of_mean(rgb.map(f64::from))
+            .map(|v| v as f32);
         PixelOut {
             rgb,
             variance: self.radiance.variance_of_mean(y) as f32,
+            channel_variance,
             emitter: self.emitter_hits as f32 / spp as f32,
         }
     }
