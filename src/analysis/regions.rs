@@ -31,7 +31,7 @@ pub fn first_hits(
     let cam = desc
         .camera(None)
         .cloned()
-        .unwrap_or_else(|| PinholeCamera::framing(desc));
+        .unwrap_or_else(|| crate::render::framing::camera(desc));
     let cam = PinholeCamera::new(&cam, width, height);
     let accel = Accel::build(desc, 1)?;
     let org = cam.origin();

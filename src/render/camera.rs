@@ -38,11 +38,6 @@ impl PinholeCamera {
         }
     }
 
-    /// The automatic camera of a scene without one ([`super::framing`] states its rule).
-    pub fn framing(desc: &SceneDesc) -> Camera {
-        super::framing::camera(desc)
-    }
-
     /// Camera position.
     pub fn origin(&self) -> Vec3A {
         self.origin

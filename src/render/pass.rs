@@ -179,7 +179,7 @@ fn render_with<Q: RayQuery>(
             ));
         }
         (None, None) => {
-            let auto = PinholeCamera::framing(desc);
+            let auto = crate::render::framing::camera(desc);
             let eye = auto.world_from_camera.transform_point3(glam::Vec3::ZERO);
             warnings.push(format!(
                 "{}: the file has no camera{}; rendering with an automatic camera 'auto' at ({:.3}, {:.3}, {:.3}) m looking at the centre of the scene's bounding box from the diagonal that sees the most lit surface",

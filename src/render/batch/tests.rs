@@ -36,7 +36,7 @@ fn camera_batches_match(desc: &SceneDesc, integ: &PathIntegrator, batch: usize) 
         .cameras
         .first()
         .cloned()
-        .unwrap_or_else(|| PinholeCamera::framing(desc));
+        .unwrap_or_else(|| crate::render::framing::camera(desc));
     let (w, h, spp) = (24u32, 18u32, 3u64);
     let cam = PinholeCamera::new(&cam, w, h);
     let start = |j: u64| {

@@ -80,10 +80,13 @@ fn auto_grid<Q: RayQuery>(
 /// Rays that decide whether a diffusor sits inside geometry.
 const PLACEMENT_RAYS: u64 = 64;
 
-/// Distances below this fraction of the scene's radius count as "at" the diffusor: a
-/// surface that close in front of it hides the scene (1 mm in front of a probe in a 10 cm
-/// scene, 1 cm in a 1 m room).
-const NEAR_FRACTION: f32 = 1e-2;
+/// Distances below this fraction of the scene's radius, and below [`NEAR_MAX_M`], count as
+/// "at" the diffusor: a surface that close in front of it hides the scene.
+const NEAR_FRACTION: f32 = 2e-2;
+
+/// The most that counts as "at" the diffusor, m: about the width of a real meter's
+/// diffuser (the scene's radius alone is no yardstick when a large ground plane sets it).
+const NEAR_MAX_M: f32 = 0.02;
 
 /// How far (as a fraction of the scene's radius) a diffusor may lie outside the box around
 /// the geometry and the point and spot lights before it is called outside the scene.
@@ -105,7 +108,8 @@ pub(crate) fn extent(desc: &SceneDesc) -> (Vec3A, Vec3A) {
 }
 
 /// Warnings about a diffusor's placement, joined by "; " (None when it looks right):
-/// * it faces a surface within [`NEAR_FRACTION`] of the scene's radius — the ray along its
+/// * it faces a surface within [`NEAR_FRACTION`] of the scene's radius (at most
+///   [`NEAR_MAX_M`]) — the ray along its
 ///   normal hits one that close, or most of its hemisphere is blocked that close (it faces
 ///   into the surface it sits on or just above, or is buried in geometry);
 /// * nearly every hemisphere ray hits the back of a surface (it is inside a closed
@@ -127,7 +131,7 @@ pub(crate) fn warning(
     let n = Vec3A::from(d.normal).normalize_or(Vec3A::Y);
     let frame = Frame::new(n);
     let origin = p + n * ray_epsilon(p);
-    let near = NEAR_FRACTION * scene_radius;
+    let near = (NEAR_FRACTION * scene_radius).min(NEAR_MAX_M);
     let (mut blocked_near, mut back_faces) = (0u64, 0u64);
     for k in 0..PLACEMENT_RAYS {
         let mut s = Sampler::new(seed, Stream::DiffusorCheck(index as u64), k);
