@@ -5,8 +5,10 @@ mod common;
 
 mod analytic;
 mod blender_export;
+mod blender_mistakes;
 mod cli_render;
 mod compare;
+mod compare_colour;
 mod diffusors;
 mod exr_io;
 mod gltf_surface_detail;
