@@ -53,14 +53,14 @@ pub const MAX_PIXELS: usize = 1 << 28;
 pub const MAX_SAMPLES: usize = 4 * MAX_PIXELS;
 
 /// The one custom attribute (text): a JSON object [`HeaderMetadata`] with `units`
-/// (`"cd/m^2"` or `"relative"`), `spp`, `seed` (decimal string), `scene`, `camera` and
+/// (`"cd/m^2"`, `"lux"` or `"relative"`), `spp`, `seed` (decimal string), `scene`, `camera` and
 /// `diffusors` (the readings).
 pub const ATTR_METADATA: &str = "tonemeter";
 
 /// tonemeter's metadata as stored in the [`ATTR_METADATA`] attribute.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct HeaderMetadata {
-    /// `"cd/m^2"` or `"relative"`.
+    /// `"cd/m^2"`, `"lux"` or `"relative"`.
     pub units: String,
     /// Samples per pixel.
     #[serde(default)]
@@ -83,6 +83,8 @@ pub struct HeaderMetadata {
 pub const UNITS_ABSOLUTE: &str = "cd/m^2";
 /// Units value for relative images.
 pub const UNITS_RELATIVE: &str = "relative";
+/// Units value for illuminance images.
+pub const UNITS_LUX: &str = "lux";
 
 /// Name of the emitter-fraction channel.
 pub const CHANNEL_EMITTER: &str = "emitter";
@@ -159,6 +161,7 @@ pub fn write(path: &Path, image: &RadianceImage) -> Result<()> {
             UNITS_ABSOLUTE
         }
         Units::Relative => UNITS_RELATIVE,
+        Units::IlluminanceLux => UNITS_LUX,
     };
     // All custom metadata goes into ONE attribute: the exr crate writes its attribute map in
     // HashMap order, which changes from run to run, so several custom attributes would make
@@ -395,6 +398,7 @@ pub fn read(path: &Path) -> Result<RadianceImage> {
     let units = match header.as_ref().map(|h| h.units.as_str()) {
         Some(UNITS_ABSOLUTE) => Units::AbsoluteCdM2,
         Some(UNITS_RELATIVE) => Units::Relative,
+        Some(UNITS_LUX) => Units::IlluminanceLux,
         Some(other) => {
             return Err(Error::image(
                 path,

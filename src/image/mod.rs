@@ -16,6 +16,9 @@ pub enum Units {
     AbsoluteCdM2,
     /// Unknown scale (an EXR from another renderer without a `whiteLuminance`/units attribute).
     Relative,
+    /// Every channel is an illuminance in lux (an illuminance image: what a diffusor on the
+    /// surface would read), not a luminance.
+    IlluminanceLux,
 }
 
 /// One diffusor's reading, as carried with an image (EXR header, JSON report).

@@ -1,6 +1,8 @@
-//! Pictures for people: the contact sheet of all operators and the log-luminance histogram.
+//! Pictures for people: the contact sheet of all operators, the log-luminance histogram,
+//! the diffusor overlay and false-colour pictures.
 //! Drawn with plotters into an RGB buffer (shipped DejaVu font), encoded with image 0.25.
 
+pub mod falsecolor;
 pub mod histogram;
 pub mod markers;
 pub mod sheet;

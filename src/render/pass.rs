@@ -141,7 +141,7 @@ fn render_with<Q: RayQuery>(
     wrap: impl FnOnce(Accel) -> Q,
 ) -> crate::Result<(RenderOutput, Q)> {
     settings.check()?;
-    if settings.integrator == IntegratorKind::Path && !desc.has_light() {
+    if settings.integrator.measures_light() && !desc.has_light() {
         return Err(crate::Error::scene(
             &desc.source,
             "the scene has no lights, no emissive materials and no sky: nothing to render",
@@ -214,7 +214,7 @@ fn render_with<Q: RayQuery>(
     let mut film = Film::new(w, h);
     let work = work_list(film.tile_count(), diffusors.len());
     let budget = MeterBudget {
-        samples: if settings.integrator == IntegratorKind::Path {
+        samples: if settings.integrator.measures_light() {
             settings.diffusor_spp
         } else {
             0
@@ -320,10 +320,10 @@ fn render_with<Q: RayQuery>(
     }
     let mut image = film.into_image();
     image.meta = ImageMeta {
-        units: if settings.integrator == IntegratorKind::Path {
-            Units::AbsoluteCdM2
-        } else {
-            Units::Relative
+        units: match settings.integrator {
+            IntegratorKind::Path => Units::AbsoluteCdM2,
+            IntegratorKind::Illuminance => Units::IlluminanceLux,
+            IntegratorKind::Debug | IntegratorKind::Normals => Units::Relative,
         },
         spp: Some(settings.spp),
         seed: Some(settings.seed),

@@ -3,7 +3,7 @@
 //! BSDF sampling, MIS with the power heuristic, Russian roulette (the stages of
 //! [`super::vertex`]). The render pass runs the same paths in batches
 //! ([`super::batch`]), which tests require to give these bits. The debug estimators are
-//! here too: one camera ray each.
+//! here too (one camera ray each), and the illuminance image's estimator.
 
 use glam::Vec3A;
 use std::f32::consts::PI;
@@ -70,6 +70,22 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
         (e, rays)
     }
 
+    /// One sample of an illuminance image: the RGB irradiance (lux) on the side facing the
+    /// camera of the first surface along `org + t·dir`, by [`Self::irradiance_sample`] (so a
+    /// pixel reads what a diffusor lying on that surface would). Zero where the ray escapes.
+    pub fn illuminance_sample(&self, org: Vec3A, dir: Vec3A, sampler: &mut Sampler) -> PathSample {
+        let Some(sp) = self.first_surface(org, dir) else {
+            return PathSample::ESCAPED_FROM_CAMERA;
+        };
+        let n = if sp.ng.dot(dir) < 0.0 { sp.ng } else { -sp.ng };
+        let (e, rays) = self.irradiance_sample(sp.p, n, sampler);
+        PathSample {
+            radiance: e,
+            first_hit_emissive: false,
+            rays: rays + 1,
+        }
+    }
+
     /// Extend a path from vertex `v`; `beta_scale` is the throughput that counts as "full"
     /// for Russian roulette (survival probability min(max(beta) / beta_scale, 0.95)).
     /// Each step is a stage of [`Stages`], which the batched executor ([`super::batch`])
@@ -125,19 +141,19 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
         }
     }
 
+    /// The surface a camera ray hits first, if any.
+    fn first_surface(&self, org: Vec3A, dir: Vec3A) -> Option<super::shading::SurfacePoint> {
+        let hit = self
+            .accel
+            .trace(org, dir, 0.0, f32::INFINITY, RayKind::Camera)?;
+        Some(self.stages.shading.surface(org, dir, &hit))
+    }
+
     /// Debug estimators: albedo shaded by |cos θ| or the shading normal.
     pub fn debug_sample(&self, kind: IntegratorKind, org: Vec3A, dir: Vec3A) -> PathSample {
-        let Some(hit) = self
-            .accel
-            .trace(org, dir, 0.0, f32::INFINITY, RayKind::Camera)
-        else {
-            return PathSample {
-                radiance: Vec3A::ZERO,
-                first_hit_emissive: false,
-                rays: 1,
-            };
+        let Some(sp) = self.first_surface(org, dir) else {
+            return PathSample::ESCAPED_FROM_CAMERA;
         };
-        let sp = self.stages.shading.surface(org, dir, &hit);
         let emissive = self.stages.shading.emission(&sp, dir).max_element() > 0.0;
         let radiance = match kind {
             IntegratorKind::Normals => sp.ns * 0.5 + Vec3A::splat(0.5),

@@ -12,6 +12,16 @@ pub enum IntegratorKind {
     Debug,
     /// Debug: shading normals mapped to [0, 1]³.
     Normals,
+    /// Illuminance image: each pixel the irradiance (lux) on the camera-facing side of the
+    /// first surface its rays hit, with the diffusors' estimator.
+    Illuminance,
+}
+
+impl IntegratorKind {
+    /// Whether the estimator measures light (and so needs lights, and meters diffusors).
+    pub fn measures_light(self) -> bool {
+        matches!(self, IntegratorKind::Path | IntegratorKind::Illuminance)
+    }
 }
 
 /// What to render and how.

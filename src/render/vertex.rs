@@ -39,6 +39,16 @@ pub struct PathSample {
     pub rays: u32,
 }
 
+impl PathSample {
+    /// A camera ray that hit nothing, for the estimators that see no sky (debug,
+    /// illuminance).
+    pub(crate) const ESCAPED_FROM_CAMERA: PathSample = PathSample {
+        radiance: Vec3A::ZERO,
+        first_hit_emissive: false,
+        rays: 1,
+    };
+}
+
 /// A path vertex ready to be extended.
 pub(crate) struct Vertex {
     pub(crate) p: Vec3A,

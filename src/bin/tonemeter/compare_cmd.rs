@@ -78,6 +78,7 @@ fn print_report(r: &CompareReport) {
     let (l, l2) = match r.units {
         Units::AbsoluteCdM2 => ("cd/m²", "(cd/m²)²"),
         Units::Relative => ("(relative units)", "(relative units)²"),
+        Units::IlluminanceLux => ("lx", "lx²"),
     };
     println!(
         "image                      {}×{} ({} pixels)",

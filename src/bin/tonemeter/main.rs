@@ -6,6 +6,7 @@ use std::process::ExitCode;
 
 mod chart_cmd;
 mod compare_cmd;
+mod falsecolor_cmd;
 mod regress_cmd;
 mod render_cmd;
 mod stability_cmd;
@@ -38,6 +39,9 @@ enum Command {
     /// Speed against accuracy: render time vs image, diffusor and display error over an
     /// spp ladder, against a cached high-spp reference (PNG, SVG, CSV).
     Chart(chart_cmd::ChartArgs),
+    /// False colour: a luminance (cd/m²) or illuminance (lux) EXR as stepped colours with a
+    /// legend, to read light levels off a picture.
+    Falsecolor(falsecolor_cmd::FalsecolorArgs),
     /// Interactive calibration in the browser: a local server (127.0.0.1) for one EXR.
     View(view_cmd::ViewArgs),
 }
@@ -83,6 +87,7 @@ fn main() -> ExitCode {
         Command::Stability(a) => stability_cmd::run(a),
         Command::Chart(a) => chart_cmd::run(a),
         Command::View(a) => view_cmd::run(a),
+        Command::Falsecolor(a) => falsecolor_cmd::run(a),
     };
     match result {
         Ok(code) => ExitCode::from(code),

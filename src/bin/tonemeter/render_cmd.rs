@@ -22,6 +22,8 @@ pub enum IntegratorArg {
     Debug,
     /// Shading normals.
     Normals,
+    /// Illuminance image: lux on the camera-facing side of the first surface seen.
+    Illuminance,
 }
 
 /// Arguments of `tonemeter render`.
@@ -70,6 +72,10 @@ pub struct RenderArgs {
     /// section to the report. Operator defaults are those of docs/operators.md.
     #[arg(long, value_delimiter = ',')]
     pub tonemap: Vec<String>,
+    /// Also write `<stem>.falsecolor.png`: the image in stepped false colours with a legend
+    /// (log scale fitted to the image; `tonemeter falsecolor` chooses the scale).
+    #[arg(long)]
+    pub falsecolor: bool,
     /// Refuse scenes with more triangles than this (Embree's BVH needs ~100 bytes each).
     #[arg(long, default_value_t = 20_000_000)]
     pub max_triangles: u64,
@@ -231,6 +237,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
             IntegratorArg::Path => IntegratorKind::Path,
             IntegratorArg::Debug => IntegratorKind::Debug,
             IntegratorArg::Normals => IntegratorKind::Normals,
+            IntegratorArg::Illuminance => IntegratorKind::Illuminance,
         },
         diffusor_spp: args.diffusor_spp,
         diffusor_rel_error: args.diffusor_rel_error,
@@ -239,6 +246,9 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
     };
     if settings.diffusor_spp == 0 {
         bail!("--diffusor-spp must be at least 1");
+    }
+    if settings.integrator == IntegratorKind::Illuminance && !args.tonemap.is_empty() {
+        bail!("--tonemap maps luminance, but --integrator illuminance makes an image in lux; its preview is in false colour (see `tonemeter falsecolor`)");
     }
     if settings.width == 0 || settings.height == 0 || settings.spp == 0 {
         bail!(
@@ -332,6 +342,33 @@ fn write_display_images(
             "the image is black; no PNG previews were written".into(),
         );
         return Ok(written);
+    }
+    let falsecolor = |p: PathBuf, quantity| -> anyhow::Result<PathBuf> {
+        let values = img.luminance();
+        let scale = crate::falsecolor_cmd::fit_scale(&values, "log", 8, None, None)?;
+        let options = tonemeter::output::falsecolor::Options {
+            contours: false,
+            legend: true,
+        };
+        tonemeter::output::falsecolor::render(
+            img.width, img.height, &values, &scale, quantity, options,
+        )?
+        .write(&p)?;
+        Ok(p)
+    };
+    if img.meta.units == tonemeter::image::Units::IlluminanceLux {
+        // Lux is not a luminance to tone map: the preview shows the values themselves.
+        written.push(falsecolor(
+            path("png"),
+            tonemeter::output::falsecolor::Quantity::Illuminance,
+        )?);
+        return Ok(written);
+    }
+    if args.falsecolor && img.meta.units == tonemeter::image::Units::AbsoluteCdM2 {
+        written.push(falsecolor(
+            path("falsecolor.png"),
+            tonemeter::output::falsecolor::Quantity::Luminance,
+        )?);
     }
     let params = Params::default();
     let mut names: Vec<&str> = if args.tonemap.iter().any(|t| t == "all") {

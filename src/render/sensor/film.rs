@@ -128,6 +128,13 @@ impl Film {
                     add(ps, j);
                 }
             }
+        } else if s.integrator == IntegratorKind::Illuminance {
+            // One path at a time: an illuminance image is a study, not a speed-critical
+            // render, and the reference estimator is the diffusors' own.
+            for j in 0..n_samples {
+                let (dir, mut sampler) = camera_start(j);
+                add(&integ.illuminance_sample(origin, dir, &mut sampler), j);
+            }
         } else {
             for j in 0..n_samples {
                 let (dir, _) = camera_start(j);

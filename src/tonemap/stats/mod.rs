@@ -239,6 +239,10 @@ impl ImageStats {
                 "{op} needs absolute units (cd/m²) but the image has relative units; pass \
                  --units-scale K (cd/m² per unit) or --assume-absolute"
             ))),
+            Units::IlluminanceLux => Err(Error::Config(format!(
+                "{op} maps luminance (cd/m²) but the image holds illuminance (lux); show it with \
+                 `tonemeter falsecolor`"
+            ))),
         }
     }
 }
