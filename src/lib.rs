@@ -28,6 +28,7 @@ pub mod scene;
 pub mod scene_builder;
 pub mod texture;
 pub mod tonemap;
+pub mod uniformity;
 pub mod view;
 
 pub use error::{Error, Result};

@@ -1,12 +1,14 @@
 //! The JSON render report. Scripts read it, so these field names are stable (documented in
 //! the README): `spp`, `seed`, `threads`, `resolution`, `timing_s`, `rays`,
-//! `image.luminance_cd_m2`, `diffusors`, `median_illuminance_lux`, `warnings`, `tonemap`.
+//! `image.luminance_cd_m2`, `diffusors`, `median_illuminance_lux`, `grids`,
+//! `diffusor_rel_error`, `throughput`, `warnings`, `tonemap`.
 
 use serde::Serialize;
 use std::collections::BTreeMap;
 
 use crate::image::{DiffusorReading, LuminanceStats};
-use crate::render::{RenderOutput, RenderSettings};
+use crate::render::{RelErrorCheck, RenderOutput, RenderSettings};
+use crate::uniformity::GridSummary;
 
 /// Timings in seconds.
 #[derive(Debug, Clone, Serialize)]
@@ -32,6 +34,92 @@ pub struct Rays {
     /// Rays per second of render-pass wall time.
     pub per_s: f64,
 }
+
+/// How fast the image and the diffusors took their samples, per second of thread time (the
+/// time each spent on its own work items, summed over threads).
+#[derive(Debug, Clone, Serialize)]
+pub struct Throughput {
+    /// Camera samples taken (pixels × spp).
+    pub pixel_samples: u64,
+    /// Hemisphere samples taken by the diffusors and sensor points.
+    pub diffusor_samples: u64,
+    /// Camera samples per thread-second on image tiles.
+    pub image_samples_per_thread_s: f64,
+    /// Diffusor samples per thread-second on diffusors (null without diffusors).
+    pub diffusor_samples_per_thread_s: Option<f64>,
+    /// The diffusors' rate over the image's (null without diffusors).
+    pub diffusor_over_image: Option<f64>,
+}
+
+/// One sensor grid or point file: its layout and its summary.
+#[derive(Debug, Clone, Serialize)]
+pub struct GridReport {
+    /// The set's name.
+    pub name: String,
+    /// `grid` or `points` (a point file).
+    pub kind: &'static str,
+    /// Cells along u and v (grids).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub counts: Option<[u32; 2]>,
+    /// Distance between points along u and v, metres (grids).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub spacing_m: Option<[f32; 2]>,
+    /// The most samples each point was given.
+    pub samples_per_point: u32,
+    /// How the standard errors are obtained.
+    pub std_error_method: &'static str,
+    /// The figures, with standard errors.
+    #[serde(flatten)]
+    pub summary: GridSummary,
+}
+
+/// The worst diffusor or sensor point against the target relative error.
+#[derive(Debug, Clone, Serialize)]
+pub struct RelErrorWorst {
+    /// Its name.
+    pub name: String,
+    /// Its relative standard error (null for a zero reading).
+    pub rel_error: Option<f64>,
+    /// Its reading, lux.
+    pub illuminance_lux: f64,
+    /// Its standard error, lux.
+    pub std_error_lux: f64,
+    /// Samples it took.
+    pub samples: u64,
+}
+
+/// `--diffusor-rel-error` against what was reached.
+#[derive(Debug, Clone, Serialize)]
+pub struct RelErrorSection {
+    /// The target relative standard error.
+    pub target: f64,
+    /// Diffusors and sensor points metered.
+    pub checked: usize,
+    /// How many ended above the target.
+    pub unreached: usize,
+    /// The worst of those (null when all reached it).
+    pub worst: Option<RelErrorWorst>,
+}
+
+impl From<&RelErrorCheck> for RelErrorSection {
+    fn from(c: &RelErrorCheck) -> Self {
+        RelErrorSection {
+            target: c.target,
+            checked: c.checked,
+            unreached: c.unreached,
+            worst: c.worst.as_ref().map(|(r, rel)| RelErrorWorst {
+                name: r.name.clone(),
+                rel_error: rel.is_finite().then_some(*rel),
+                illuminance_lux: r.illuminance_lux,
+                std_error_lux: r.std_error_lux,
+                samples: r.samples,
+            }),
+        }
+    }
+}
+
+/// How [`GridReport::std_error_method`] describes the standard errors.
+pub const GRID_STD_ERROR_METHOD: &str = "delta method from the points' standard errors (points independent); E_min and E_max: the standard error of the point that read them";
 
 /// Image statistics.
 #[derive(Debug, Clone, Serialize)]
@@ -77,6 +165,13 @@ pub struct RenderReport {
     pub diffusors: Vec<DiffusorReading>,
     /// Median diffusor illuminance, lux (null without diffusors).
     pub median_illuminance_lux: Option<f64>,
+    /// Per sensor grid and point file: E_min, E_mean, E_max, U0, E_min/E_max.
+    pub grids: Vec<GridReport>,
+    /// With `--diffusor-rel-error`: how many diffusors and sensor points missed it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub diffusor_rel_error: Option<RelErrorSection>,
+    /// Samples per second of the image and of the diffusors.
+    pub throughput: Throughput,
     /// Non-fatal problems.
     pub warnings: Vec<String>,
     /// Number of warnings.
@@ -131,6 +226,35 @@ impl RenderReport {
                 units: format!("{:?}", out.image.meta.units),
             },
             median_illuminance_lux: crate::meter::median_illuminance_lux(&out.diffusors),
+            grids: out
+                .sensor_sets
+                .iter()
+                .filter_map(|set| {
+                    Some(GridReport {
+                        name: set.name.clone(),
+                        kind: if set.grid.is_some() { "grid" } else { "points" },
+                        counts: set.grid.as_ref().map(|g| g.counts),
+                        spacing_m: set.grid.as_ref().map(|g| g.step_m),
+                        samples_per_point: set.samples_per_point,
+                        std_error_method: GRID_STD_ERROR_METHOD,
+                        summary: crate::uniformity::summarise(&set.readings)?,
+                    })
+                })
+                .collect(),
+            diffusor_rel_error: out.rel_error.as_ref().map(RelErrorSection::from),
+            throughput: {
+                let rate = |n: u64, t: f64| if t > 0.0 { n as f64 / t } else { 0.0 };
+                let image = rate(s.pixel_samples, s.tile_thread_s);
+                let diffusors =
+                    (s.diffusor_samples > 0).then(|| rate(s.diffusor_samples, s.diffusor_thread_s));
+                Throughput {
+                    pixel_samples: s.pixel_samples,
+                    diffusor_samples: s.diffusor_samples,
+                    image_samples_per_thread_s: image,
+                    diffusor_samples_per_thread_s: diffusors,
+                    diffusor_over_image: diffusors.filter(|_| image > 0.0).map(|d| d / image),
+                }
+            },
             diffusors: out.diffusors.clone(),
             warning_count: warnings.len(),
             warnings,

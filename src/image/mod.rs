@@ -42,6 +42,24 @@ pub struct DiffusorReading {
     pub warning: Option<String>,
 }
 
+impl DiffusorReading {
+    /// A reading for tests: `name`, `e` ± `se` lux at the origin facing +Y, 100 samples.
+    #[cfg(test)]
+    pub(crate) fn for_test(name: &str, e: f64, se: f64) -> Self {
+        DiffusorReading {
+            name: name.into(),
+            position: [0.0; 3],
+            normal: [0.0, 1.0, 0.0],
+            illuminance_lux: e,
+            std_error_lux: se,
+            irradiance_rgb: [e; 3],
+            samples: 100,
+            source: "cli".into(),
+            warning: None,
+        }
+    }
+}
+
 /// Metadata carried with an image.
 #[derive(Debug, Clone)]
 pub struct ImageMeta {

@@ -1,8 +1,10 @@
-//! Pictures for people: the contact sheet of all operators and the log-luminance histogram.
-//! Drawn with plotters into an RGB buffer (shipped DejaVu font), encoded with image 0.25.
+//! Pictures and tables for people: the contact sheet of all operators, the log-luminance
+//! histogram, the diffusor overlay and the sensor points' CSV.
+//! The pictures are drawn with plotters into an RGB buffer (shipped DejaVu font), encoded with image 0.25.
 
 pub mod histogram;
 pub mod markers;
+pub mod sensors_csv;
 pub mod sheet;
 
 use crate::image::RadianceImage;

@@ -248,17 +248,7 @@ mod tests {
     use super::*;
 
     fn reading(name: &str, e: f64, se: f64) -> DiffusorReading {
-        DiffusorReading {
-            name: name.into(),
-            position: [0.0; 3],
-            normal: [0.0, 1.0, 0.0],
-            illuminance_lux: e,
-            std_error_lux: se,
-            irradiance_rgb: [e; 3],
-            samples: 100,
-            source: "cli".into(),
-            warning: None,
-        }
+        DiffusorReading::for_test(name, e, se)
     }
 
     #[test]

@@ -28,5 +28,8 @@ pub(crate) mod shading;
 pub(crate) mod simd;
 pub(crate) mod vertex;
 
-pub use pass::{record_rays, render, NoProgress, Progress, RenderOutput, RenderStats};
-pub use settings::{IntegratorKind, RenderOverrides, RenderSettings};
+pub use pass::{
+    record_rays, render, NoProgress, Progress, RelErrorCheck, RenderOutput, RenderStats,
+    SensorSetOutput,
+};
+pub use settings::{IntegratorKind, RenderOverrides, RenderSettings, MIN_SENSOR_SAMPLES};

@@ -10,14 +10,15 @@ use std::time::Instant;
 
 use super::camera::{self, PinholeCamera};
 use super::path::PathIntegrator;
+use super::sensor::film::TILE;
 use super::sensor::film::{Film, PixelOut};
-use super::sensor::meter::{meter_one, MeterBudget};
+use super::sensor::meter::{meter_one_with, MeterBudget};
 use super::sensor::placement;
 use super::settings::{IntegratorKind, RenderSettings};
 use super::vertex::Stages;
 use crate::accel::{Accel, RayQuery, RayRecorder, RecordedRay};
 use crate::image::{DiffusorReading, ImageMeta, RadianceImage, Units};
-use crate::scene::{Diffusor, SceneDesc};
+use crate::scene::{Diffusor, GridLayout, SceneDesc};
 
 /// Progress reporting and cancellation, implemented by the CLI (the library never prints).
 pub trait Progress: Sync {
@@ -46,6 +47,10 @@ pub struct RenderStats {
     pub diffusor_thread_s: f64,
     /// Thread time spent on image tiles, s (summed over threads).
     pub tile_thread_s: f64,
+    /// Camera samples taken (pixels × spp).
+    pub pixel_samples: u64,
+    /// Hemisphere samples taken by the diffusors and sensor points together.
+    pub diffusor_samples: u64,
     /// Rays traced (closest-hit and shadow).
     pub rays: u64,
     /// Samples dropped because they were NaN or infinite.
@@ -65,12 +70,91 @@ pub struct RenderOutput {
     pub image: RadianceImage,
     /// One reading per diffusor, in order: scene file, extra (CLI), auto.
     pub diffusors: Vec<DiffusorReading>,
+    /// The readings of each sensor grid and point file ([`SceneDesc::sensor_sets`]).
+    pub sensor_sets: Vec<SensorSetOutput>,
+    /// How the diffusors and sensor points fared against `diffusor_rel_error`, if set.
+    pub rel_error: Option<RelErrorCheck>,
     /// Each diffusor's position in the image, pixels (None = behind the camera).
     pub diffusor_pixels: Vec<Option<(f32, f32)>>,
     /// Timings and counters.
     pub stats: RenderStats,
     /// Non-fatal problems (also meant for the report).
     pub warnings: Vec<String>,
+}
+
+/// The readings of one sensor grid or point file.
+#[derive(Debug, Clone)]
+pub struct SensorSetOutput {
+    /// The set's name.
+    pub name: String,
+    /// The grid's layout (None for a point file).
+    pub grid: Option<GridLayout>,
+    /// The most samples each point was allowed (the per-point and total budgets).
+    pub samples_per_point: u32,
+    /// One reading per point, in index order.
+    pub readings: Vec<DiffusorReading>,
+}
+
+/// Diffusors and sensor points whose relative standard error stayed above the target.
+#[derive(Debug, Clone)]
+pub struct RelErrorCheck {
+    /// The target relative standard error.
+    pub target: f64,
+    /// Diffusors and sensor points metered.
+    pub checked: usize,
+    /// How many ended above the target (their sample budget ran out first).
+    pub unreached: usize,
+    /// The one with the largest relative error (infinite for a zero reading), if any
+    /// missed the target, with that relative error.
+    pub worst: Option<(DiffusorReading, f64)>,
+}
+
+impl RelErrorCheck {
+    fn new(target: f64, readings: &[&DiffusorReading]) -> Self {
+        let rel = |r: &DiffusorReading| {
+            if r.illuminance_lux > 0.0 {
+                r.std_error_lux / r.illuminance_lux
+            } else {
+                f64::INFINITY
+            }
+        };
+        let missed: Vec<&&DiffusorReading> =
+            readings.iter().filter(|r| !(rel(r) <= target)).collect();
+        let worst = missed
+            .iter()
+            .copied()
+            .fold(None::<&DiffusorReading>, |w, r| match w {
+                Some(w) if rel(w) >= rel(r) => Some(w),
+                _ => Some(r),
+            })
+            .map(|r| (r.clone(), rel(r)));
+        RelErrorCheck {
+            target,
+            checked: readings.len(),
+            unreached: missed.len(),
+            worst,
+        }
+    }
+
+    /// The warning the render gives when the target was missed.
+    pub fn warning(&self) -> Option<String> {
+        let (w, rel) = self.worst.as_ref()?;
+        let rel = if rel.is_finite() {
+            format!("{:.2} %", rel * 100.0)
+        } else {
+            "undefined (0 lux)".into()
+        };
+        Some(format!(
+            "the target relative error {:.2} % was not reached for {} of {} diffusors and sensor points (their sample budget ran out first; raise --diffusor-spp, --sensor-spp or --sensor-budget); worst: '{}' at {rel}, E = {:.4} ± {:.4} lux after {} samples",
+            self.target * 100.0,
+            self.unreached,
+            self.checked,
+            w.name,
+            w.illuminance_lux,
+            w.std_error_lux,
+            w.samples
+        ))
+    }
 }
 
 /// Render `desc` (plus `extra_diffusors`, e.g. from the command line) in one pass.
@@ -101,8 +185,8 @@ pub fn record_rays(
 enum WorkItem {
     /// A tile of the film, by index.
     Tile(usize),
-    /// A diffusor, by index in the render's diffusor list.
-    Diffusor(usize),
+    /// A run of diffusors `start..end`, by index in the render's diffusor list.
+    Diffusors(usize, usize),
 }
 
 /// What a work item produced, with the rays it traced and the thread time it took (s).
@@ -114,23 +198,48 @@ enum WorkOut {
         nonfinite: u64,
         seconds: f64,
     },
-    Diffusor {
-        index: usize,
-        reading: Box<DiffusorReading>,
+    Diffusors {
+        start: usize,
+        readings: Vec<DiffusorReading>,
         rays: u64,
         seconds: f64,
     },
 }
 
-/// The work list: every tile, with the diffusors spread over its first half — interleaved
-/// with tiles, and never left as a long tail at the end of the pass.
-fn work_list(n_tiles: usize, n_diffusors: usize) -> Vec<WorkItem> {
-    let mut work: Vec<WorkItem> = (0..n_tiles).map(WorkItem::Tile).collect();
-    for i in (0..n_diffusors).rev() {
-        let at = (i * n_tiles / 2) / n_diffusors.max(1);
-        work.insert(at.min(work.len()), WorkItem::Diffusor(i));
+/// The work list: every tile, with the runs of diffusors spread over its first half —
+/// interleaved with tiles, and never left as a long tail at the end of the pass.
+fn work_list(n_tiles: usize, runs: &[(usize, usize)]) -> Vec<WorkItem> {
+    let mut work = Vec::with_capacity(n_tiles + runs.len());
+    let mut next = runs.iter().enumerate().peekable();
+    for t in 0..n_tiles {
+        while let Some((_, &(a, b))) = next.next_if(|&(i, _)| (i * n_tiles / 2) / runs.len() <= t) {
+            work.push(WorkItem::Diffusors(a, b));
+        }
+        work.push(WorkItem::Tile(t));
     }
+    work.extend(next.map(|(_, &(a, b))| WorkItem::Diffusors(a, b)));
     work
+}
+
+/// The runs of diffusors the pass meters, one work item each: every individual diffusor
+/// alone (as many samples as a few tiles), and the sensor points `n_individual..n_all` in
+/// runs of about one tile's camera samples, so that thousands of cheap points do not each
+/// cost a work item's overhead.
+fn diffusor_runs(
+    n_individual: usize,
+    n_all: usize,
+    samples_per_point: u32,
+    tile_samples: u64,
+) -> Vec<(usize, usize)> {
+    let per_run = (tile_samples / u64::from(samples_per_point.max(1))).clamp(1, 4096) as usize;
+    let mut runs: Vec<(usize, usize)> = (0..n_individual).map(|i| (i, i + 1)).collect();
+    let mut a = n_individual;
+    while a < n_all {
+        let b = (a + per_run).min(n_all);
+        runs.push((a, b));
+        a = b;
+    }
+    runs
 }
 
 fn render_with<Q: RayQuery>(
@@ -197,7 +306,7 @@ fn render_with<Q: RayQuery>(
         ),
     };
 
-    let diffusors = placement::diffusors(
+    let mut diffusors = placement::diffusors(
         desc,
         extra_diffusors,
         settings.auto_diffusors,
@@ -205,25 +314,42 @@ fn render_with<Q: RayQuery>(
         &cam,
         (w, h),
     )?;
-    let placement_warnings: Vec<Option<String>> = diffusors
-        .iter()
-        .enumerate()
-        .map(|(i, d)| placement::warning(accel, i, d, settings.seed, scene_radius))
-        .collect();
+    // The sensor points follow the individual diffusors, so those keep their indices (and
+    // random streams) whether or not a scene has grids.
+    let n_individual = diffusors.len();
+    for set in &desc.sensor_sets {
+        diffusors.extend(set.points.iter().cloned());
+    }
+    let path_traced = settings.integrator == IntegratorKind::Path;
+    let sensor_spp = settings.sensor_samples(diffusors.len() - n_individual)?;
+    let placement_warnings: Vec<Option<String>> = pool.install(|| {
+        diffusors
+            .par_iter()
+            .enumerate()
+            .map(|(i, d)| placement::warning(accel, i, d, settings.seed, scene_radius))
+            .collect()
+    });
 
     let mut film = Film::new(w, h);
-    let work = work_list(film.tile_count(), diffusors.len());
-    let budget = MeterBudget {
-        samples: if settings.integrator == IntegratorKind::Path {
-            settings.diffusor_spp
-        } else {
-            0
+    let budget_of = |i: usize| MeterBudget {
+        samples: match (path_traced, i < n_individual) {
+            (false, _) => 0,
+            (true, true) => settings.diffusor_spp,
+            (true, false) => sensor_spp,
         },
         rel_error: settings.diffusor_rel_error,
     };
-    progress.start(
-        w as u64 * h as u64 * settings.spp as u64 + diffusors.len() as u64 * budget.samples as u64,
+    let runs = diffusor_runs(
+        n_individual,
+        diffusors.len(),
+        sensor_spp,
+        u64::from(TILE * TILE) * u64::from(settings.spp),
     );
+    let work = work_list(film.tile_count(), &runs);
+    let most_samples: u64 = (0..diffusors.len())
+        .map(|i| u64::from(budget_of(i).samples))
+        .sum();
+    progress.start(w as u64 * h as u64 * settings.spp as u64 + most_samples);
 
     let t_render = Instant::now();
     let outs: Vec<crate::Result<WorkOut>> = pool.install(|| {
@@ -238,13 +364,26 @@ fn render_with<Q: RayQuery>(
                 }
                 let t0 = Instant::now();
                 Ok(match item {
-                    WorkItem::Diffusor(i) => {
-                        let (reading, rays) =
-                            meter_one(i, &diffusors[i], &integ, budget, settings.seed);
-                        progress.advance(reading.samples);
-                        WorkOut::Diffusor {
-                            index: i,
-                            reading: Box::new(reading),
+                    WorkItem::Diffusors(a, b) => {
+                        let mut scratch = Default::default();
+                        let mut rays = 0;
+                        let mut readings = Vec::with_capacity(b - a);
+                        for i in a..b {
+                            let (reading, r) = meter_one_with(
+                                i,
+                                &diffusors[i],
+                                &integ,
+                                budget_of(i),
+                                settings.seed,
+                                &mut scratch,
+                            );
+                            progress.advance(reading.samples);
+                            rays += r;
+                            readings.push(reading);
+                        }
+                        WorkOut::Diffusors {
+                            start: a,
+                            readings,
                             rays,
                             seconds: t0.elapsed().as_secs_f64(),
                         }
@@ -287,26 +426,65 @@ fn render_with<Q: RayQuery>(
                 stats.rays += rays;
                 stats.nonfinite_samples += nonfinite;
                 stats.tile_thread_s += seconds;
+                stats.pixel_samples += pixels.len() as u64 * u64::from(settings.spp);
                 film.add_tile(index, pixels);
             }
-            WorkOut::Diffusor {
-                index,
-                mut reading,
+            WorkOut::Diffusors {
+                start,
+                readings: run,
                 rays,
                 seconds,
             } => {
                 stats.rays += rays;
                 stats.diffusor_thread_s += seconds;
-                // The placement's warning first, then the estimate's own (non-finite samples).
-                reading.warning = match (placement_warnings[index].clone(), reading.warning) {
-                    (Some(a), Some(b)) => Some(format!("{a}; {b}")),
-                    (a, b) => a.or(b),
-                };
-                readings[index] = Some(*reading);
+                for (k, mut reading) in run.into_iter().enumerate() {
+                    let index = start + k;
+                    stats.diffusor_samples += reading.samples;
+                    // The placement's warning first, then the estimate's own (non-finite
+                    // samples).
+                    reading.warning = match (placement_warnings[index].clone(), reading.warning) {
+                        (Some(a), Some(b)) => Some(format!("{a}; {b}")),
+                        (a, b) => a.or(b),
+                    };
+                    readings[index] = Some(reading);
+                }
             }
         }
     }
-    let diffusor_readings: Vec<DiffusorReading> = readings.into_iter().flatten().collect();
+    let mut all: Vec<DiffusorReading> = readings.into_iter().flatten().collect();
+    let rel_error = settings
+        .diffusor_rel_error
+        .filter(|_| path_traced)
+        .map(|t| {
+            let check = RelErrorCheck::new(t, &all.iter().collect::<Vec<_>>());
+            warnings.extend(check.warning());
+            check
+        });
+    let mut sensor_sets = Vec::with_capacity(desc.sensor_sets.len());
+    let mut rest = all.split_off(n_individual);
+    for set in &desc.sensor_sets {
+        let tail = rest.split_off(set.points.len());
+        let readings = std::mem::replace(&mut rest, tail);
+        let warned: Vec<&DiffusorReading> =
+            readings.iter().filter(|r| r.warning.is_some()).collect();
+        if let Some(first) = warned.first() {
+            warnings.push(format!(
+                "sensor set '{}': {} of {} points have warnings; the first, '{}': {}",
+                set.name,
+                warned.len(),
+                readings.len(),
+                first.name,
+                first.warning.as_deref().unwrap_or_default()
+            ));
+        }
+        sensor_sets.push(SensorSetOutput {
+            name: set.name.clone(),
+            grid: set.grid.clone(),
+            samples_per_point: if path_traced { sensor_spp } else { 0 },
+            readings,
+        });
+    }
+    let diffusor_readings = all;
     for r in &diffusor_readings {
         if let Some(wm) = &r.warning {
             warnings.push(format!("diffusor '{}': {wm}", r.name));
@@ -331,7 +509,7 @@ fn render_with<Q: RayQuery>(
         camera: Some(scene_camera.name.clone()),
         diffusors: diffusor_readings.clone(),
     };
-    let diffusor_pixels = diffusors
+    let diffusor_pixels = diffusors[..n_individual]
         .iter()
         .map(|d| cam.project(Vec3A::from(d.position)))
         .collect();
@@ -340,6 +518,8 @@ fn render_with<Q: RayQuery>(
         RenderOutput {
             image,
             diffusors: diffusor_readings,
+            sensor_sets,
+            rel_error,
             diffusor_pixels,
             stats,
             warnings,

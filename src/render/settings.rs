@@ -37,8 +37,14 @@ pub struct RenderSettings {
     pub integrator: IntegratorKind,
     /// Samples per diffusor.
     pub diffusor_spp: u32,
-    /// Optional target relative standard error per diffusor.
+    /// Optional target relative standard error per diffusor and sensor point.
     pub diffusor_rel_error: Option<f64>,
+    /// Most samples per point of a sensor grid or point file.
+    pub sensor_spp: u32,
+    /// Most samples over all sensor points together (None: as many as the image's camera
+    /// samples, width × height × spp, or [`DEFAULT_SENSOR_SHARE`] per point if that is
+    /// more); each point gets at most this divided by their count.
+    pub sensor_budget: Option<u64>,
     /// Place an N×N grid of diffusors at the first camera hits.
     pub auto_diffusors: Option<u32>,
 }
@@ -57,6 +63,8 @@ impl Default for RenderSettings {
             integrator: IntegratorKind::Path,
             diffusor_spp: 8192,
             diffusor_rel_error: None,
+            sensor_spp: 1024,
+            sensor_budget: None,
             auto_diffusors: None,
         }
     }
@@ -130,6 +138,38 @@ impl RenderSettings {
                 )));
             }
         }
+        if self.sensor_spp == 0 || self.sensor_budget == Some(0) {
+            return Err(crate::Error::Config(
+                "--sensor-spp and --sensor-budget must be at least 1".into(),
+            ));
+        }
         Ok(())
     }
+
+    /// Samples per sensor point for `points` points: [`Self::sensor_spp`], or less where
+    /// the total budget would be exceeded; an error when that leaves fewer than
+    /// [`MIN_SENSOR_SAMPLES`] per point.
+    pub fn sensor_samples(&self, points: usize) -> crate::Result<u32> {
+        if points == 0 {
+            return Ok(self.sensor_spp);
+        }
+        let total = self.sensor_budget.unwrap_or(
+            (u64::from(self.width) * u64::from(self.height) * u64::from(self.spp))
+                .max(points as u64 * u64::from(DEFAULT_SENSOR_SHARE)),
+        );
+        let share = total / points as u64;
+        if share < u64::from(MIN_SENSOR_SAMPLES) {
+            return Err(crate::Error::Config(format!(
+                "a sensor budget of {total} samples leaves {share} per point for {points} sensor points, fewer than {MIN_SENSOR_SAMPLES}; raise --sensor-budget or use fewer points"
+            )));
+        }
+        Ok(self.sensor_spp.min(share.min(u64::from(u32::MAX)) as u32))
+    }
 }
+
+/// Samples per sensor point the default total budget allows at least (so that a small
+/// preview render with a fine grid still meters it).
+pub const DEFAULT_SENSOR_SHARE: u32 = 64;
+
+/// Fewest samples a sensor point may be given (below this its standard error means little).
+pub const MIN_SENSOR_SAMPLES: u32 = 16;

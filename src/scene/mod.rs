@@ -14,8 +14,11 @@ mod images;
 mod names;
 pub mod obj;
 mod obj_check;
+pub mod sensors;
 pub mod sidecar;
 mod triangles;
+
+pub use sensors::{GridCells, GridLayout, GridSpec, SensorSet};
 
 /// A triangle mesh in world space with one material.
 #[derive(Debug, Clone, Default)]
@@ -311,6 +314,8 @@ pub enum DiffusorSource {
     Cli,
     /// Automatic grid placement at first camera hits.
     Auto,
+    /// A point file (`--sensors`).
+    File,
 }
 
 /// A virtual diffusor: an ideal one-sided cosine receiver at a point.
@@ -358,6 +363,12 @@ pub struct SceneDesc {
     pub sky_cd_m2: Option<[f32; 3]>,
     /// Virtual diffusors placed in the scene files.
     pub diffusors: Vec<Diffusor>,
+    /// Sensor grids of the scene files (and any a caller adds, such as `--grid` and
+    /// `--sensors`): metered in the same pass as the diffusors, reported per set.
+    pub sensor_sets: Vec<SensorSet>,
+    /// The sidecar's `metres_per_unit` for an OBJ (`None`: the geometry is in metres);
+    /// point files are in these units.
+    pub metres_per_unit: Option<f32>,
     /// Render settings suggested by the scene file.
     pub hints: RenderHints,
     /// Non-fatal problems found while loading (also counted in the report).
@@ -485,6 +496,17 @@ impl SceneDesc {
                         ));
                     }
                 }
+            }
+        }
+        for (i, set) in self.sensor_sets.iter().enumerate() {
+            if self.sensor_sets[..i].iter().any(|s| s.name == set.name) {
+                return Err(crate::Error::scene(
+                    &self.source,
+                    format!(
+                        "two sensor grids or point files are named '{}'; names must differ",
+                        set.name
+                    ),
+                ));
             }
         }
         for mat in &self.materials {

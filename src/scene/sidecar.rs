@@ -24,6 +24,9 @@ struct File {
     emitter: Vec<Spanned<EmitterT>>,
     #[serde(default)]
     diffusor: Vec<Spanned<DiffusorT>>,
+    /// Read as plain tables: the keys are shared with glTF's `extras.diffusor_grid`.
+    #[serde(default)]
+    grid: Vec<Spanned<toml::Table>>,
 }
 
 #[derive(Deserialize)]
@@ -242,6 +245,9 @@ pub fn load(path: &Path) -> crate::Result<SceneDesc> {
         );
     }
     scene.source = path.to_path_buf();
+    if ext.as_deref() == Some("obj") {
+        scene.metres_per_unit = Some(mpu);
+    }
 
     // ---- camera (becomes the first, so it is the default)
     if let Some(c) = &file.camera {
@@ -462,6 +468,34 @@ pub fn load(path: &Path) -> crate::Result<SceneDesc> {
             normal,
             source: DiffusorSource::Sidecar,
         });
+    }
+
+    // ---- grids (added)
+    for g in &file.grid {
+        let (span, table) = (g.span(), g.get_ref());
+        let n = scene.sensor_sets.len();
+        if let Some(k) = table
+            .keys()
+            .find(|k| !super::sensors::GRID_KEYS.contains(&k.as_str()))
+        {
+            return Err(src.err(
+                span,
+                format!(
+                    "grid: unknown key '{k}'{}",
+                    super::sensors::grid_key_hint(k)
+                ),
+            ));
+        }
+        let fields: super::sensors::GridFields = toml::Value::Table(table.clone())
+            .try_into()
+            .map_err(|e: toml::de::Error| {
+                src.err(span.clone(), format!("grid: {}", e.message().trim()))
+            })?;
+        let set = fields
+            .spec(&format!("grid{n}"), &Mat4::IDENTITY)
+            .and_then(|s| s.build(DiffusorSource::Sidecar))
+            .map_err(|e| src.err(span, e))?;
+        scene.sensor_sets.push(set);
     }
     Ok(scene)
 }

@@ -9,6 +9,7 @@ mod compare;
 mod diffusors;
 mod exr_io;
 mod gltf_surface_detail;
+mod grids;
 mod malformed;
 mod materials_reference;
 mod module_cycles;

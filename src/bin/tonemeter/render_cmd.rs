@@ -11,7 +11,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use tonemeter::render::{self, IntegratorKind, Progress, RenderOverrides, RenderSettings};
-use tonemeter::scene::{self, Diffusor, DiffusorSource};
+use tonemeter::scene::{self, Diffusor, DiffusorSource, GridCells, GridSpec, SensorSet};
 
 /// Estimator choice on the command line.
 #[derive(Clone, Copy, ValueEnum)]
@@ -62,9 +62,28 @@ pub struct RenderArgs {
     /// Hemisphere samples per diffusor.
     #[arg(long, default_value_t = 8192)]
     pub diffusor_spp: u32,
-    /// Stop a diffusor early at this relative standard error (e.g. 0.01).
+    /// Stop a diffusor or sensor point early at this relative standard error (e.g. 0.01);
+    /// render warns about those that did not reach it.
     #[arg(long)]
     pub diffusor_rel_error: Option<f64>,
+    /// Add a sensor grid: NAME@x0,y0,z0:x1,y1,z1/SPACING[/nx,ny,nz] — opposite corners of an
+    /// axis-aligned rectangle (metres; they share one coordinate), points at the centres of
+    /// cells at most SPACING metres wide, normal default the plane's (facing up). Repeatable.
+    #[arg(long = "grid", value_parser = parse_grid)]
+    pub grid: Vec<SensorSet>,
+    /// Add the sensor points of a file (`-` = standard input): `x y z nx ny nz` per line
+    /// (rtrace -I) or a CSV with a header `name,x,y,z,nx,ny,nz`; in scene units
+    /// (the sidecar's metres_per_unit). Repeatable.
+    #[arg(long = "sensors")]
+    pub sensors: Vec<PathBuf>,
+    /// Most hemisphere samples per sensor point (grids and point files).
+    #[arg(long, default_value_t = 1024)]
+    pub sensor_spp: u32,
+    /// Most hemisphere samples over all sensor points together [default: the image's camera
+    /// samples, width × height × spp, or 64 per point if that is more]; each point gets at
+    /// most this over the point count.
+    #[arg(long)]
+    pub sensor_budget: Option<u64>,
     /// Tone map with these operators (comma-separated, or `all`): writes
     /// `<stem>.<operator>.png`, a contact sheet and the histogram, and adds a `tonemap`
     /// section to the report. Operator defaults are those of docs/operators.md.
@@ -165,6 +184,70 @@ fn parse_diffusor(s: &str) -> Result<Diffusor, String> {
     })
 }
 
+fn parse_grid(s: &str) -> Result<SensorSet, String> {
+    let form = "expected NAME@x0,y0,z0:x1,y1,z1/SPACING[/nx,ny,nz]";
+    let (name, rest) = s
+        .split_once('@')
+        .ok_or_else(|| format!("{form}, got '{s}'"))?;
+    let parts: Vec<&str> = rest.split('/').collect();
+    let (corners, spacing, normal) = match parts[..] {
+        [c, sp] => (c, sp, None),
+        [c, sp, n] => (c, sp, Some(parse_vec3(n)?)),
+        _ => return Err(format!("{form}, got '{s}'")),
+    };
+    let (a, b) = corners
+        .split_once(':')
+        .ok_or_else(|| format!("{form}: the corners are separated by ':', got '{corners}'"))?;
+    let spacing: f32 = spacing
+        .trim()
+        .parse()
+        .map_err(|_| format!("grid '{name}': spacing '{spacing}' is not a number of metres"))?;
+    let (origin, u, v) = scene::sensors::rectangle_from_corners(parse_vec3(a)?, parse_vec3(b)?)
+        .map_err(|e| format!("grid '{name}': {e}"))?;
+    GridSpec {
+        name: name.into(),
+        origin,
+        u,
+        v,
+        cells: GridCells::Spacing(spacing),
+        normal,
+        height_m: 0.0,
+        margin_m: 0.0,
+    }
+    .build(DiffusorSource::Cli)
+}
+
+/// The sensor sets of `--sensors` files, in `metres_per_unit`, with the files' warnings.
+fn read_point_files(
+    files: &[PathBuf],
+    metres_per_unit: f32,
+) -> anyhow::Result<(Vec<SensorSet>, Vec<String>)> {
+    use anyhow::Context;
+    use std::io::Read;
+    let (mut sets, mut warnings) = (Vec::new(), Vec::new());
+    for f in files {
+        let (text, label, name) = if f.as_os_str() == "-" {
+            let mut t = String::new();
+            std::io::stdin()
+                .read_to_string(&mut t)
+                .context("cannot read sensor points from standard input")?;
+            (t, "<stdin>".to_string(), "stdin".to_string())
+        } else {
+            let t = std::fs::read_to_string(f)
+                .with_context(|| format!("cannot read sensor points from {}", f.display()))?;
+            let stem = f
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "sensors".into());
+            (t, f.display().to_string(), stem)
+        };
+        let (set, w) = scene::sensors::parse_points(&text, &label, &name, metres_per_unit)?;
+        sets.push(set);
+        warnings.extend(w);
+    }
+    Ok((sets, warnings))
+}
+
 fn parse_auto(s: &str) -> Result<u32, String> {
     match s.split_once('=') {
         None if s == "auto" => Ok(16),
@@ -212,7 +295,13 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
     let limits = scene::LoadLimits {
         max_texture_texels: args.max_texture_pixels,
     };
-    let desc = scene::load_with(&args.scene, &limits)?;
+    let mut desc = scene::load_with(&args.scene, &limits)?;
+    let (point_sets, point_warnings) =
+        read_point_files(&args.sensors, desc.metres_per_unit.unwrap_or(1.0))?;
+    desc.warnings.extend(point_warnings);
+    desc.sensor_sets
+        .extend(args.grid.iter().cloned().chain(point_sets));
+    desc.validate()?;
     let load_s = t_load.elapsed().as_secs_f64();
     for w in &desc.warnings {
         eprintln!("tonemeter: warning: {w}");
@@ -234,6 +323,8 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
         },
         diffusor_spp: args.diffusor_spp,
         diffusor_rel_error: args.diffusor_rel_error,
+        sensor_spp: args.sensor_spp,
+        sensor_budget: args.sensor_budget,
         auto_diffusors: args.diffusors,
         ..RenderSettings::resolve(&desc, &overrides)
     };
@@ -292,7 +383,12 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
         0.0,
         &desc.warnings,
     );
-    let written = write_display_images(&args, &out, &stem, &mut report)?;
+    let mut written = write_display_images(&args, &out, &stem, &mut report)?;
+    if !out.sensor_sets.is_empty() {
+        let p = path("sensors.csv");
+        tonemeter::output::sensors_csv::write(&p, &out.sensor_sets)?;
+        written.push(p);
+    }
     report.timing_s.total = t_total.elapsed().as_secs_f64();
     let json = serde_json::to_vec_pretty(&report)?;
     tonemeter::io::write_atomic(&path("json"), &json)?;
@@ -487,6 +583,62 @@ fn print_summary(scene: &Path, r: &tonemeter::report::RenderReport, out: &Path, 
     }
     if let Some(m) = r.median_illuminance_lux {
         println!("median diffusor illuminance: {m:.4} lux");
+    }
+    // One line per grid or point file, never one per point: the CSV has those.
+    for g in &r.grids {
+        let s = &g.summary;
+        let layout = match (g.counts, g.spacing_m) {
+            (Some([nu, nv]), Some([du, dv])) => {
+                format!("{nu} × {nv} points at {du:.4} m × {dv:.4} m")
+            }
+            _ => crate::count(s.points, "point"),
+        };
+        let ratio = |e: &Option<tonemeter::uniformity::Estimate>| match e {
+            Some(e) => format!("{:.4} ± {:.4}", e.value, e.std_error),
+            None => "undefined (no light)".into(),
+        };
+        println!(
+            "{} '{}' ({layout}, ≤ {} samples each): E_min {:.4} ± {:.4} lux, E_mean {:.4} ± {:.4} lux, E_max {:.4} ± {:.4} lux, U0 = E_min/E_mean {}, E_min/E_max {}",
+            g.kind,
+            g.name,
+            g.samples_per_point,
+            s.e_min_lux.value,
+            s.e_min_lux.std_error,
+            s.e_mean_lux.value,
+            s.e_mean_lux.std_error,
+            s.e_max_lux.value,
+            s.e_max_lux.std_error,
+            ratio(&s.u0),
+            ratio(&s.min_over_max)
+        );
+    }
+    if let Some(c) = &r.diffusor_rel_error {
+        match &c.worst {
+            None => println!(
+                "target relative error {:.2} % reached by all {} diffusors and sensor points",
+                c.target * 100.0,
+                c.checked
+            ),
+            Some(w) => println!(
+                "target relative error {:.2} % NOT reached for {} of {} diffusors and sensor points; worst: '{}' at {}",
+                c.target * 100.0,
+                c.unreached,
+                c.checked,
+                w.name,
+                w.rel_error
+                    .map(|e| format!("{:.2} %", e * 100.0))
+                    .unwrap_or_else(|| "undefined (0 lux)".into())
+            ),
+        }
+    }
+    let t = &r.throughput;
+    if let Some(d) = t.diffusor_samples_per_thread_s {
+        println!(
+            "throughput: image {:.3} M samples per thread-second, diffusors {:.3} M samples per thread-second ({:.2} of the image's)",
+            t.image_samples_per_thread_s / 1e6,
+            d / 1e6,
+            t.diffusor_over_image.unwrap_or(0.0)
+        );
     }
     // The PNGs, the preview among them, are listed by the caller as they were written: a
     // black image has none.

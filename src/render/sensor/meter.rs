@@ -113,6 +113,25 @@ pub fn meter_one<E: IrradianceEstimator>(
     budget: MeterBudget,
     seed: u64,
 ) -> (DiffusorReading, u64) {
+    meter_one_with(
+        index,
+        diffusor,
+        estimator,
+        budget,
+        seed,
+        &mut E::Scratch::default(),
+    )
+}
+
+/// [`meter_one`] with the estimator's scratch passed in, so a run of diffusors reuses it.
+pub(crate) fn meter_one_with<E: IrradianceEstimator>(
+    index: usize,
+    diffusor: &Diffusor,
+    estimator: &E,
+    budget: MeterBudget,
+    seed: u64,
+    scratch: &mut E::Scratch,
+) -> (DiffusorReading, u64) {
     let p = Vec3A::from(diffusor.position);
     let n = Vec3A::from(diffusor.normal).normalize_or(Vec3A::Y);
     let mut irradiance = Accumulator::default();
@@ -121,13 +140,12 @@ pub fn meter_one<E: IrradianceEstimator>(
     // Samples that were NaN or infinite: dropped from the estimate, as a pixel's are.
     let mut nonfinite = 0u32;
     let (mut samplers, mut estimates) = (Vec::new(), Vec::new());
-    let mut scratch = E::Scratch::default();
     while taken < budget.samples {
         let end = (taken + BATCH).min(budget.samples);
         samplers.extend(
             (taken..end).map(|k| Sampler::new(seed, Stream::Diffusor(index as u64), k as u64)),
         );
-        estimator.irradiance_samples(p, n, &mut samplers, &mut estimates, &mut scratch);
+        estimator.irradiance_samples(p, n, &mut samplers, &mut estimates, scratch);
         for &(e, r) in &estimates {
             rays += r as u64;
             if !irradiance.add(e) {

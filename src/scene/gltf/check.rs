@@ -301,6 +301,7 @@ pub(crate) fn check_document(raw: &Value) -> Vec<String> {
     }
     c.structure(raw);
     c.extras_near_misses(raw, "nodes", "diffusor", "it places no diffusor");
+    c.extras_near_misses(raw, "nodes", "diffusor_grid", "it places no grid");
     c.extras_near_misses(raw, "scenes", "tonemeter", "no sky is read from it");
     c.out
 }

@@ -98,6 +98,44 @@ impl Ctx<'_> {
             self.camera(node, &cam, world);
         }
         self.diffusor(node, world, origin)?;
+        self.diffusor_grid(node, world)?;
+        Ok(())
+    }
+
+    /// `extras.diffusor_grid`: a sensor grid whose rectangle is in the node's local
+    /// coordinates (the fields of a sidecar `[[grid]]`), so an Empty or a plane carries it.
+    fn diffusor_grid(&mut self, node: &gltf::Node, world: &Mat4) -> crate::Result<()> {
+        let Some(g) = extras_entry(node, "diffusor_grid") else {
+            return Ok(());
+        };
+        let g = &g;
+        let loc = format!("nodes[{}].extras.diffusor_grid", node.index());
+        let Value::Object(o) = g else {
+            return Err(self.err(
+                loc,
+                "must be an object with the grid's fields (name, origin/u/v or min/max, spacing or counts, normal, height, margin)",
+            ));
+        };
+        for w in unknown_keys(o, &loc, crate::scene::sensors::GRID_KEYS) {
+            self.warn(w);
+        }
+        let known: serde_json::Map<String, Value> = o
+            .iter()
+            .filter(|(k, _)| crate::scene::sensors::GRID_KEYS.contains(&k.as_str()))
+            .map(|(k, v)| (k.clone(), v.clone()))
+            .collect();
+        let fields: crate::scene::sensors::GridFields =
+            serde_json::from_value(Value::Object(known))
+                .map_err(|e| self.err(loc.clone(), format!("{e}")))?;
+        let default_name = node
+            .name()
+            .map(str::to_string)
+            .unwrap_or_else(|| format!("grid{}", self.scene.sensor_sets.len()));
+        let set = fields
+            .spec(&default_name, world)
+            .and_then(|s| s.build(DiffusorSource::Gltf))
+            .map_err(|e| self.err(loc, e))?;
+        self.scene.sensor_sets.push(set);
         Ok(())
     }
 
@@ -210,15 +248,10 @@ impl Ctx<'_> {
     }
 
     fn diffusor(&mut self, node: &gltf::Node, world: &Mat4, origin: Vec3) -> crate::Result<()> {
-        let Some(raw) = node.extras() else {
+        let Some(d) = extras_entry(node, "diffusor") else {
             return Ok(());
         };
-        let Ok(extras) = serde_json::from_str::<Value>(raw.get()) else {
-            return Ok(());
-        };
-        let Some(d) = extras.get("diffusor") else {
-            return Ok(());
-        };
+        let d = &d;
         let loc = format!("nodes[{}].extras.diffusor", node.index());
         let nd = self.scene.diffusors.len();
         let default_name = || {
@@ -320,6 +353,12 @@ impl Ctx<'_> {
         }
         Ok(())
     }
+}
+
+/// `extras[key]` of a node whose extras are a JSON object with that key.
+fn extras_entry(node: &gltf::Node, key: &str) -> Option<Value> {
+    let extras: Value = serde_json::from_str(node.extras().as_ref()?.get()).ok()?;
+    extras.get(key).cloned()
 }
 
 /// `extras.diffusor` as an on/off switch: a boolean, or the forms a Blender custom property
