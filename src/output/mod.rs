@@ -1,7 +1,8 @@
 //! Pictures and tables for people: the contact sheet of all operators, the log-luminance
-//! histogram, the diffusor overlay and the sensor points' CSV.
+//! histogram, the diffusor overlay, a sensor grid's value chart and the sensor points' CSV.
 //! The pictures are drawn with plotters into an RGB buffer (shipped DejaVu font), encoded with image 0.25.
 
+pub mod grid_chart;
 pub mod histogram;
 pub mod markers;
 pub mod sensors_csv;

@@ -308,8 +308,8 @@ fn point_files_with_comments_crlf_and_a_bad_line() {
     }
 }
 
-/// The CSV's header and the report's grid figures carry their units; stdout has one
-/// summary line per grid (in lux) and no line per point.
+/// The CSV's header and the report's grid figures carry their units; the grid's value
+/// chart is written; stdout has one summary line per grid (in lux) and no line per point.
 #[test]
 fn csv_report_and_summary_fields() {
     let dir = scratch_dir("grid-fields");
@@ -328,6 +328,9 @@ fn csv_report_and_summary_fields() {
         "name,grid,index,x_m,y_m,z_m,nx,ny,nz,u_m,v_m,illuminance_lux,std_error_lux,samples"
     );
     assert_eq!(csv.lines().count(), 401);
+    // The value chart: the 2 m × 2 m plane at 720 px plus the axes' margins.
+    let chart = image::open(out.join("plane.floor.png")).unwrap();
+    assert_eq!((chart.width(), chart.height()), (810, 810));
     let r = report(&out, "plane");
     let g = &r["grids"][0];
     for k in [

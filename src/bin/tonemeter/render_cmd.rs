@@ -389,6 +389,23 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
         tonemeter::output::sensors_csv::write(&p, &out.sensor_sets)?;
         written.push(p);
     }
+    for set in out.sensor_sets.iter().filter(|s| s.grid.is_some()) {
+        // A grid's name may hold characters a file name should not.
+        let safe: String = set
+            .name
+            .chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || "-_".contains(c) {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect();
+        let p = path(&format!("{safe}.png"));
+        tonemeter::output::grid_chart::write(&p, set)?;
+        written.push(p);
+    }
     report.timing_s.total = t_total.elapsed().as_secs_f64();
     let json = serde_json::to_vec_pretty(&report)?;
     tonemeter::io::write_atomic(&path("json"), &json)?;
