@@ -1,10 +1,13 @@
-//! Pictures for people: the contact sheet of all operators, the log-luminance histogram,
-//! the diffusor overlay and false-colour pictures.
-//! Drawn with plotters into an RGB buffer (shipped DejaVu font), encoded with image 0.25.
+//! Pictures and tables for people: the contact sheet of all operators, the log-luminance
+//! histogram, the diffusor overlay, false-colour pictures, a sensor grid's value chart and the
+//! sensor points' CSV. The pictures are drawn with plotters into an RGB buffer (shipped DejaVu
+//! font), encoded with image 0.25.
 
 pub mod falsecolor;
+pub mod grid_chart;
 pub mod histogram;
 pub mod markers;
+pub mod sensors_csv;
 pub mod sheet;
 
 use crate::image::RadianceImage;

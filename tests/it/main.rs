@@ -13,6 +13,7 @@ mod diffusors;
 mod exr_io;
 mod falsecolor;
 mod gltf_surface_detail;
+mod grids;
 mod illuminance_image;
 mod malformed;
 mod materials_reference;
