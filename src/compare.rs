@@ -206,7 +206,7 @@ pub fn compare(
     }
     if test.meta.units != reference.meta.units {
         return Err(Error::Config(format!(
-            "units differ: the test image is {:?}, the reference is {:?}",
+            "units differ: the test image is {}, the reference is {}",
             test.meta.units, reference.meta.units
         )));
     }

@@ -7,14 +7,14 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 /// Everything that can go wrong, each variant carrying the file it concerns where there is one.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
-    /// Reading or writing a file failed.
-    #[error("{}: {source}", path.display())]
+    /// Reading or writing a file failed. The OS error is part of the message and deliberately
+    /// not a `source()`: chain printers (anyhow's `{:#}`) would print it a second time.
+    #[error("{}: {error}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
         /// The OS error.
-        #[source]
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// A scene file (glTF, OBJ, MTL, TOML sidecar) is malformed or unsupported.
     /// `location` is a line (`line 12`) or a glTF path (`meshes[3].primitives[0]`) where known.
@@ -87,7 +87,7 @@ impl Error {
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         Error::Io {
             path: path.into(),
-            source,
+            error: source,
         }
     }
 }

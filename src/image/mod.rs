@@ -18,6 +18,16 @@ pub enum Units {
     Relative,
 }
 
+/// In words, for messages: "absolute (cd/m²)" or "relative (no absolute scale)".
+impl std::fmt::Display for Units {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Units::AbsoluteCdM2 => "absolute (cd/m²)",
+            Units::Relative => "relative (no absolute scale)",
+        })
+    }
+}
+
 /// One diffusor's reading, as carried with an image (EXR header, JSON report).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct DiffusorReading {

@@ -124,6 +124,16 @@ pub fn render(stats: &ImageStats, marks: &Marks, w: u32, h: u32) -> Result<Vec<u
     Ok(buf)
 }
 
+/// The histogram as the commands write it (900 × 500 px), marking min-info-loss's interval
+/// [A, B] in cd/m² if it is known.
+pub fn write_standard(
+    path: &Path,
+    stats: &ImageStats,
+    min_info_loss: Option<(f64, f64)>,
+) -> Result<()> {
+    write(path, stats, &Marks { min_info_loss }, 900, 500)
+}
+
 /// Render and write the histogram PNG (atomically).
 pub fn write(path: &Path, stats: &ImageStats, marks: &Marks, w: u32, h: u32) -> Result<()> {
     let bytes = render(stats, marks, w, h)?;

@@ -4,6 +4,7 @@
 pub mod histogram;
 pub mod markers;
 pub mod sheet;
+pub mod staged;
 
 use crate::image::RadianceImage;
 use crate::tonemap::{self, Display, ImageStats, Mapped, Params};

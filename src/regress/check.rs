@@ -66,7 +66,8 @@ pub fn check_case(config: &Config, case: &Case, opts: &RegressOptions) -> Result
     })
 }
 
-/// Write `<out>/<name>.test.exr`, `<name>.ref.exr`, `<name>.diff.png` and `<name>.json`.
+/// Write `<out>/<name>.test.exr`, `<name>.ref.exr`, `<name>.diff.png` and `<name>.json`, all
+/// or nothing.
 pub fn write_artefacts(
     case: &Case,
     test: &Rendered,
@@ -76,14 +77,22 @@ pub fn write_artefacts(
 ) -> Result<()> {
     std::fs::create_dir_all(out_dir).map_err(|e| Error::io(out_dir, e))?;
     let name = &case.name;
-    exr::write(&out_dir.join(format!("{name}.test.exr")), &test.image)?;
-    exr::write(&out_dir.join(format!("{name}.ref.exr")), &reference.image)?;
-    compare::write_diff_png(&out_dir.join(format!("{name}.diff.png")), &comparison.image)?;
+    let mut staged = crate::output::staged::Staged::new();
+    staged.write_with(&out_dir.join(format!("{name}.test.exr")), |p| {
+        exr::write(p, &test.image)
+    })?;
+    staged.write_with(&out_dir.join(format!("{name}.ref.exr")), |p| {
+        exr::write(p, &reference.image)
+    })?;
+    staged.write_with(&out_dir.join(format!("{name}.diff.png")), |p| {
+        compare::write_diff_png(p, &comparison.image)
+    })?;
     let json = to_json(&FailureJson {
         case,
         comparison,
         test: &test.data,
         reference: &reference.data,
     })?;
-    crate::io::write_atomic(&out_dir.join(format!("{name}.json")), &json)
+    staged.write_bytes(&out_dir.join(format!("{name}.json")), &json)?;
+    staged.commit().map(drop)
 }

@@ -5,6 +5,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use crate::image::{exr, DiffusorReading, RadianceImage};
+use crate::output::staged::Staged;
 use crate::{Error, Result};
 
 /// The render settings recorded in a reference JSON.
@@ -71,12 +72,12 @@ impl Rendered {
         Ok(Rendered { image, data })
     }
 
-    /// Write `<dir>/<name><infix>.exr` and `.json`, each atomically.
-    pub fn write(&self, dir: &Path, name: &str, infix: &str) -> Result<()> {
+    /// Stage `<dir>/<name><infix>.exr` and `.json` in `staged` (creating `dir`).
+    pub fn stage(&self, staged: &mut Staged, dir: &Path, name: &str, infix: &str) -> Result<()> {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
         let (exr_path, json_path) = Rendered::paths(dir, name, infix);
-        exr::write(&exr_path, &self.image)?;
-        crate::io::write_atomic(&json_path, &to_json(&self.data)?)
+        staged.write_with(&exr_path, |p| exr::write(p, &self.image))?;
+        staged.write_bytes(&json_path, &to_json(&self.data)?)
     }
 }
 

@@ -5,6 +5,7 @@ use std::time::Instant;
 
 use super::{compare_rendered, render_case, Case, Comparison, Config, RegressOptions};
 use super::{Rendered, Role};
+use crate::output::staged::Staged;
 use crate::Result;
 
 /// The outcome of re-rendering one reference.
@@ -15,7 +16,7 @@ pub struct UpdateReport {
     /// The new reference compared with the old one, if there was one (`Err` if the old one
     /// could not be compared, e.g. a different resolution).
     pub previous: Option<std::result::Result<Comparison, String>>,
-    /// The files written.
+    /// The files staged (in place once the caller commits).
     pub files: [PathBuf; 2],
     /// Wall time, s.
     pub seconds: f64,
@@ -23,9 +24,15 @@ pub struct UpdateReport {
     pub warnings: Vec<String>,
 }
 
-/// Render the reference of a case at `reference_spp` and write it to `config.refs_dir()`,
-/// after comparing it with the old reference if there is one.
-pub fn update_case(config: &Config, case: &Case, opts: &RegressOptions) -> Result<UpdateReport> {
+/// Render the reference of a case at `reference_spp` and stage it for `config.refs_dir()`
+/// in `staged`, after comparing it with the old reference if there is one. Nothing is in
+/// place until the caller commits `staged` (all cases' references together, or none).
+pub fn update_case(
+    config: &Config,
+    case: &Case,
+    opts: &RegressOptions,
+    staged: &mut Staged,
+) -> Result<UpdateReport> {
     let t0 = Instant::now();
     let dir = config.refs_dir();
     let desc = config.scene(case)?;
@@ -40,7 +47,7 @@ pub fn update_case(config: &Config, case: &Case, opts: &RegressOptions) -> Resul
     } else {
         None
     };
-    new.write(&dir, &case.name, "")?;
+    new.stage(staged, &dir, &case.name, "")?;
     let mut warnings = desc.warnings.clone();
     warnings.extend(out.warnings);
     Ok(UpdateReport {

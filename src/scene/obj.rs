@@ -82,6 +82,12 @@ fn load_inner(path: &Path, options: &ObjOptions) -> crate::Result<SceneDesc> {
         ));
     }
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    if let Some(what) = binary_kind(&bytes) {
+        return Err(Error::scene(
+            path,
+            format!("not an OBJ file: it holds binary data ({what}); an OBJ file is text"),
+        ));
+    }
     let text = String::from_utf8_lossy(&bytes);
     let folder = folder_of(path);
     let mtls: RefCell<Vec<MtlRecord>> = RefCell::new(Vec::new());
@@ -489,6 +495,28 @@ pub(crate) fn find_bad_line(text: &str) -> Option<(usize, String)> {
         }
     }
     None
+}
+
+/// What a file that cannot be OBJ text looks like (a known signature, else a NUL byte near
+/// the start), so that e.g. a renamed PNG is named as such instead of loading as an empty
+/// scene.
+fn binary_kind(bytes: &[u8]) -> Option<&'static str> {
+    const SIGNATURES: [(&[u8], &str); 5] = [
+        (b"\x89PNG", "it starts like a PNG image"),
+        (b"\xFF\xD8\xFF", "it starts like a JPEG image"),
+        (b"glTF", "it starts like a binary glTF (.glb)"),
+        (b"\x76\x2F\x31\x01", "it starts like an OpenEXR image"),
+        (b"PK\x03\x04", "it starts like a ZIP archive"),
+    ];
+    SIGNATURES
+        .iter()
+        .find(|(sig, _)| bytes.starts_with(sig))
+        .map(|(_, what)| *what)
+        .or_else(|| {
+            bytes[..bytes.len().min(8192)]
+                .contains(&0)
+                .then_some("a NUL byte near the start")
+        })
 }
 
 #[cfg(test)]

@@ -184,6 +184,9 @@ pub struct Derived {
     pub std_error: Option<f64>,
 }
 
+/// The unit of a derived value that is a yes/no flag (value 1 or 0).
+pub const FLAG_UNIT: &str = "yes/no";
+
 impl Derived {
     /// A derived value without a standard error.
     pub fn new(name: &str, value: f64, unit: &str) -> Self {
@@ -192,6 +195,17 @@ impl Derived {
             value,
             unit: unit.into(),
             std_error: None,
+        }
+    }
+    /// The value in words for people: a yes/no flag (unit `yes/no`) as `yes` or `no`, a
+    /// count (bins, pixels, components) as an integer, anything else with 6 decimals.
+    pub fn value_text(&self) -> String {
+        match self.unit.as_str() {
+            FLAG_UNIT => if self.value != 0.0 { "yes" } else { "no" }.into(),
+            "bins" | "pixels" | "components" if self.value.fract() == 0.0 => {
+                format!("{:.0}", self.value)
+            }
+            _ => format!("{:.6}", self.value),
         }
     }
     /// A derived value with a standard error.

@@ -4,6 +4,7 @@
 mod common;
 
 mod analytic;
+mod cli_outputs;
 mod cli_render;
 mod compare;
 mod diffusors;

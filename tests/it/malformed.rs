@@ -81,7 +81,10 @@ const TABLE: &[(&str, &[&str])] = &[
     ("glb-wrong-magic.glb", &["wrong magic"]),
     // OBJ / MTL
     ("obj-bad-number.obj", &["line 2", "malformed"]),
-    ("obj-binary-garbage.obj", &["nothing to render"]),
+    (
+        "obj-binary-garbage.obj",
+        &["not an OBJ file", "binary data"],
+    ),
     ("obj-broken-mtl.obj", &["obj-broken-mtl.mtl", "malformed"]),
     (
         "obj-fuzz-mtl-short-kd.obj", // fuzz crash input, as found

@@ -46,20 +46,21 @@ fn tonemap_cli() {
         String::from_utf8_lossy(&r.stderr)
     );
     for name in tonemeter::tonemap::ALL_OPERATOR_NAMES {
-        assert!(dir.join(format!("out_{name}.png")).exists(), "{name}");
+        assert!(dir.join(format!("out.{name}.png")).exists(), "{name}");
     }
     for s in ["sheet", "histogram", "bracket"] {
-        assert!(dir.join(format!("out_{s}.png")).exists(), "{s}");
+        assert!(dir.join(format!("out.{s}.png")).exists(), "{s}");
     }
     assert!(so.contains("cd/m²") && so.contains("lux"));
-    // Errors: unknown op (lists the valid names), relative units for ward94, exit 1, no panic.
+    // Errors: unknown op (lists the valid names; a bad command line, exit 2), relative units
+    // for ward94 (exit 1), no panic.
     let r = Command::new(bin)
         .args(["tonemap", input.to_str().unwrap(), "--op", "nope", "-o"])
         .arg(&out)
         .output()
         .unwrap();
     let se = String::from_utf8_lossy(&r.stderr);
-    assert_eq!(r.status.code(), Some(1));
+    assert_eq!(r.status.code(), Some(2));
     assert!(
         se.contains("ferwerda96") && !se.contains("panicked"),
         "{se}"

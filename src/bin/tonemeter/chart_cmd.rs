@@ -4,6 +4,7 @@
 
 use std::path::PathBuf;
 use tonemeter::analysis::{chart, plot};
+use tonemeter::output::staged::Staged;
 
 #[derive(clap::Args)]
 pub struct ChartArgs {
@@ -44,17 +45,23 @@ pub fn run(args: ChartArgs) -> anyhow::Result<u8> {
         threads: args.threads,
         operators: crate::all_operators(),
     };
-    let stem = crate::output_stem(&args.out, &args.scene)?;
+    let stem = crate::stem(&args.scene);
+    let path = |ext: &str| args.out.join(format!("{stem}.chart.{ext}"));
+    let exts = ["png", "svg", "csv", "json"];
+    tonemeter::output::staged::check_targets(exts.map(path))?;
+    crate::create_output_folder(&args.out)?;
     let result = chart::run(&desc, &args.scene, &settings, &args.out, &mut |spp| {
         eprint!("\rrendering {spp} spp   ")
     })?;
     eprintln!();
-    let path = |ext: &str| args.out.join(format!("{stem}.chart.{ext}"));
     let panels = result.panels();
-    plot::write_png(&path("png"), &panels, 1600, 700)?;
-    plot::write_svg(&path("svg"), &panels, 1600, 700)?;
-    tonemeter::io::write_atomic(&path("csv"), result.csv().as_bytes())?;
-    tonemeter::io::write_atomic(&path("json"), &serde_json::to_vec_pretty(&result)?)?;
+    // All or nothing: the four files are renamed into place only when all were written.
+    let mut staged = Staged::new();
+    staged.write_with(&path("png"), |p| plot::write_png(p, &panels, 1600, 700))?;
+    staged.write_with(&path("svg"), |p| plot::write_svg(p, &panels, 1600, 700))?;
+    staged.write_bytes(&path("csv"), result.csv().as_bytes())?;
+    staged.write_bytes(&path("json"), &serde_json::to_vec_pretty(&result)?)?;
+    let written = staged.commit()?;
 
     println!(
         "{}: {}x{} px, reference {} spp ({}; {}), diffusors {} samples per pixel sample",
@@ -97,8 +104,8 @@ pub fn run(args: ChartArgs) -> anyhow::Result<u8> {
         }
         None => println!("1 % image relative MSE not reached within the ladder"),
     }
-    for ext in ["png", "svg", "csv", "json"] {
-        println!("wrote {}", path(ext).display());
+    for w in written {
+        println!("wrote {}", w.display());
     }
     Ok(0)
 }

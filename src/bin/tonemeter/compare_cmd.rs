@@ -4,10 +4,11 @@
 //! resolution, missing channels, differing units). Errors are reported here, not returned,
 //! because `main` maps `Err` to exit code 1.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use tonemeter::compare::{self, CompareOptions, CompareReport};
 use tonemeter::image::{exr, Units};
+use tonemeter::output::staged::{self, Staged};
 
 /// Arguments of `tonemeter compare`.
 #[derive(clap::Args)]
@@ -46,6 +47,12 @@ pub fn run(args: CompareArgs) -> anyhow::Result<u8> {
 }
 
 fn run_inner(args: &CompareArgs) -> tonemeter::Result<bool> {
+    let outputs: Vec<&Path> = [&args.diff, &args.json]
+        .into_iter()
+        .flatten()
+        .map(|p| p.as_path())
+        .collect();
+    staged::check_targets(&outputs)?;
     let test = exr::read(&args.test)?;
     let reference = exr::read(&args.reference)?;
     let ref_var = args.ref_variance.as_deref().map(exr::read).transpose()?;
@@ -54,14 +61,26 @@ fn run_inner(args: &CompareArgs) -> tonemeter::Result<bool> {
         max_fail_fraction: args.max_fail_fraction,
     };
     let report = compare::compare(&test, &reference, ref_var.as_ref(), &opts)?;
-    print_report(&report);
+    // The outputs are written (all or nothing) before the verdict is printed: a verdict
+    // followed by an error would leave the caller unsure which to believe.
+    for p in &outputs {
+        if let Some(folder) = p.parent().filter(|f| !f.as_os_str().is_empty()) {
+            std::fs::create_dir_all(folder).map_err(|e| tonemeter::Error::io(folder, e))?;
+        }
+    }
+    let mut files = Staged::new();
     if let Some(p) = &args.diff {
-        compare::write_diff_png(p, &report)?;
+        files.write_with(p, |tmp| compare::write_diff_png(tmp, &report))?;
     }
     if let Some(p) = &args.json {
         let json = serde_json::to_vec_pretty(&report)
             .map_err(|e| tonemeter::Error::Config(format!("cannot encode the report: {e}")))?;
-        tonemeter::io::write_atomic(p, &json)?;
+        files.write_bytes(p, &json)?;
+    }
+    let written = files.commit()?;
+    print_report(&report);
+    for w in written {
+        println!("wrote {}", w.display());
     }
     Ok(report.passed)
 }

@@ -13,9 +13,19 @@ mod tonemap_cmd;
 mod view_cmd;
 mod view_http;
 
+/// The exit codes, shown under every command's `--help` (and in the README).
+const EXIT_CODES: &str = "Exit codes:
+  0    success
+  1    a failure during the work: unreadable or malformed input, an output that cannot be
+       written (one line on stderr; earlier outputs are left untouched)
+  2    a bad command line: unknown flag or operator name, a value out of range
+  130  a render interrupted with Ctrl-C
+compare: 0 the images agree, 1 they differ, 2 any error.
+regress: 0 every case passed, 1 a case failed, 2 any error.";
+
 /// A path tracer with a built-in light meter, in absolute photometric units.
 #[derive(Parser)]
-#[command(name = "tonemeter", version, about)]
+#[command(name = "tonemeter", version, about, after_help = EXIT_CODES)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -24,21 +34,28 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Render a glTF/OBJ scene to EXR (cd/m²) + JSON report + PNG previews.
+    #[command(after_help = EXIT_CODES)]
     Render(render_cmd::RenderArgs),
     /// Tone map an RGB EXR (from tonemeter or any renderer) to PNG.
+    #[command(after_help = EXIT_CODES)]
     Tonemap(tonemap_cmd::TonemapArgs),
     /// Compare a test EXR with a reference statistically (exit 0 agree, 1 differ, 2 error).
+    #[command(after_help = EXIT_CODES)]
     Compare(compare_cmd::CompareArgs),
     /// Regression renders: check every case of scenes/regress.toml against its reference
     /// (exit 0 pass, 1 fail, 2 error); --update re-renders the references.
+    #[command(after_help = EXIT_CODES)]
     Regress(regress_cmd::RegressArgs),
     /// Stability under Monte Carlo noise: per operator, the coefficient of variation across
     /// seeds of its scalefactor / curve parameters and of its mean display value.
+    #[command(after_help = EXIT_CODES)]
     Stability(stability_cmd::StabilityArgs),
     /// Speed against accuracy: render time vs image, diffusor and display error over an
     /// spp ladder, against a cached high-spp reference (PNG, SVG, CSV).
+    #[command(after_help = EXIT_CODES)]
     Chart(chart_cmd::ChartArgs),
     /// Interactive calibration in the browser: a local server (127.0.0.1) for one EXR.
+    #[command(after_help = EXIT_CODES)]
     View(view_cmd::ViewArgs),
 }
 
@@ -59,18 +76,40 @@ pub(crate) fn all_operators() -> Vec<String> {
         .collect()
 }
 
-/// Create the output folder and return the file stem outputs are named after (the scene's).
-pub(crate) fn output_stem(
-    out: &std::path::Path,
-    scene: &std::path::Path,
-) -> anyhow::Result<String> {
-    use anyhow::Context;
-    std::fs::create_dir_all(out)
-        .with_context(|| format!("cannot create output folder {}", out.display()))?;
-    Ok(scene
+/// The file stem outputs are named after (the scene's).
+pub(crate) fn stem(scene: &std::path::Path) -> String {
+    scene
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "scene".into()))
+        .unwrap_or_else(|| "scene".into())
+}
+
+/// Create the output folder (and its parents) if it is missing.
+pub(crate) fn create_output_folder(out: &std::path::Path) -> anyhow::Result<()> {
+    use anyhow::Context;
+    if out.as_os_str().is_empty() {
+        return Ok(());
+    }
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("cannot create output folder {}", out.display()))
+}
+
+/// A bad value or combination on the command line, found after clap's parsing: exit code 2,
+/// like clap's own usage errors.
+#[derive(Debug)]
+pub(crate) struct Usage(pub String);
+
+impl std::fmt::Display for Usage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Usage {}
+
+/// A usage error (exit code 2) with this message.
+pub(crate) fn usage(message: impl Into<String>) -> anyhow::Error {
+    Usage(message.into()).into()
 }
 
 fn main() -> ExitCode {
@@ -88,7 +127,11 @@ fn main() -> ExitCode {
         Ok(code) => ExitCode::from(code),
         Err(e) => {
             eprintln!("tonemeter: error: {e:#}");
-            ExitCode::from(1)
+            ExitCode::from(if e.chain().any(|c| c.is::<Usage>()) {
+                2
+            } else {
+                1
+            })
         }
     }
 }

@@ -4,20 +4,25 @@
 //! Exit codes: 0 every case passed, 1 any case failed, 2 any error (missing reference,
 //! unreadable config or scene). All cases are run even after a failure or an error.
 
-use std::path::PathBuf;
+use std::io::Write;
+use std::path::{Path, PathBuf};
 
 use tonemeter::compare::CompareOptions;
+use tonemeter::output::staged::Staged;
 use tonemeter::regress::{self, CaseReport, Comparison, Config, RegressOptions, UpdateReport};
 
 /// Arguments of `tonemeter regress`.
 #[derive(clap::Args)]
 pub struct RegressArgs {
-    /// The list of cases; references are read from `refs/` beside it.
-    #[arg(long, default_value = "scenes/regress.toml")]
-    config: PathBuf,
-    /// Where failure artefacts (<name>.test.exr, .ref.exr, .diff.png, .json) are written.
-    #[arg(long, default_value = "target/regress-out")]
-    out: PathBuf,
+    /// The list of cases; references are read from `refs/` beside it [default:
+    /// scenes/regress.toml in the project root: the nearest folder, from the current one
+    /// upwards, that holds scenes/regress.toml or Cargo.toml].
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Where failure artefacts (<name>.test.exr, .ref.exr, .diff.png, .json) are written
+    /// [default: target/regress-out in the project root].
+    #[arg(long)]
+    out: Option<PathBuf>,
     /// Re-render the references at `reference_spp` and report what changed.
     #[arg(long)]
     update: bool,
@@ -31,10 +36,32 @@ pub struct RegressArgs {
 
 /// Run `tonemeter regress`; returns the exit code.
 pub fn run(args: RegressArgs) -> anyhow::Result<u8> {
-    let config = match Config::load(&args.config) {
+    let root = match (&args.config, &args.out) {
+        (Some(_), Some(_)) => None,
+        _ => std::env::current_dir().ok().and_then(|d| project_root(&d)),
+    };
+    let config_path = match (&args.config, &root) {
+        (Some(c), _) => c.clone(),
+        (None, Some(r)) => r.join(DEFAULT_CONFIG),
+        (None, None) => {
+            eprintln!(
+                "tonemeter: error: no project root (a folder holding {DEFAULT_CONFIG} or Cargo.toml) in the current folder or above it; run from inside the project or pass --config FILE"
+            );
+            return Ok(2);
+        }
+    };
+    let out = match (&args.out, &root) {
+        (Some(o), _) => o.clone(),
+        (None, Some(r)) => r.join(DEFAULT_OUT),
+        (None, None) => PathBuf::from(DEFAULT_OUT),
+    };
+    let config = match Config::load(&config_path) {
         Ok(c) => c,
         Err(e) => {
             eprintln!("tonemeter: error: {e}");
+            if args.config.is_none() {
+                eprintln!("tonemeter: note: pass --config FILE to use another list of cases");
+            }
             return Ok(2);
         }
     };
@@ -45,12 +72,12 @@ pub fn run(args: RegressArgs) -> anyhow::Result<u8> {
     {
         eprintln!(
             "tonemeter: error: {}: no case named '{unknown}'",
-            args.config.display()
+            config_path.display()
         );
         return Ok(2);
     }
     let opts = RegressOptions {
-        out_dir: args.out.clone(),
+        out_dir: out.clone(),
         threads: args.threads,
         compare: CompareOptions::default(),
         tonemap_rel_tol: regress::DEFAULT_TONEMAP_REL_TOL,
@@ -63,22 +90,46 @@ pub fn run(args: RegressArgs) -> anyhow::Result<u8> {
     if cases.is_empty() {
         eprintln!(
             "tonemeter: error: {}: no [[case]] to run",
-            args.config.display()
+            config_path.display()
         );
         return Ok(2);
     }
     if args.update {
+        // All or nothing: the new references are renamed into place only when every case
+        // rendered and every file was written.
+        let mut staged = Staged::new();
         let mut errors = 0;
+        let mut reports = Vec::new();
         for case in cases {
-            match regress::update_case(&config, case, &opts) {
-                Ok(r) => print_update(&r),
+            match regress::update_case(&config, case, &opts, &mut staged) {
+                Ok(r) => {
+                    for w in &r.warnings {
+                        eprintln!("tonemeter: warning: case '{}': {w}", r.name);
+                    }
+                    reports.push(r)
+                }
                 Err(e) => {
                     errors += 1;
                     eprintln!("tonemeter: error: case '{}': {e}", case.name);
                 }
             }
         }
-        return Ok(if errors > 0 { 2 } else { 0 });
+        if errors > 0 {
+            drop(staged);
+            eprintln!(
+                "tonemeter: error: {} failed; no reference was updated",
+                crate::count(errors, "case")
+            );
+            return Ok(2);
+        }
+        if let Err(e) = staged.commit() {
+            eprintln!("tonemeter: error: {e}; no reference was updated");
+            return Ok(2);
+        }
+        for r in &reports {
+            print_update(r);
+        }
+        return Ok(0);
     }
 
     let mut rows = Vec::new();
@@ -94,8 +145,10 @@ pub fn run(args: RegressArgs) -> anyhow::Result<u8> {
             }
             Err(e) => {
                 errors += 1;
+                // stdout first: its lines so far stay before this one when both go to one file.
+                let _ = std::io::stdout().flush();
                 eprintln!("tonemeter: error: case '{}': {e}", case.name);
-                rows.push(Err(case.name.clone()));
+                rows.push(Err((case.name.clone(), e.to_string())));
             }
         }
     }
@@ -106,9 +159,16 @@ pub fn run(args: RegressArgs) -> anyhow::Result<u8> {
     if failed {
         println!(
             "failure artefacts (<name>.test.exr, .ref.exr, .diff.png, .json) are in {}",
-            args.out.display()
+            out.display()
         );
     }
+    let passed = rows.iter().flatten().filter(|r| r.passed()).count();
+    println!(
+        "regress: {}: {passed} passed, {} failed, {}",
+        crate::count(rows.len(), "case"),
+        rows.len() - passed - errors,
+        crate::count(errors, "error")
+    );
     Ok(if errors > 0 {
         2
     } else if failed {
@@ -116,6 +176,19 @@ pub fn run(args: RegressArgs) -> anyhow::Result<u8> {
     } else {
         0
     })
+}
+
+/// The config `regress` reads unless told otherwise, relative to the project root.
+const DEFAULT_CONFIG: &str = "scenes/regress.toml";
+/// Where failure artefacts go unless told otherwise, relative to the project root.
+const DEFAULT_OUT: &str = "target/regress-out";
+
+/// The nearest folder from `start` upwards that holds `scenes/regress.toml` or `Cargo.toml`.
+fn project_root(start: &Path) -> Option<PathBuf> {
+    start
+        .ancestors()
+        .find(|d| d.join(DEFAULT_CONFIG).is_file() || d.join("Cargo.toml").is_file())
+        .map(Path::to_path_buf)
 }
 
 fn verdict(ok: bool) -> &'static str {
@@ -126,7 +199,7 @@ fn verdict(ok: bool) -> &'static str {
     }
 }
 
-fn print_table(rows: &[Result<CaseReport, String>]) {
+fn print_table(rows: &[Result<CaseReport, (String, String)>]) {
     println!(
         "{:<16} {:<6} {:>14} {:>14} {:>16} {:>12} {:>18} {:>9}",
         "case",
@@ -154,7 +227,7 @@ fn print_table(rows: &[Result<CaseReport, String>]) {
                     r.seconds
                 );
             }
-            Err(name) => println!("{name:<16} {:<6} (see the error above)", "ERROR"),
+            Err((name, e)) => println!("{name:<16} {:<6} {e}", "ERROR"),
         }
     }
 }
@@ -215,16 +288,22 @@ fn print_details(c: &Comparison, all: bool) {
     }
     for k in c.tonemap.checks.iter().filter(|k| all || k.failed) {
         println!(
-            "  tonemap {}.{}: {:?} vs {:?}, relative difference {:.3e} (tolerance {}): {}",
+            "  tonemap {}.{}: {} vs {}, relative difference {:.3e} (ratio; tolerance {}): {}",
             k.operator,
             k.key,
-            k.test,
-            k.reference,
+            value_or_missing(k.test),
+            value_or_missing(k.reference),
             k.rel_diff,
             c.tonemap.rel_tol,
             verdict(!k.failed)
         );
     }
+}
+
+/// A tone mapping value in the test or the reference, or the word `missing`.
+fn value_or_missing(v: Option<f64>) -> String {
+    v.map(|v| format!("{v:.6e}"))
+        .unwrap_or_else(|| "missing".into())
 }
 
 fn print_failure(r: &CaseReport) {
@@ -233,9 +312,6 @@ fn print_failure(r: &CaseReport) {
 }
 
 fn print_update(r: &UpdateReport) {
-    for w in &r.warnings {
-        eprintln!("tonemeter: warning: case '{}': {w}", r.name);
-    }
     println!(
         "{}: wrote {} and {} in {:.2} s",
         r.name,

@@ -1,5 +1,5 @@
 //! `tonemeter render`: load a scene, render image and diffusors in one pass, write
-//! `<out>/<stem>.exr`, `.json` and `.png` previews atomically.
+//! `<out>/<stem>.exr`, `.json` and `.png` previews, all or nothing.
 
 use anyhow::bail;
 use clap::ValueEnum;
@@ -10,6 +10,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
+use tonemeter::output::staged::Staged;
 use tonemeter::render::{self, IntegratorKind, Progress, RenderOverrides, RenderSettings};
 use tonemeter::scene::{self, Diffusor, DiffusorSource};
 
@@ -208,6 +209,15 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
         });
     }
 
+    // The values of the command line first (usage errors, exit 2), before any file is read.
+    if args.diffusor_spp == 0 {
+        return Err(crate::usage("--diffusor-spp must be at least 1"));
+    }
+    if args.spp == Some(0) {
+        return Err(crate::usage("--spp must be at least 1"));
+    }
+    let names = operator_names(&args)?;
+
     let t_load = Instant::now();
     let limits = scene::LoadLimits {
         max_texture_texels: args.max_texture_pixels,
@@ -237,9 +247,6 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
         auto_diffusors: args.diffusors,
         ..RenderSettings::resolve(&desc, &overrides)
     };
-    if settings.diffusor_spp == 0 {
-        bail!("--diffusor-spp must be at least 1");
-    }
     if settings.width == 0 || settings.height == 0 || settings.spp == 0 {
         bail!(
             "{}: the resolution and spp must be at least 1 (got {}x{} px, {} spp)",
@@ -250,6 +257,16 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
         );
     }
     check_limits(&args, &desc, &settings)?;
+    let stem = crate::stem(&args.scene);
+    let path = |ext: &str| args.out.join(format!("{stem}.{ext}"));
+    // Every file this render may write, checked before the render spends its time.
+    let mut targets: Vec<PathBuf> = ["exr", "json", "png", "diffusors.png", "sheet.png"]
+        .iter()
+        .map(|e| path(e))
+        .collect();
+    targets.push(path("histogram.png"));
+    targets.extend(names.iter().map(|n| path(&format!("{n}.png"))));
+    tonemeter::output::staged::check_targets(&targets)?;
 
     let bar = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr());
     bar.set_style(
@@ -280,9 +297,12 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
         bail!("{}: the render produced a NaN, infinite or negative pixel at ({}, {}); nothing was written", args.scene.display(), i % out.image.width, i / out.image.width);
     }
 
-    let stem = crate::output_stem(&args.out, &args.scene)?;
-    let path = |ext: &str| args.out.join(format!("{stem}.{ext}"));
-    tonemeter::image::exr::write(&path("exr"), &out.image)?;
+    crate::create_output_folder(&args.out)?;
+    // All or nothing: every file is staged and renamed into place only when all were written.
+    let mut staged = Staged::new();
+    staged.write_with(&path("exr"), |p| {
+        tonemeter::image::exr::write(p, &out.image)
+    })?;
     let mut report = tonemeter::report::RenderReport::new(
         &args.scene.display().to_string(),
         desc.triangle_count(),
@@ -292,26 +312,46 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
         0.0,
         &desc.warnings,
     );
-    let written = write_display_images(&args, &out, &stem, &mut report)?;
+    write_display_images(&args, &names, &out, &stem, &mut report, &mut staged)?;
     report.timing_s.total = t_total.elapsed().as_secs_f64();
     let json = serde_json::to_vec_pretty(&report)?;
-    tonemeter::io::write_atomic(&path("json"), &json)?;
+    staged.write_bytes(&path("json"), &json)?;
+    let written = staged.commit()?;
 
-    print_summary(&args.scene, &report, &args.out, &stem);
+    print_summary(&args.scene, &report);
+    // Only what was renamed into place: a black image has no PNGs.
     for w in written {
         println!("wrote {}", w.display());
     }
     Ok(0)
 }
 
+/// The operators `--tonemap` asks for (`all` expanded), each checked to exist: an unknown
+/// name is a usage error, found before the render.
+fn operator_names(args: &RenderArgs) -> anyhow::Result<Vec<&str>> {
+    let names: Vec<&str> = if args.tonemap.iter().any(|t| t == "all") {
+        tonemeter::tonemap::ALL_OPERATOR_NAMES.to_vec()
+    } else {
+        args.tonemap.iter().map(String::as_str).collect()
+    };
+    let params = tonemeter::tonemap::Params::default();
+    for n in &names {
+        tonemeter::tonemap::by_name(n, &params)
+            .map_err(|e| crate::usage(format!("--tonemap: {e}")))?;
+    }
+    Ok(names)
+}
+
 /// The preview (mean value mapping), the diffusor overlay, and with `--tonemap` one PNG
 /// per operator plus the contact sheet and histogram. Statistics are computed once.
 fn write_display_images(
     args: &RenderArgs,
+    names: &[&str],
     out: &tonemeter::render::RenderOutput,
     stem: &str,
     report: &mut tonemeter::report::RenderReport,
-) -> anyhow::Result<Vec<PathBuf>> {
+    staged: &mut Staged,
+) -> anyhow::Result<()> {
     use tonemeter::output::{histogram, map_operators, markers, sheet, sheet_label};
     use tonemeter::tonemap::{Display, ImageStats, Params};
     let path = |ext: &str| args.out.join(format!("{stem}.{ext}"));
@@ -319,7 +359,6 @@ fn write_display_images(
     let stats = ImageStats::from_image(img)?;
     let display = Display::default();
     let encoding = display.encoding;
-    let mut written = Vec::new();
     // A warning here is printed and kept in the report, like the loader's and the render's.
     let warn = |report: &mut tonemeter::report::RenderReport, w: String| {
         eprintln!("tonemeter: warning: {w}");
@@ -331,17 +370,10 @@ fn write_display_images(
             report,
             "the image is black; no PNG previews were written".into(),
         );
-        return Ok(written);
+        return Ok(());
     }
     let params = Params::default();
-    let mut names: Vec<&str> = if args.tonemap.iter().any(|t| t == "all") {
-        tonemeter::tonemap::ALL_OPERATOR_NAMES.to_vec()
-    } else {
-        args.tonemap.iter().map(String::as_str).collect()
-    };
-    for n in &names {
-        tonemeter::tonemap::by_name(n, &params)?; // unknown names fail before anything is written
-    }
+    let mut names = names.to_vec();
     if !names.contains(&"mean-value") {
         names.insert(0, "mean-value");
     }
@@ -353,15 +385,15 @@ fn write_display_images(
                 if name != "mean-value"
                     || args.tonemap.iter().any(|t| t == "mean-value" || t == "all")
                 {
-                    let p = path(&format!("{name}.png"));
-                    tonemeter::image::png::write_srgb8(
-                        &p,
-                        m.width,
-                        m.height,
-                        &m.display_linear,
-                        encoding,
-                    )?;
-                    written.push(p);
+                    staged.write_with(&path(&format!("{name}.png")), |p| {
+                        tonemeter::image::png::write_srgb8(
+                            p,
+                            m.width,
+                            m.height,
+                            &m.display_linear,
+                            encoding,
+                        )
+                    })?;
                     report
                         .tonemap
                         .insert(name.clone(), serde_json::to_value(&m.report)?);
@@ -374,14 +406,15 @@ fn write_display_images(
     let Some(preview) = mapped.iter().find(|m| m.report.name == "mean-value") else {
         anyhow::bail!("the mean value preview could not be made");
     };
-    tonemeter::image::png::write_srgb8(
-        &path("png"),
-        preview.width,
-        preview.height,
-        &preview.display_linear,
-        encoding,
-    )?;
-    written.insert(0, path("png"));
+    staged.write_with(&path("png"), |p| {
+        tonemeter::image::png::write_srgb8(
+            p,
+            preview.width,
+            preview.height,
+            &preview.display_linear,
+            encoding,
+        )
+    })?;
     if !out.diffusors.is_empty() {
         let marks: Vec<markers::Marker> = out
             .diffusors
@@ -392,16 +425,16 @@ fn write_display_images(
                 label: format!("{}: {:.3} lux", d.name, d.illuminance_lux),
             })
             .collect();
-        let p = path("diffusors.png");
-        markers::write(
-            &p,
-            preview.width,
-            preview.height,
-            &preview.display_linear,
-            &marks,
-            encoding,
-        )?;
-        written.push(p);
+        staged.write_with(&path("diffusors.png"), |p| {
+            markers::write(
+                p,
+                preview.width,
+                preview.height,
+                &preview.display_linear,
+                &marks,
+                encoding,
+            )
+        })?;
     }
     if !args.tonemap.is_empty() {
         let tiles: Vec<sheet::Tile> = mapped
@@ -425,25 +458,19 @@ fn write_display_images(
                     .into(),
             );
         } else {
-            let p = path("sheet.png");
-            sheet::write(&p, &tiles, 4, img.width.min(320), encoding)?;
-            written.push(p);
+            staged.write_with(&path("sheet.png"), |p| {
+                sheet::write(p, &tiles, 4, img.width.min(320), encoding)
+            })?;
         }
-        let p = path("histogram.png");
         let mil = tonemeter::output::min_info_loss_interval(&mapped);
-        histogram::write(
-            &p,
-            &stats,
-            &histogram::Marks { min_info_loss: mil },
-            900,
-            500,
-        )?;
-        written.push(p);
+        staged.write_with(&path("histogram.png"), |p| {
+            histogram::write_standard(p, &stats, mil)
+        })?;
     }
-    Ok(written)
+    Ok(())
 }
 
-fn print_summary(scene: &Path, r: &tonemeter::report::RenderReport, out: &Path, stem: &str) {
+fn print_summary(scene: &Path, r: &tonemeter::report::RenderReport) {
     println!(
         "rendered {}: {}x{} px, {} spp, {}, camera '{}'",
         scene.display(),
@@ -488,7 +515,4 @@ fn print_summary(scene: &Path, r: &tonemeter::report::RenderReport, out: &Path, 
     if let Some(m) = r.median_illuminance_lux {
         println!("median diffusor illuminance: {m:.4} lux");
     }
-    // The PNGs, the preview among them, are listed by the caller as they were written: a
-    // black image has none.
-    println!("wrote {0}/{1}.exr, {0}/{1}.json", out.display(), stem);
 }

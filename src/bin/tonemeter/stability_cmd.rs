@@ -3,6 +3,7 @@
 
 use std::path::PathBuf;
 use tonemeter::analysis::{plot, stability};
+use tonemeter::output::staged::Staged;
 
 #[derive(clap::Args)]
 pub struct StabilityArgs {
@@ -39,15 +40,22 @@ pub fn run(args: StabilityArgs) -> anyhow::Result<u8> {
         threads: args.threads,
         operators: crate::all_operators(),
     };
+    let stem = crate::stem(&args.scene);
+    let json = args.out.join(format!("{stem}.stability.json"));
+    let png = args.out.join(format!("{stem}.stability.png"));
+    tonemeter::output::staged::check_targets([&json, &png])?;
     let result = stability::run(&desc, &settings, &mut |spp, seed| {
         eprint!("\rrendering {spp} spp, seed {seed}/{}   ", args.seeds)
     })?;
     eprintln!();
-    let stem = crate::output_stem(&args.out, &args.scene)?;
-    let json = args.out.join(format!("{stem}.stability.json"));
-    tonemeter::io::write_atomic(&json, &serde_json::to_vec_pretty(&result)?)?;
-    let png = args.out.join(format!("{stem}.stability.png"));
-    plot::write_png(&png, &stability::panels(&result), 1600, 650)?;
+    crate::create_output_folder(&args.out)?;
+    // All or nothing: both files are renamed into place only when both were written.
+    let mut staged = Staged::new();
+    staged.write_bytes(&json, &serde_json::to_vec_pretty(&result)?)?;
+    staged.write_with(&png, |p| {
+        plot::write_png(p, &stability::panels(&result), 1600, 650)
+    })?;
+    let written = staged.commit()?;
 
     println!(
         "{}: {}x{} px, {} seeds per spp, {} diffusor samples; CV = sd/mean across seeds (ratio), ± its standard error",
@@ -79,7 +87,8 @@ pub fn run(args: StabilityArgs) -> anyhow::Result<u8> {
         println!("skipped {n}: {e}");
     }
     println!("total render time {:.2} s", result.render_time_s);
-    println!("wrote {}", json.display());
-    println!("wrote {}", png.display());
+    for w in written {
+        println!("wrote {}", w.display());
+    }
     Ok(0)
 }

@@ -3,6 +3,7 @@
 use anyhow::{bail, Context};
 use std::path::{Path, PathBuf};
 use tonemeter::image::Units;
+use tonemeter::output::staged::Staged;
 use tonemeter::output::{histogram, sheet};
 use tonemeter::tonemap::{self, ColourMode, Display, Encoding, ImageStats, Params, StatsOptions};
 
@@ -11,7 +12,7 @@ use tonemeter::tonemap::{self, ColourMode, Display, Encoding, ImageStats, Params
 pub struct TonemapArgs {
     /// Input EXR (linear Rec.709 RGB).
     input: PathBuf,
-    /// Operator name, or `all` (one PNG per operator).
+    /// Operator name, or `all` (one PNG per operator, OUT.<op>.png).
     #[arg(long, default_value = "mean-value")]
     op: String,
     /// Colour mode: scale | ratio | channel (default: the operator's own).
@@ -66,10 +67,10 @@ pub struct TonemapArgs {
     /// Treat the input values as cd/m².
     #[arg(long)]
     assume_absolute: bool,
-    /// Also write a contact sheet of all operators (OUT_sheet.png) and the histogram (OUT_histogram.png).
+    /// Also write a contact sheet of all operators (OUT.sheet.png) and the histogram (OUT.histogram.png).
     #[arg(long)]
     sheet: bool,
-    /// Write a bracket sheet for interactive calibration (aperture −3…+3 × contrasts).
+    /// Write a bracket sheet for interactive calibration (aperture −3…+3 × contrasts), OUT.bracket.png.
     #[arg(long)]
     bracket: bool,
     /// Operator, its parameters and the display from a JSON file saved by `tonemeter view`
@@ -83,12 +84,13 @@ pub struct TonemapArgs {
     output: PathBuf,
 }
 
+/// `OUT.<suffix>.png` beside `-o OUT.png`: the scheme `render` uses for `<stem>.<op>.png`.
 fn sibling(out: &Path, suffix: &str) -> PathBuf {
     let stem = out
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "out".into());
-    out.with_file_name(format!("{stem}_{suffix}.png"))
+    out.with_file_name(format!("{stem}.{suffix}.png"))
 }
 
 /// Standard errors (`std_error_lux`) of the diffusor objects in a JSON file, if every entry has one.
@@ -124,9 +126,14 @@ fn as_tiles(mapped: &[(String, tonemap::Mapped)]) -> Vec<sheet::Tile<'_>> {
 fn print_report(r: &tonemap::OperatorReport) {
     println!("{} (colour mode {})", r.name, r.colour_mode.as_str());
     for d in &r.derived {
+        let unit = if d.unit == tonemap::FLAG_UNIT {
+            ""
+        } else {
+            &d.unit
+        };
         match d.std_error {
-            Some(se) => println!("  {:24} {:>14.6} ± {:.6} {}", d.name, d.value, se, d.unit),
-            None => println!("  {:24} {:>14.6} {}", d.name, d.value, d.unit),
+            Some(se) => println!("  {:24} {:>14} ± {:.6} {unit}", d.name, d.value_text(), se),
+            None => println!("  {:24} {:>14} {unit}", d.name, d.value_text()),
         }
     }
     println!(
@@ -169,11 +176,69 @@ pub fn run(mut a: TonemapArgs) -> anyhow::Result<u8> {
     if let Some(path) = a.params.clone() {
         apply_params_file(&mut a, &path)?;
     }
-    let mut img = tonemeter::image::exr::read(&a.input)?;
+    // The values of the command line first (usage errors, exit 2), before any file is read.
     if let Some(k) = a.units_scale {
         if !(k > 0.0 && k.is_finite()) {
-            bail!("--units-scale must be > 0 (cd/m² per unit), got {k}");
+            return Err(crate::usage(format!(
+                "--units-scale must be > 0 (cd/m² per unit), got {k}"
+            )));
         }
+    }
+    let encoding = match a.encoding.as_str() {
+        "srgb" => Encoding::Srgb,
+        "gamma" => Encoding::Gamma(a.gamma),
+        e => {
+            return Err(crate::usage(format!(
+                "--encoding: unknown encoding {e:?}; valid: srgb, gamma"
+            )))
+        }
+    };
+    let display = Display {
+        max_luminance_cd_m2: a.display_max_cd_m2,
+        contrast: a.display_contrast,
+        encoding,
+    };
+    display
+        .validate()
+        .map_err(|e| crate::usage(e.to_string()))?;
+    let params = Params {
+        colour_mode: a
+            .colour_mode
+            .as_deref()
+            .map(ColourMode::parse)
+            .transpose()
+            .map_err(|e| crate::usage(format!("--colour-mode: {e}")))?,
+        aperture: a.aperture,
+        contrast: a.contrast,
+        exponent: a.exponent,
+        thesis_affine: a.thesis_affine,
+        unit: a.unit.clone(),
+        atmosphere: a.atmosphere,
+        p: a.p,
+        m: a.m,
+        n: a.n,
+        ..Default::default()
+    };
+    let all = a.op == "all";
+    if !all {
+        // unknown name → error listing the valid names
+        tonemap::by_name(&a.op, &params).map_err(|e| crate::usage(format!("--op: {e}")))?;
+    }
+    let names: Vec<&str> = if all || a.sheet {
+        tonemap::ALL_OPERATOR_NAMES.to_vec()
+    } else {
+        vec![a.op.as_str()]
+    };
+    // Every file this run may write, checked before any work.
+    let mut targets = vec![a.output.clone()];
+    if all {
+        targets.extend(names.iter().map(|n| sibling(&a.output, n)));
+    }
+    targets.extend(["sheet", "histogram", "bracket"].map(|s| sibling(&a.output, s)));
+    tonemeter::output::staged::check_targets(&targets)?;
+
+    let mut img = tonemeter::image::exr::read(&a.input)?;
+    if let Some(k) = a.units_scale {
         img.rgb
             .iter_mut()
             .for_each(|c| c.iter_mut().for_each(|v| *v *= k as f32));
@@ -184,17 +249,6 @@ pub fn run(mut a: TonemapArgs) -> anyhow::Result<u8> {
     } else if a.assume_absolute {
         img.meta.units = Units::AbsoluteCdM2;
     }
-    let encoding = match a.encoding.as_str() {
-        "srgb" => Encoding::Srgb,
-        "gamma" => Encoding::Gamma(a.gamma),
-        e => bail!("unknown encoding {e:?}; valid: srgb, gamma"),
-    };
-    let display = Display {
-        max_luminance_cd_m2: a.display_max_cd_m2,
-        contrast: a.display_contrast,
-        encoding,
-    };
-    display.validate()?;
     let diffusors = a.diffusors.as_deref().map(read_diffusors).transpose()?;
     let diffusor_se = a.diffusors.as_deref().and_then(read_diffusor_std_errors);
     let mut stats = ImageStats::from_image_with(
@@ -211,7 +265,7 @@ pub fn run(mut a: TonemapArgs) -> anyhow::Result<u8> {
     stats.require_nonblack()?;
     let pm = |se: Option<f64>| se.map(|s| format!(" ± {s:.6}")).unwrap_or_default();
     println!(
-        "{}: {}×{} px, {:?}; mean {:.6}{} cd/m², log average {:.6}{} cd/m², max {:.6} cd/m², min>0 {:.6} cd/m²",
+        "{}: {}×{} px, {}; mean {:.6}{} cd/m², log average {:.6}{} cd/m², max {:.6} cd/m², min>0 {:.6} cd/m²",
         a.input.display(),
         img.width,
         img.height,
@@ -232,32 +286,11 @@ pub fn run(mut a: TonemapArgs) -> anyhow::Result<u8> {
             e / std::f64::consts::PI
         );
     }
-    let params = Params {
-        colour_mode: a
-            .colour_mode
-            .as_deref()
-            .map(ColourMode::parse)
-            .transpose()?,
-        aperture: a.aperture,
-        contrast: a.contrast,
-        exponent: a.exponent,
-        thesis_affine: a.thesis_affine,
-        unit: a.unit.clone(),
-        atmosphere: a.atmosphere,
-        p: a.p,
-        m: a.m,
-        n: a.n,
-        ..Default::default()
-    };
-    let all = a.op == "all";
-    let names: Vec<&str> = if all || a.sheet {
-        tonemap::ALL_OPERATOR_NAMES.to_vec()
-    } else {
-        vec![a.op.as_str()]
-    };
-    if !all {
-        tonemap::by_name(&a.op, &params)?; // unknown name → error listing the valid names
+    // All or nothing: every PNG is staged and renamed into place only when all were written.
+    if let Some(folder) = a.output.parent() {
+        crate::create_output_folder(folder)?;
     }
+    let mut staged = Staged::new();
     let mut tiles = Vec::new();
     let mut written = 0;
     for name in names {
@@ -284,14 +317,15 @@ pub fn run(mut a: TonemapArgs) -> anyhow::Result<u8> {
             } else {
                 a.output.clone()
             };
-            tonemeter::image::png::write_srgb8(
-                &out,
-                mapped.width,
-                mapped.height,
-                &mapped.display_linear,
-                encoding,
-            )?;
-            println!("  wrote {}", out.display());
+            staged.write_with(&out, |p| {
+                tonemeter::image::png::write_srgb8(
+                    p,
+                    mapped.width,
+                    mapped.height,
+                    &mapped.display_linear,
+                    encoding,
+                )
+            })?;
             written += 1;
         }
         let label = tonemeter::output::sheet_label(&mapped);
@@ -302,19 +336,13 @@ pub fn run(mut a: TonemapArgs) -> anyhow::Result<u8> {
     }
     if a.sheet {
         let t = as_tiles(&tiles);
-        let out = sibling(&a.output, "sheet");
-        sheet::write(&out, &t, 4, 320, encoding)?;
-        println!("wrote {}", out.display());
+        staged.write_with(&sibling(&a.output, "sheet"), |p| {
+            sheet::write(p, &t, 4, 320, encoding)
+        })?;
         let mil = tonemeter::output::min_info_loss_interval(tiles.iter().map(|(_, m)| m));
-        let out = sibling(&a.output, "histogram");
-        histogram::write(
-            &out,
-            &stats,
-            &histogram::Marks { min_info_loss: mil },
-            900,
-            500,
-        )?;
-        println!("wrote {}", out.display());
+        staged.write_with(&sibling(&a.output, "histogram"), |p| {
+            histogram::write_standard(p, &stats, mil)
+        })?;
     }
     if a.bracket {
         let mut mapped = Vec::new();
@@ -333,12 +361,20 @@ pub fn run(mut a: TonemapArgs) -> anyhow::Result<u8> {
             }
         }
         let t = as_tiles(&mapped);
-        let out = sibling(&a.output, "bracket");
-        sheet::write(&out, &t, 13, 160, encoding)?;
-        println!(
-            "wrote {} (aperture −3…+3 in 0.5 steps × contrast 10, 50, 200)",
-            out.display()
-        );
+        staged.write_with(&sibling(&a.output, "bracket"), |p| {
+            sheet::write(p, &t, 13, 160, encoding)
+        })?;
+    }
+    let bracket = sibling(&a.output, "bracket");
+    for w in staged.commit()? {
+        if w == bracket {
+            println!(
+                "wrote {} (aperture −3…+3 in 0.5 steps × contrast 10, 50, 200)",
+                w.display()
+            );
+        } else {
+            println!("wrote {}", w.display());
+        }
     }
     Ok(0)
 }

@@ -69,7 +69,7 @@ impl ToneMapper for LinearMax {
             derived.push(Derived::new(
                 "fell_back_to_all_pixels",
                 fallback as u8 as f64,
-                "1",
+                crate::tonemap::FLAG_UNIT,
             ));
         }
         Ok(prepared.with(
