@@ -167,6 +167,26 @@ fn display_rmse(test: &Mapped, reference: &Mapped) -> Estimate {
     }
 }
 
+impl ChartSettings {
+    /// Check the settings before any render: a non-empty ladder, every spp at least 1, and a
+    /// reference at least 4× the largest rung.
+    pub fn validate(&self) -> crate::Result<()> {
+        if self.spp.is_empty() || self.spp.contains(&0) || self.reference_spp == 0 {
+            return Err(crate::Error::Config(
+                "chart needs a non-empty spp ladder and a reference spp, each at least 1".into(),
+            ));
+        }
+        let max_spp = *self.spp.iter().max().unwrap_or(&1);
+        if self.reference_spp < 4 * max_spp {
+            return Err(crate::Error::Config(format!(
+                "the reference spp ({}) must be at least 4 x the largest ladder spp ({max_spp}), or its own noise dominates the error",
+                self.reference_spp
+            )));
+        }
+        Ok(())
+    }
+}
+
 /// Render (or load from `dir`) the reference, then the ladder. `progress(spp)` is called
 /// before each render (`reference_spp` for the reference).
 pub fn run(
@@ -176,18 +196,7 @@ pub fn run(
     dir: &Path,
     progress: &mut dyn FnMut(u32),
 ) -> crate::Result<ChartResult> {
-    if settings.spp.is_empty() || settings.spp.contains(&0) || settings.reference_spp == 0 {
-        return Err(crate::Error::Config(
-            "chart needs a non-empty spp ladder and a reference spp, each at least 1".into(),
-        ));
-    }
-    let max_spp = *settings.spp.iter().max().unwrap_or(&1);
-    if settings.reference_spp < 4 * max_spp {
-        return Err(crate::Error::Config(format!(
-            "the reference spp ({}) must be at least 4 x the largest ladder spp ({max_spp}), or its own noise dominates the error",
-            settings.reference_spp
-        )));
-    }
+    settings.validate()?;
     let dspp = |spp: u32| spp.saturating_mul(settings.diffusor_factor).max(1);
     let ref_path = reference_path(scene, settings, dir)?;
     let (reference, reference_cached, reference_render_s) = if ref_path.is_file() {

@@ -66,22 +66,30 @@ impl StabilityResult {
     }
 }
 
+impl StabilitySettings {
+    /// Check the settings before any render: at least 2 seeds, spp values each at least 1.
+    pub fn validate(&self) -> crate::Result<()> {
+        if self.seeds < 2 {
+            return Err(crate::Error::Config(
+                "stability needs at least 2 seeds to measure a spread".into(),
+            ));
+        }
+        if self.spp.is_empty() || self.spp.contains(&0) {
+            return Err(crate::Error::Config(
+                "stability needs a non-empty list of spp values, each at least 1".into(),
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// Run the measurement; `progress(spp, seed)` is called before each render.
 pub fn run(
     desc: &SceneDesc,
     settings: &StabilitySettings,
     progress: &mut dyn FnMut(u32, u64),
 ) -> crate::Result<StabilityResult> {
-    if settings.seeds < 2 {
-        return Err(crate::Error::Config(
-            "stability needs at least 2 seeds to measure a spread".into(),
-        ));
-    }
-    if settings.spp.is_empty() || settings.spp.contains(&0) {
-        return Err(crate::Error::Config(
-            "stability needs a non-empty list of spp values, each at least 1".into(),
-        ));
-    }
+    settings.validate()?;
     let names: Vec<&str> = settings.operators.iter().map(String::as_str).collect();
     let mut spp = settings.spp.clone();
     spp.sort_unstable();

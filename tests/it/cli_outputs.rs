@@ -313,6 +313,17 @@ fn exit_codes_tell_a_bad_command_line_from_a_failure() {
         vec!["tonemap", "in.exr", "--encoding", "rgb", "-o", s(&dest)],
         vec!["tonemap", "in.exr", "--units-scale", "-1", "-o", s(&dest)],
         vec!["tonemap", "in.exr", "--colour-mode", "hue", "-o", s(&dest)],
+        vec![
+            "chart",
+            &scene,
+            "--spp",
+            "1,2",
+            "--reference-spp",
+            "4",
+            "--out",
+            s(&dest),
+        ],
+        vec!["stability", &scene, "--seeds", "1", "--out", s(&dest)],
     ];
     for args in bad_lines {
         let r = tm(&args);

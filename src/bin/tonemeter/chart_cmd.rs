@@ -34,7 +34,6 @@ pub struct ChartArgs {
 }
 
 pub fn run(args: ChartArgs) -> anyhow::Result<u8> {
-    let desc = tonemeter::scene::load(&args.scene)?;
     let settings = chart::ChartSettings {
         spp: args.spp.clone(),
         reference_spp: args.reference_spp,
@@ -45,6 +44,11 @@ pub fn run(args: ChartArgs) -> anyhow::Result<u8> {
         threads: args.threads,
         operators: crate::all_operators(),
     };
+    // A bad ladder is a bad command line (exit 2), found before the scene is read.
+    settings
+        .validate()
+        .map_err(|e| crate::usage(e.to_string()))?;
+    let desc = tonemeter::scene::load(&args.scene)?;
     let stem = crate::stem(&args.scene);
     let path = |ext: &str| args.out.join(format!("{stem}.chart.{ext}"));
     let exts = ["png", "svg", "csv", "json"];

@@ -30,7 +30,6 @@ pub struct StabilityArgs {
 }
 
 pub fn run(args: StabilityArgs) -> anyhow::Result<u8> {
-    let desc = tonemeter::scene::load(&args.scene)?;
     let settings = stability::StabilitySettings {
         spp: args.spp.clone(),
         seeds: args.seeds,
@@ -40,6 +39,11 @@ pub fn run(args: StabilityArgs) -> anyhow::Result<u8> {
         threads: args.threads,
         operators: crate::all_operators(),
     };
+    // Too few seeds or an spp of 0 is a bad command line (exit 2), found before the scene is read.
+    settings
+        .validate()
+        .map_err(|e| crate::usage(e.to_string()))?;
+    let desc = tonemeter::scene::load(&args.scene)?;
     let stem = crate::stem(&args.scene);
     let json = args.out.join(format!("{stem}.stability.json"));
     let png = args.out.join(format!("{stem}.stability.png"));
