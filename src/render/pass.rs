@@ -456,11 +456,14 @@ fn render_with<Q: RayQuery>(
                         && reading.illuminance_lux == 0.0
                         && reading.std_error_lux == 0.0)
                         .then(|| format!("it reads exactly 0 lux with zero standard error: none of its {} samples reached any light (does its normal face away from the lit side, or is it outside the scene or inside an object?)", reading.samples));
-                    let parts: Vec<String> =
-                        [placement_warnings[index].clone(), reading.warning.take(), nothing]
-                            .into_iter()
-                            .flatten()
-                            .collect();
+                    let parts: Vec<String> = [
+                        placement_warnings[index].clone(),
+                        reading.warning.take(),
+                        nothing,
+                    ]
+                    .into_iter()
+                    .flatten()
+                    .collect();
                     reading.warning = (!parts.is_empty()).then(|| parts.join("; "));
                     readings[index] = Some(reading);
                 }

@@ -6,6 +6,7 @@ mod common;
 mod analytic;
 mod blender_export;
 mod blender_mistakes;
+mod cli_outputs;
 mod cli_render;
 mod compare;
 mod compare_colour;

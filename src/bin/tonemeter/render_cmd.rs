@@ -1,5 +1,5 @@
 //! `tonemeter render`: load a scene, render image and diffusors in one pass, write
-//! `<out>/<stem>.exr`, `.json` and `.png` previews atomically.
+//! `<out>/<stem>.exr`, `.json` and `.png` previews, all or nothing.
 
 use anyhow::bail;
 use clap::ValueEnum;
@@ -10,6 +10,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
+use tonemeter::output::staged::Staged;
 use tonemeter::render::{self, IntegratorKind, Progress, RenderOverrides, RenderSettings};
 use tonemeter::scene::{self, Diffusor, DiffusorSource, GridCells, GridSpec, SensorSet};
 
@@ -303,6 +304,18 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
         });
     }
 
+    // The values of the command line first (usage errors, exit 2), before any file is read.
+    if args.diffusor_spp == 0 {
+        return Err(crate::usage("--diffusor-spp must be at least 1"));
+    }
+    if args.spp == Some(0) {
+        return Err(crate::usage("--spp must be at least 1"));
+    }
+    let names = operator_names(&args)?;
+    if matches!(args.integrator, IntegratorArg::Illuminance) && !args.tonemap.is_empty() {
+        return Err(crate::usage("--tonemap maps luminance, but --integrator illuminance makes an image in lux; its preview is in false colour (see `tonemeter falsecolor`)"));
+    }
+
     let t_load = Instant::now();
     let limits = scene::LoadLimits {
         max_texture_texels: args.max_texture_pixels,
@@ -342,12 +355,6 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
         auto_diffusors: args.diffusors,
         ..RenderSettings::resolve(&desc, &overrides)
     };
-    if settings.diffusor_spp == 0 {
-        bail!("--diffusor-spp must be at least 1");
-    }
-    if settings.integrator == IntegratorKind::Illuminance && !args.tonemap.is_empty() {
-        bail!("--tonemap maps luminance, but --integrator illuminance makes an image in lux; its preview is in false colour (see `tonemeter falsecolor`)");
-    }
     if settings.width == 0 || settings.height == 0 || settings.spp == 0 {
         bail!(
             "{}: the resolution and spp must be at least 1 (got {}x{} px, {} spp)",
@@ -358,6 +365,24 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
         );
     }
     check_limits(&args, &desc, &settings)?;
+    let stem = crate::stem(&args.scene);
+    let path = |ext: &str| args.out.join(format!("{stem}.{ext}"));
+    // Every file this render may write, checked before the render spends its time.
+    let mut targets: Vec<PathBuf> = ["exr", "json", "png", "diffusors.png", "sheet.png"]
+        .iter()
+        .map(|e| path(e))
+        .collect();
+    targets.push(path("histogram.png"));
+    targets.push(path("falsecolor.png"));
+    targets.push(path("sensors.csv"));
+    targets.extend(names.iter().map(|n| path(&format!("{n}.png"))));
+    targets.extend(
+        desc.sensor_sets
+            .iter()
+            .filter(|s| s.grid.is_some())
+            .map(|s| path(&grid_chart_ext(&s.name))),
+    );
+    tonemeter::output::staged::check_targets(&targets)?;
 
     let bar = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr());
     bar.set_style(
@@ -388,9 +413,12 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
         bail!("{}: the render produced a NaN, infinite or negative pixel at ({}, {}); nothing was written", args.scene.display(), i % out.image.width, i / out.image.width);
     }
 
-    let stem = crate::output_stem(&args.out, &args.scene)?;
-    let path = |ext: &str| args.out.join(format!("{stem}.{ext}"));
-    tonemeter::image::exr::write(&path("exr"), &out.image)?;
+    crate::create_output_folder(&args.out)?;
+    // All or nothing: every file is staged and renamed into place only when all were written.
+    let mut staged = Staged::new();
+    staged.write_with(&path("exr"), |p| {
+        tonemeter::image::exr::write(p, &out.image)
+    })?;
     let mut report = tonemeter::report::RenderReport::new(
         &args.scene.display().to_string(),
         desc.triangle_count(),
@@ -400,48 +428,72 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
         0.0,
         &desc.warnings,
     );
-    let mut written = write_display_images(&args, &out, &stem, &mut report)?;
+    write_display_images(&args, &names, &out, &stem, &mut report, &mut staged)?;
     if !out.sensor_sets.is_empty() {
-        let p = path("sensors.csv");
-        tonemeter::output::sensors_csv::write(&p, &out.sensor_sets)?;
-        written.push(p);
+        staged.write_with(&path("sensors.csv"), |p| {
+            tonemeter::output::sensors_csv::write(p, &out.sensor_sets)
+        })?;
     }
     for set in out.sensor_sets.iter().filter(|s| s.grid.is_some()) {
-        // A grid's name may hold characters a file name should not.
-        let safe: String = set
-            .name
-            .chars()
-            .map(|c| {
-                if c.is_ascii_alphanumeric() || "-_".contains(c) {
-                    c
-                } else {
-                    '_'
-                }
-            })
-            .collect();
-        let p = path(&format!("{safe}.png"));
-        tonemeter::output::grid_chart::write(&p, set)?;
-        written.push(p);
+        staged.write_with(&path(&grid_chart_ext(&set.name)), |p| {
+            tonemeter::output::grid_chart::write(p, set)
+        })?;
     }
     report.timing_s.total = t_total.elapsed().as_secs_f64();
     let json = serde_json::to_vec_pretty(&report)?;
-    tonemeter::io::write_atomic(&path("json"), &json)?;
+    staged.write_bytes(&path("json"), &json)?;
+    let written = staged.commit()?;
 
-    print_summary(&args.scene, &report, &args.out, &stem);
+    print_summary(&args.scene, &report);
+    // Only what was renamed into place: a black image has no PNGs.
     for w in written {
         println!("wrote {}", w.display());
     }
     Ok(0)
 }
 
+/// The file name after the stem of a grid's value chart: `<grid>.png`, with the characters
+/// a file name should not hold replaced.
+fn grid_chart_ext(grid: &str) -> String {
+    let safe: String = grid
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "-_".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    format!("{safe}.png")
+}
+
+/// The operators `--tonemap` asks for (`all` expanded), each checked to exist: an unknown
+/// name is a usage error, found before the render.
+fn operator_names(args: &RenderArgs) -> anyhow::Result<Vec<&str>> {
+    let names: Vec<&str> = if args.tonemap.iter().any(|t| t == "all") {
+        tonemeter::tonemap::ALL_OPERATOR_NAMES.to_vec()
+    } else {
+        args.tonemap.iter().map(String::as_str).collect()
+    };
+    let params = tonemeter::tonemap::Params::default();
+    for n in &names {
+        tonemeter::tonemap::by_name(n, &params)
+            .map_err(|e| crate::usage(format!("--tonemap: {e}")))?;
+    }
+    Ok(names)
+}
+
 /// The preview (mean value mapping), the diffusor overlay, and with `--tonemap` one PNG
 /// per operator plus the contact sheet and histogram. Statistics are computed once.
 fn write_display_images(
     args: &RenderArgs,
+    names: &[&str],
     out: &tonemeter::render::RenderOutput,
     stem: &str,
     report: &mut tonemeter::report::RenderReport,
-) -> anyhow::Result<Vec<PathBuf>> {
+    staged: &mut Staged,
+) -> anyhow::Result<()> {
     use tonemeter::output::{histogram, map_operators, markers, sheet, sheet_label};
     use tonemeter::tonemap::{Display, ImageStats, Params};
     let path = |ext: &str| args.out.join(format!("{stem}.{ext}"));
@@ -449,7 +501,6 @@ fn write_display_images(
     let stats = ImageStats::from_image(img)?;
     let display = Display::default();
     let encoding = display.encoding;
-    let mut written = Vec::new();
     // A warning here is printed and kept in the report, like the loader's and the render's.
     let warn = |report: &mut tonemeter::report::RenderReport, w: String| {
         eprintln!("tonemeter: warning: {w}");
@@ -461,44 +512,36 @@ fn write_display_images(
             report,
             "the image is black; no PNG previews were written".into(),
         );
-        return Ok(written);
+        return Ok(());
     }
-    let falsecolor = |p: PathBuf, quantity| -> anyhow::Result<PathBuf> {
+    let mut falsecolor = |target: PathBuf, quantity| -> anyhow::Result<()> {
         let values = img.luminance();
         let scale = crate::falsecolor_cmd::fit_scale(&values, "log", 8, None, None)?;
         let options = tonemeter::output::falsecolor::Options {
             contours: false,
             legend: true,
         };
-        tonemeter::output::falsecolor::render(
+        let picture = tonemeter::output::falsecolor::render(
             img.width, img.height, &values, &scale, quantity, options,
-        )?
-        .write(&p)?;
-        Ok(p)
+        )?;
+        staged.write_with(&target, |p| picture.write(p))?;
+        Ok(())
     };
     if img.meta.units == tonemeter::image::Units::IlluminanceLux {
         // Lux is not a luminance to tone map: the preview shows the values themselves.
-        written.push(falsecolor(
+        return falsecolor(
             path("png"),
             tonemeter::output::falsecolor::Quantity::Illuminance,
-        )?);
-        return Ok(written);
+        );
     }
     if args.falsecolor && img.meta.units == tonemeter::image::Units::AbsoluteCdM2 {
-        written.push(falsecolor(
+        falsecolor(
             path("falsecolor.png"),
             tonemeter::output::falsecolor::Quantity::Luminance,
-        )?);
+        )?;
     }
     let params = Params::default();
-    let mut names: Vec<&str> = if args.tonemap.iter().any(|t| t == "all") {
-        tonemeter::tonemap::ALL_OPERATOR_NAMES.to_vec()
-    } else {
-        args.tonemap.iter().map(String::as_str).collect()
-    };
-    for n in &names {
-        tonemeter::tonemap::by_name(n, &params)?; // unknown names fail before anything is written
-    }
+    let mut names = names.to_vec();
     if !names.contains(&"mean-value") {
         names.insert(0, "mean-value");
     }
@@ -510,15 +553,15 @@ fn write_display_images(
                 if name != "mean-value"
                     || args.tonemap.iter().any(|t| t == "mean-value" || t == "all")
                 {
-                    let p = path(&format!("{name}.png"));
-                    tonemeter::image::png::write_srgb8(
-                        &p,
-                        m.width,
-                        m.height,
-                        &m.display_linear,
-                        encoding,
-                    )?;
-                    written.push(p);
+                    staged.write_with(&path(&format!("{name}.png")), |p| {
+                        tonemeter::image::png::write_srgb8(
+                            p,
+                            m.width,
+                            m.height,
+                            &m.display_linear,
+                            encoding,
+                        )
+                    })?;
                     report
                         .tonemap
                         .insert(name.clone(), serde_json::to_value(&m.report)?);
@@ -531,14 +574,15 @@ fn write_display_images(
     let Some(preview) = mapped.iter().find(|m| m.report.name == "mean-value") else {
         anyhow::bail!("the mean value preview could not be made");
     };
-    tonemeter::image::png::write_srgb8(
-        &path("png"),
-        preview.width,
-        preview.height,
-        &preview.display_linear,
-        encoding,
-    )?;
-    written.insert(0, path("png"));
+    staged.write_with(&path("png"), |p| {
+        tonemeter::image::png::write_srgb8(
+            p,
+            preview.width,
+            preview.height,
+            &preview.display_linear,
+            encoding,
+        )
+    })?;
     if !out.diffusors.is_empty() {
         let marks: Vec<markers::Marker> = out
             .diffusors
@@ -549,16 +593,16 @@ fn write_display_images(
                 label: format!("{}: {:.3} lux", d.name, d.illuminance_lux),
             })
             .collect();
-        let p = path("diffusors.png");
-        markers::write(
-            &p,
-            preview.width,
-            preview.height,
-            &preview.display_linear,
-            &marks,
-            encoding,
-        )?;
-        written.push(p);
+        staged.write_with(&path("diffusors.png"), |p| {
+            markers::write(
+                p,
+                preview.width,
+                preview.height,
+                &preview.display_linear,
+                &marks,
+                encoding,
+            )
+        })?;
     }
     if !args.tonemap.is_empty() {
         let tiles: Vec<sheet::Tile> = mapped
@@ -582,25 +626,19 @@ fn write_display_images(
                     .into(),
             );
         } else {
-            let p = path("sheet.png");
-            sheet::write(&p, &tiles, 4, img.width.min(320), encoding)?;
-            written.push(p);
+            staged.write_with(&path("sheet.png"), |p| {
+                sheet::write(p, &tiles, 4, img.width.min(320), encoding)
+            })?;
         }
-        let p = path("histogram.png");
         let mil = tonemeter::output::min_info_loss_interval(&mapped);
-        histogram::write(
-            &p,
-            &stats,
-            &histogram::Marks { min_info_loss: mil },
-            900,
-            500,
-        )?;
-        written.push(p);
+        staged.write_with(&path("histogram.png"), |p| {
+            histogram::write_standard(p, &stats, mil)
+        })?;
     }
-    Ok(written)
+    Ok(())
 }
 
-fn print_summary(scene: &Path, r: &tonemeter::report::RenderReport, out: &Path, stem: &str) {
+fn print_summary(scene: &Path, r: &tonemeter::report::RenderReport) {
     println!(
         "rendered {}: {}x{} px, {} spp, {}, camera '{}'",
         scene.display(),
@@ -701,7 +739,4 @@ fn print_summary(scene: &Path, r: &tonemeter::report::RenderReport, out: &Path, 
             t.diffusor_over_image.unwrap_or(0.0)
         );
     }
-    // The PNGs, the preview among them, are listed by the caller as they were written: a
-    // black image has none.
-    println!("wrote {0}/{1}.exr, {0}/{1}.json", out.display(), stem);
 }
