@@ -1,6 +1,7 @@
 //! The JSON render report. Scripts read it, so these field names are stable (documented in
 //! the README): `spp`, `seed`, `threads`, `resolution`, `timing_s`, `rays`,
-//! `image.luminance_cd_m2`, `diffusors`, `median_illuminance_lux`, `warnings`, `tonemap`.
+//! `image.luminance_cd_m2`, `diffusors`, `median_illuminance_lux`, `lights`, `warnings`,
+//! `tonemap`.
 
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -77,6 +78,8 @@ pub struct RenderReport {
     pub diffusors: Vec<DiffusorReading>,
     /// Median diffusor illuminance, lux (null without diffusors).
     pub median_illuminance_lux: Option<f64>,
+    /// The scene's lights with their luminous flux (see [`lights`]).
+    pub lights: Vec<LightReport>,
     /// Non-fatal problems.
     pub warnings: Vec<String>,
     /// Number of warnings.
@@ -132,9 +135,127 @@ impl RenderReport {
             },
             median_illuminance_lux: crate::meter::median_illuminance_lux(&out.diffusors),
             diffusors: out.diffusors.clone(),
+            lights: Vec::new(),
             warning_count: warnings.len(),
             warnings,
             tonemap: BTreeMap::new(),
         }
     }
+}
+
+/// One light of the scene in the report.
+#[derive(Debug, Clone, Serialize)]
+pub struct LightReport {
+    /// Name (the light's, or the emitting mesh's).
+    pub name: String,
+    /// `point`, `spot`, `directional`, `sky` or `emissive` (a mesh with an emissive
+    /// material); a photometric light has the type it was attached to.
+    #[serde(rename = "type")]
+    pub kind: String,
+    /// The photometric file (IES or EULUMDAT), for lights that follow one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub file: Option<String>,
+    /// The photometric file's format, e.g. `IES LM-63-2002`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub format: Option<String>,
+    /// Luminous flux emitted, lm: 4π·I for a point light, the cone's flux for a spot, the
+    /// table's integral for a photometric light, π·L·A per emitting side for an emissive
+    /// mesh (its emission factor; a texture lowers it). `null` for distant lights.
+    pub luminous_flux_lm: Option<f64>,
+    /// For directional lights and the sky: the illuminance on an unoccluded horizontal
+    /// surface facing up (+Y), lux.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub horizontal_illuminance_lux: Option<f64>,
+}
+
+/// The report's `lights`: every punctual light, each emissive mesh and the sky, with the
+/// luminous flux (or, for distant lights, the horizontal illuminance) they give.
+pub fn lights(desc: &crate::scene::SceneDesc) -> Vec<LightReport> {
+    use crate::color::luminance;
+    use crate::scene::Light;
+    use std::f64::consts::PI;
+    let y = |c: &[f32; 3]| luminance(*c) as f64;
+    let entry = |name: &str, kind: &str, flux: Option<f64>, e_h: Option<f64>| LightReport {
+        name: name.to_string(),
+        kind: kind.to_string(),
+        file: None,
+        format: None,
+        luminous_flux_lm: flux,
+        horizontal_illuminance_lux: e_h,
+    };
+    let mut out = Vec::new();
+    for l in &desc.lights {
+        out.push(match l {
+            Light::Point {
+                name, intensity_cd, ..
+            } => entry(name, "point", Some(4.0 * PI * y(intensity_cd)), None),
+            Light::Spot {
+                name,
+                intensity_cd,
+                inner_cone_rad,
+                outer_cone_rad,
+                ..
+            } => {
+                // ∫ I·a(cos θ)² dΩ with glTF's falloff a, linear in cos θ between the cones.
+                let (ci, co) = (
+                    (*inner_cone_rad as f64).cos(),
+                    (*outer_cone_rad as f64).cos(),
+                );
+                let solid_angle = 2.0 * PI * (1.0 - ci + (ci - co) / 3.0);
+                entry(name, "spot", Some(solid_angle * y(intensity_cd)), None)
+            }
+            Light::Photometric {
+                name,
+                scale,
+                distribution,
+                file,
+                attached_to,
+                ..
+            } => LightReport {
+                file: Some(file.display().to_string()),
+                format: Some(distribution.format.clone()),
+                ..entry(
+                    name,
+                    attached_to,
+                    Some(distribution.flux_lm() * y(scale)),
+                    None,
+                )
+            },
+            Light::Directional {
+                name,
+                direction,
+                illuminance_lux,
+            } => entry(
+                name,
+                "directional",
+                None,
+                Some(y(illuminance_lux) * (-direction.y as f64).max(0.0)),
+            ),
+        });
+    }
+    for m in &desc.meshes {
+        let mat = &desc.materials[m.material];
+        if !mat.is_emissive() {
+            continue;
+        }
+        let area: f64 = m
+            .indices
+            .iter()
+            .map(|t| {
+                let p = t.map(|i| m.positions[i as usize].as_dvec3());
+                0.5 * (p[1] - p[0]).cross(p[2] - p[0]).length()
+            })
+            .sum();
+        let sides = if mat.double_sided { 2.0 } else { 1.0 };
+        out.push(entry(
+            &m.name,
+            "emissive",
+            Some(PI * y(&mat.emission_cd_m2) * area * sides),
+            None,
+        ));
+    }
+    if let Some(s) = desc.sky_cd_m2.filter(|s| luminance(*s) > 0.0) {
+        out.push(entry("sky", "sky", None, Some(PI * y(&s))));
+    }
+    out
 }

@@ -1,12 +1,15 @@
 //! Light sources in photometric units and their sampling for next-event estimation:
 //! emissive triangles (cd/m²), point and spot lights (cd), directional lights (lux) and a
-//! uniform sky (cd/m²). One light is chosen per estimate with probability ∝ its power.
+//! uniform sky (cd/m²), and point lights following a photometric table (cd by direction).
+//! One light is chosen per estimate with probability ∝ its power.
 
 use glam::Vec3A;
 use std::f32::consts::PI;
+use std::sync::Arc;
 
 use super::sampling::{cosine_hemisphere, uniform_triangle, Frame};
 use crate::color::luminance;
+use crate::scene::photometry::Distribution;
 use crate::scene::{AlphaMode, Light as LightDesc, SceneDesc};
 
 /// One light.
@@ -53,6 +56,17 @@ pub enum Light {
         scale: f32,
         /// glTF falloff: offset = −cos outer · scale.
         offset: f32,
+    },
+    /// Point light with a photometric table.
+    Photometric {
+        /// Position.
+        position: Vec3A,
+        /// World axes of the luminaire: C0, C90 and the zenith (the nadir is −`axes[2]`).
+        axes: [Vec3A; 3],
+        /// Per-channel factor on the table's candela.
+        scale: Vec3A,
+        /// Index of the table in [`LightSet`]'s tables.
+        table: u32,
     },
     /// Directional light.
     Directional {
@@ -139,6 +153,8 @@ pub struct LightSet {
     /// Per mesh: index of its first triangle light, or u32::MAX if the mesh does not emit.
     mesh_first_light: Vec<u32>,
     sky: Option<usize>,
+    /// The intensity tables of photometric lights.
+    tables: Vec<Arc<Distribution>>,
 }
 
 impl LightSet {
@@ -148,6 +164,7 @@ impl LightSet {
         let mut lights = Vec::new();
         let mut power = Vec::new();
         let mut mesh_first_light = vec![u32::MAX; desc.meshes.len()];
+        let mut tables = Vec::new();
         for (mi, mesh) in desc.meshes.iter().enumerate() {
             let mat = &desc.materials[mesh.material];
             if !mat.is_emissive() {
@@ -211,6 +228,22 @@ impl LightSet {
                     });
                     power.push(2.0 * PI * (1.0 - 0.5 * (ci + co)) * luminance(*intensity_cd));
                 }
+                LightDesc::Photometric {
+                    position,
+                    frame,
+                    scale,
+                    distribution,
+                    ..
+                } => {
+                    lights.push(Light::Photometric {
+                        position: Vec3A::from(*position),
+                        axes: frame.map(Vec3A::from),
+                        scale: Vec3A::from(*scale),
+                        table: tables.len() as u32,
+                    });
+                    power.push((distribution.flux_lm() * luminance(*scale) as f64) as f32);
+                    tables.push(distribution.clone());
+                }
                 LightDesc::Directional {
                     direction,
                     illuminance_lux,
@@ -258,6 +291,7 @@ impl LightSet {
             probability,
             mesh_first_light,
             sky,
+            tables,
         }
     }
 
@@ -412,6 +446,29 @@ impl LightSet {
                     dist,
                     position,
                     intensity_cd * (atten / (dist2 * prob)),
+                ))
+            }
+            Light::Photometric {
+                position,
+                axes,
+                scale,
+                table,
+            } => {
+                let (wi, dist, dist2) = towards_point(p, position);
+                // The direction of emission in the luminaire's frame.
+                let cd = self.tables[table as usize].intensity_cd(
+                    -wi.dot(axes[0]),
+                    -wi.dot(axes[1]),
+                    -wi.dot(axes[2]),
+                );
+                if cd <= 0.0 {
+                    return None;
+                }
+                Some(LightSample::delta(
+                    wi,
+                    dist,
+                    position,
+                    scale * (cd / (dist2 * prob)),
                 ))
             }
             Light::Directional {

@@ -14,6 +14,7 @@ mod images;
 mod names;
 pub mod obj;
 mod obj_check;
+pub mod photometry;
 pub mod sidecar;
 mod triangles;
 
@@ -274,6 +275,27 @@ pub enum Light {
         inner_cone_rad: f32,
         /// Outer cone angle, radians.
         outer_cone_rad: f32,
+    },
+    /// A point light whose intensity follows a photometric file (IES LM-63 or EULUMDAT):
+    /// I(C, γ) × `scale`. Nadir (γ = 0) is along `frame[2]`'s opposite, C0 along `frame[0]`,
+    /// C90 along `frame[1]` (the glTF node's local +X, +Y, +Z in world space).
+    Photometric {
+        /// Name.
+        name: String,
+        /// World position in metres.
+        position: Vec3,
+        /// Orthonormal world axes of the luminaire: C0 (local +X), C90 (local +Y) and the
+        /// zenith (local +Z; the nadir, γ = 0, is −Z).
+        frame: [Vec3; 3],
+        /// Per-channel factor on the table's candela: the light's colour with luminance 1,
+        /// times the multiplier.
+        scale: [f32; 3],
+        /// The intensity table.
+        distribution: std::sync::Arc<photometry::Distribution>,
+        /// The photometric file.
+        file: PathBuf,
+        /// What the file was attached to: `point` or `spot`.
+        attached_to: &'static str,
     },
     /// Directional light; `illuminance_lux` per channel on a surface facing it.
     Directional {

@@ -73,6 +73,9 @@ struct LightT {
     outer_cone_deg: Option<f32>,
     illuminance_lux: Option<f32>,
     color: Option<[f32; 3]>,
+    ies: Option<String>,
+    multiplier: Option<f32>,
+    c0_direction: Option<[f32; 3]>,
 }
 
 #[derive(Deserialize)]
@@ -315,16 +318,27 @@ pub fn load(path: &Path) -> crate::Result<SceneDesc> {
             .clone()
             .unwrap_or_else(|| format!("light{}", scene.lights.len()));
         let what = format!("light '{name}'");
-        let allowed: &[&str] = match l.kind {
-            LightType::Point => &["position", "intensity_cd"],
-            LightType::Spot => &[
+        let allowed: &[&str] = match (l.kind, l.ies.is_some()) {
+            (LightType::Point | LightType::Spot, true) => {
+                &["position", "direction", "ies", "multiplier", "c0_direction"]
+            }
+            (LightType::Directional, true) => {
+                return Err(src.err(
+                    span,
+                    format!(
+                    "{what}: 'ies' applies to point and spot lights, not to a directional light"
+                ),
+                ))
+            }
+            (LightType::Point, false) => &["position", "intensity_cd"],
+            (LightType::Spot, false) => &[
                 "position",
                 "intensity_cd",
                 "direction",
                 "inner_cone_deg",
                 "outer_cone_deg",
             ],
-            LightType::Directional => &["direction", "illuminance_lux"],
+            (LightType::Directional, false) => &["direction", "illuminance_lux"],
         };
         let given = [
             ("position", l.position.is_some()),
@@ -333,11 +347,16 @@ pub fn load(path: &Path) -> crate::Result<SceneDesc> {
             ("inner_cone_deg", l.inner_cone_deg.is_some()),
             ("outer_cone_deg", l.outer_cone_deg.is_some()),
             ("illuminance_lux", l.illuminance_lux.is_some()),
+            ("multiplier", l.multiplier.is_some()),
+            ("c0_direction", l.c0_direction.is_some()),
         ];
         if let Some((k, _)) = given.iter().find(|(k, g)| *g && !allowed.contains(k)) {
             return Err(src.err(
                 span,
-                format!("{what}: '{k}' does not apply to a {:?} light", l.kind).to_lowercase(),
+                match l.ies {
+                    Some(_) => format!("{what}: '{k}' does not apply to a light with 'ies' (the photometric file gives the distribution; scale it with 'multiplier')"),
+                    None => format!("{what}: '{k}' does not apply to a {:?} light", l.kind).to_lowercase(),
+                },
             ));
         }
         let need = |v: Option<[f32; 3]>, k: &str| -> crate::Result<[f32; 3]> {
@@ -358,6 +377,12 @@ pub fn load(path: &Path) -> crate::Result<SceneDesc> {
             unit(&src, span.clone(), d, &format!("{what}: direction"))
         };
         let c = colour(&src, span.clone(), l.color, &what)?;
+        if let Some(rel) = &l.ies {
+            let light = photometric(&src, span.clone(), l, rel, &what, name, c, &folder)?;
+            scene.warnings.extend(light.1);
+            scene.lights.push(light.0);
+            continue;
+        }
         let light = match l.kind {
             LightType::Point => Light::Point {
                 position: Vec3::from_array(need(l.position, "position")?),
@@ -464,4 +489,65 @@ pub fn load(path: &Path) -> crate::Result<SceneDesc> {
         });
     }
     Ok(scene)
+}
+
+/// A sidecar light with `ies`: nadir along `direction` (default straight down), C0 along
+/// `c0_direction` made perpendicular to it (default +X, or +Z for a nadir along ±X).
+#[allow(clippy::too_many_arguments)]
+fn photometric(
+    src: &Src,
+    span: std::ops::Range<usize>,
+    l: &LightT,
+    rel: &str,
+    what: &str,
+    name: String,
+    colour: [f32; 3],
+    folder: &Path,
+) -> crate::Result<(Light, Vec<String>)> {
+    use super::photometry::{frame, photometric_light, PhotometryError};
+    let position = match l.position {
+        Some(p) if finite3(p) => Vec3::from_array(p),
+        Some(_) => return Err(src.err(span, format!("{what}: 'position' must be finite"))),
+        None => return Err(src.err(span, format!("{what}: 'position' is required"))),
+    };
+    let nadir = match l.direction {
+        Some(d) => unit(src, span.clone(), d, &format!("{what}: direction"))?,
+        None => Vec3::NEG_Y,
+    };
+    let axes = match l.c0_direction {
+        Some(c0) => {
+            let c0 = unit(src, span.clone(), c0, &format!("{what}: c0_direction"))?;
+            frame(c0, -nadir, false).ok_or_else(|| {
+                src.err(
+                    span.clone(),
+                    format!("{what}: c0_direction is parallel to the direction (the nadir)"),
+                )
+            })?
+        }
+        None => frame(Vec3::X, -nadir, false)
+            .or_else(|| frame(Vec3::Z, -nadir, false))
+            .expect("X and Z are not both parallel to one direction"),
+    };
+    let multiplier = match l.multiplier {
+        Some(m) => non_negative(src, span.clone(), m, &format!("{what}: multiplier"))?,
+        None => 1.0,
+    };
+    let attached_to = match l.kind {
+        LightType::Spot => "spot",
+        _ => "point",
+    };
+    photometric_light(
+        folder,
+        rel,
+        name,
+        position,
+        axes,
+        colour,
+        multiplier,
+        attached_to,
+    )
+    .map_err(|e| match e {
+        PhotometryError::Resolve(m) => src.err(span, format!("{what}: {m}")),
+        PhotometryError::Read(e) => e,
+    })
 }

@@ -140,6 +140,25 @@ impl Gltf {
         self.light_node(name, light, DVec3::from(position), Some(rotation));
     }
 
+    /// A white point light following the photometric file `file` (an `.ies` or `.ldt` path
+    /// relative to the written document; node `extras.photometry`), its node rotated by the
+    /// unit quaternion `rotation` = [x, y, z, w] (the table's nadir is the node's −Z, C0 its
+    /// +X, C90 its +Y).
+    pub fn photometric_light(
+        &mut self,
+        name: &str,
+        position: [f64; 3],
+        rotation: [f64; 4],
+        file: &str,
+        multiplier: f64,
+    ) {
+        let light =
+            json!({"name": name, "type": "point", "color": [1.0, 1.0, 1.0], "intensity": 1.0});
+        self.light_node(name, light, DVec3::from(position), Some(rotation));
+        let node = self.nodes.last_mut().expect("the node just added");
+        node["extras"] = json!({"photometry": {"file": file, "multiplier": multiplier}});
+    }
+
     /// A perspective camera node for `view` (no aspectRatio: the image's aspect is used).
     pub fn camera(&mut self, name: &str, view: &View) {
         self.cameras

@@ -12,6 +12,7 @@ mod gltf_surface_detail;
 mod malformed;
 mod materials_reference;
 mod module_cycles;
+mod photometry;
 mod regress;
 mod regress_detect;
 mod scene_load;

@@ -292,6 +292,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
         0.0,
         &desc.warnings,
     );
+    report.lights = tonemeter::report::lights(&desc);
     let written = write_display_images(&args, &out, &stem, &mut report)?;
     report.timing_s.total = t_total.elapsed().as_secs_f64();
     let json = serde_json::to_vec_pretty(&report)?;

@@ -141,6 +141,9 @@ fn irradiance_batches_equal_one_sample_at_a_time() {
         position: Vec3::from((lo + hi) * 0.5),
         intensity_cd: [50.0, 40.0, 30.0],
     });
+    default
+        .lights
+        .push(photometric_light(Vec3::from((lo + hi) * 0.5)));
     assert_irradiance_batches_match(&default, 8, 64);
     assert_irradiance_batches_match(&with_surface_details(load("scenes/default.gltf")), 8, 64);
     assert_irradiance_batches_match(&load(STAIRCASE), 8, 100);
@@ -238,6 +241,39 @@ fn with_surface_details(mut d: SceneDesc) -> SceneDesc {
 /// Textured, large: the real staircase scene kept beside the repository.
 const STAIRCASE: &str = "../shared/scenes/staircase/staircase.glb";
 
+/// A photometric light at `at`, pointing down, with an asymmetric table (C 0–360°, γ 0–180°).
+fn photometric_light(at: Vec3) -> Light {
+    use crate::scene::photometry::{Distribution, Symmetry};
+    let gamma: Vec<f64> = (0..=36).map(|k| k as f64 * 5.0).collect();
+    let c: Vec<f64> = (0..=24).map(|k| k as f64 * 15.0).collect();
+    let rows: Vec<Vec<f64>> = c
+        .iter()
+        .map(|&c| {
+            gamma
+                .iter()
+                .map(|&g: &f64| 40.0 + 30.0 * g.to_radians().cos() + 0.1 * c * g.to_radians().sin())
+                .collect()
+        })
+        .collect();
+    let rows: Vec<&[f64]> = rows.iter().map(Vec::as_slice).collect();
+    Light::Photometric {
+        name: "ies".into(),
+        position: at + Vec3::new(0.1, 0.2, -0.1),
+        frame: [Vec3::X, Vec3::NEG_Z, Vec3::Y],
+        scale: [1.1, 1.0, 0.8],
+        distribution: std::sync::Arc::new(Distribution::new(
+            &gamma,
+            &c,
+            &rows,
+            Symmetry::None,
+            "test".into(),
+            None,
+        )),
+        file: "test.ies".into(),
+        attached_to: "point",
+    }
+}
+
 /// A scene file (path relative to the crate root), loaded as a user's file is.
 fn load(rel: &str) -> SceneDesc {
     scene::load(&FsPath::new(env!("CARGO_MANIFEST_DIR")).join(rel)).expect(rel)
@@ -272,6 +308,7 @@ fn batches_equal_one_path_at_a_time() {
             direction: Vec3::new(0.3, -1.0, 0.2).normalize(),
             illuminance_lux: [1000.0; 3],
         },
+        photometric_light(centre),
     ]);
     assert_batches_match(&default, 8, 64);
     assert_batches_match(&with_surface_details(load("scenes/default.gltf")), 8, 64);

@@ -4,8 +4,8 @@
 //! of tonemeter's own `extras` keys. Read from the raw JSON, because the gltf crate drops
 //! unknown keys while deserializing (`baseColourFactor` simply leaves the base colour white).
 //!
-//! `extras` are free-form and not checked, except for names close to `diffusor` (node
-//! extras) and `tonemeter` (scene extras).
+//! `extras` are free-form and not checked, except for names close to `diffusor` and
+//! `photometry` (node extras) and `tonemeter` (scene extras).
 use super::json::{array, unknown_keys};
 use crate::scene::names::{did_you_mean, hint, nearest, nearest_key};
 use serde_json::{Map, Value};
@@ -301,6 +301,7 @@ pub(crate) fn check_document(raw: &Value) -> Vec<String> {
     }
     c.structure(raw);
     c.extras_near_misses(raw, "nodes", "diffusor", "it places no diffusor");
+    c.extras_near_misses(raw, "nodes", "photometry", "no photometric file is read");
     c.extras_near_misses(raw, "scenes", "tonemeter", "no sky is read from it");
     c.out
 }

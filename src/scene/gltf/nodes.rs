@@ -91,8 +91,16 @@ impl Ctx<'_> {
         }
         let origin = world.transform_point3(Vec3::ZERO);
         let minus_z = world.transform_vector3(Vec3::NEG_Z).normalize_or_zero();
+        let photometry = self.photometry_extras(node)?;
         if let Some(light) = node.light() {
             self.light(node, &light, origin, minus_z)?;
+            if let Some(p) = photometry {
+                self.photometric(node, &light, world, p)?;
+            }
+        } else if photometry.is_some() {
+            self.warn(format!(
+                "nodes[{ni}].extras.photometry: the node carries no KHR_lights_punctual light; ignored"
+            ));
         }
         if let Some(cam) = node.camera() {
             self.camera(node, &cam, world);
@@ -171,6 +179,114 @@ impl Ctx<'_> {
                 }
             }
         };
+        self.scene.lights.push(l);
+        Ok(())
+    }
+
+    /// `extras.photometry = {"file": ..., "multiplier": ...}` of a node, if present.
+    fn photometry_extras(&mut self, node: &gltf::Node) -> crate::Result<Option<(String, f32)>> {
+        let Some(raw) = node.extras() else {
+            return Ok(None);
+        };
+        let Ok(extras) = serde_json::from_str::<Value>(raw.get()) else {
+            return Ok(None);
+        };
+        let Some(p) = extras.get("photometry") else {
+            return Ok(None);
+        };
+        let loc = format!("nodes[{}].extras.photometry", node.index());
+        let Value::Object(o) = p else {
+            return Err(self.err(
+                loc,
+                "must be an object {\"file\": \"lamp.ies\", \"multiplier\": 1.0}",
+            ));
+        };
+        for w in unknown_keys(o, &loc, &["file", "multiplier"]) {
+            self.warn(w);
+        }
+        let file = match o.get("file") {
+            Some(Value::String(f)) if !f.is_empty() => f.clone(),
+            _ => {
+                return Err(self.err(
+                    loc,
+                    "'file' (an .ies or .ldt file relative to the scene) is required",
+                ))
+            }
+        };
+        let multiplier = match o.get("multiplier") {
+            None => 1.0,
+            Some(v) => match v.as_f64() {
+                Some(m) if m.is_finite() && m >= 0.0 => m as f32,
+                _ => {
+                    return Err(self.err(
+                        loc,
+                        format!("'multiplier' must be a non-negative number, got {v}"),
+                    ))
+                }
+            },
+        };
+        Ok(Some((file, multiplier)))
+    }
+
+    /// Replace the light just added for `node` by a photometric light reading `file`.
+    fn photometric(
+        &mut self,
+        node: &gltf::Node,
+        light: &gltf::khr_lights_punctual::Light,
+        world: &Mat4,
+        (file, multiplier): (String, f32),
+    ) -> crate::Result<()> {
+        use crate::scene::photometry::{frame, photometric_light, PhotometryError};
+        use gltf::khr_lights_punctual::Kind;
+        let loc = format!("nodes[{}].extras.photometry", node.index());
+        let Some(Light::Point { name, .. } | Light::Spot { name, .. }) = self.scene.lights.pop()
+        else {
+            return Err(self.err(
+                loc,
+                "photometry applies to point and spot lights, not to a directional light",
+            ));
+        };
+        let attached_to = match light.kind() {
+            Kind::Spot { .. } => {
+                self.warn(format!(
+                    "{loc} (light '{name}'): the spot's cone angles are ignored; the photometric table gives the whole distribution"
+                ));
+                "spot"
+            }
+            _ => "point",
+        };
+        if light.intensity() != 1.0 {
+            self.warn(format!(
+                "{loc} (light '{name}'): intensity {} ignored; the photometric file gives the candela (scale it with 'multiplier')",
+                light.intensity()
+            ));
+        }
+        let Some(axes) = frame(
+            world.transform_vector3(Vec3::X),
+            world.transform_vector3(Vec3::Z),
+            world.determinant() < 0.0,
+        ) else {
+            return Err(self.err(
+                format!("nodes[{}]", node.index()),
+                format!("light '{name}': the node's transform gives no orientation for the photometric table"),
+            ));
+        };
+        let position = world.transform_point3(Vec3::ZERO);
+        let (l, warnings) = photometric_light(
+            &self.folder,
+            &file,
+            name,
+            position,
+            axes,
+            light.color(),
+            multiplier,
+            attached_to,
+        )
+        .map_err(|e| match e {
+            PhotometryError::Resolve(m) => self.err(loc, m),
+            PhotometryError::Read(e) => e,
+        })?;
+        self.scene.warnings.extend(warnings);
         self.scene.lights.push(l);
         Ok(())
     }
