@@ -404,8 +404,15 @@ fn documented_sidecar_example_loads() {
         block.replace(rel, &format!("{:?}", obj.display().to_string())),
     )
     .unwrap();
+    // Its photometric light names a file beside the sidecar: the shipped example's.
+    std::fs::copy(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/downlight/downlight.ies"),
+        dir.join("downlight.ies"),
+    )
+    .unwrap();
     let s = scene::load(&p).unwrap();
-    assert_eq!(s.lights.len(), 3);
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+    assert_eq!(s.lights.len(), 4);
     assert_eq!(s.diffusors.len(), 1);
     assert_eq!(s.cameras[0].name, "main");
     assert_eq!(s.hints.resolution, Some((512, 512)));
