@@ -732,3 +732,141 @@ fn the_shipped_downlight_example_loads_cleanly() {
     let at_peak = lamps[0].intensity_at_deg(123.0, 25.0);
     assert!((at_peak - 585.0).abs() < 0.01, "{at_peak} cd");
 }
+
+#[test]
+fn on_a_spot_light_the_table_replaces_the_cone() {
+    let dir = scratch_dir("ies-spot");
+    let t = table(steps(0.0, 360.0, 15.0), steps(0.0, 180.0, 5.0), asymmetric);
+    std::fs::write(dir.join("lamp.ies"), ies_text(&t, -1.0, 1.0)).unwrap();
+    let mut g = Gltf::default();
+    // A narrow spot (outer cone 0.2 rad ≈ 11.5°) pointing down, its node's C0 along +X.
+    g.spot_light("spot", LAMP_AT, [0.0, -1.0, 0.0], 1.0, 0.1, 0.2);
+    let (c, gm, d) = (0.0, 40.0, 2.0);
+    let q = {
+        let mut doc = g.json();
+        let node = doc["nodes"]
+            .as_array_mut()
+            .unwrap()
+            .iter_mut()
+            .find(|n| n["name"] == "spot")
+            .unwrap();
+        node["extras"] = serde_json::json!({"photometry": {"file": "lamp.ies"}});
+        let r: Vec<f64> = node["rotation"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        let q = DQuat::from_xyzw(r[0], r[1], r[2], r[3]);
+        let (p, n, _, _) = diffusor_towards(q, c, gm, d);
+        let nodes = doc["nodes"].as_array_mut().unwrap();
+        nodes.push(serde_json::json!({
+            "name": "d", "translation": p, "extras": {"diffusor": {"name": "d", "normal": n}}}));
+        let last = nodes.len() - 1;
+        doc["scenes"][0]["nodes"]
+            .as_array_mut()
+            .unwrap()
+            .push(last.into());
+        std::fs::write(dir.join("spot.gltf"), format!("{doc:#}")).unwrap();
+        q
+    };
+    let desc = tonemeter::scene::load(&dir.join("spot.gltf")).unwrap();
+    assert!(
+        desc.warnings.len() == 1 && desc.warnings[0].contains("cone angles are ignored"),
+        "{:?}",
+        desc.warnings
+    );
+    // 40° off the axis, far outside the cone: lit as the table says.
+    let (_, _, cos, _) = diffusor_towards(q, c, gm, d);
+    let want = bilinear(&t, c, gm) * cos / (d * d);
+    let got = render_scene(&desc, &settings()).diffusors[0].illuminance_lux;
+    assert!(
+        (got - want).abs() < 0.005 * want,
+        "{got} lux, expected {want} lux"
+    );
+}
+
+#[test]
+fn report_gives_distant_lights_horizontal_illuminance_and_emitters_their_flux() {
+    let dir = scratch_dir("ies-report-kinds");
+    let mut g = Gltf::default();
+    let grey = g.material(&Pbr::lambert("grey", 0.5));
+    g.floor_plane(4.0, grey);
+    // A 1 m² one-sided panel of 100 cd/m² facing down: Φ = π·L·A.
+    let panel = g.material(&Pbr::emissive_lambert("panel", 0.0, 100.0, false));
+    g.quad(
+        "panel",
+        quad_facing(DVec3::new(0.0, 2.5, 0.0), DVec3::NEG_Y, DVec3::X, 0.5, 0.5),
+        panel,
+    );
+    g.spot_light(
+        "spot",
+        [1.0, 2.0, 0.0],
+        [0.0, -1.0, 0.0],
+        500.0,
+        20f64.to_radians(),
+        30f64.to_radians(),
+    );
+    g.sky(200.0);
+    g.write(&dir, "geometry.gltf").unwrap();
+    std::fs::write(
+        dir.join("scene.toml"),
+        "geometry = \"geometry.gltf\"\n[camera]\nposition = [0.0, 6.0, 0.1]\nlook_at = [0.0, 0.0, 0.0]\nyfov_deg = 50.0\n\n[[light]]\ntype = \"directional\"\nname = \"sun\"\ndirection = [0.0, -1.0, -1.0]\nilluminance_lux = 1000.0\n",
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let r = Command::new(env!("CARGO_BIN_EXE_tonemeter"))
+        .args([
+            "render",
+            dir.join("scene.toml").to_str().unwrap(),
+            "--spp",
+            "1",
+            "--resolution",
+            "8x6",
+        ])
+        .args(["--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("scene.json")).unwrap()).unwrap();
+    let lights = report["lights"].as_array().expect("lights");
+    let by_name = |n: &str| {
+        lights
+            .iter()
+            .find(|l| l["name"] == n)
+            .unwrap_or_else(|| panic!("no light '{n}' in {lights:?}"))
+    };
+    let num =
+        |l: &serde_json::Value, k: &str| l[k].as_f64().unwrap_or_else(|| panic!("{k} in {l}"));
+    // The spot's flux by quadrature over the cone of glTF's falloff, squared.
+    let (ci, co) = (20f64.to_radians().cos(), 30f64.to_radians().cos());
+    let n = 200_000;
+    let spot_lm: f64 = (0..n)
+        .map(|k| {
+            let th = (k as f64 + 0.5) / n as f64 * FRAC_PI_2;
+            let a = ((th.cos() - co) / (ci - co)).clamp(0.0, 1.0);
+            2.0 * PI * th.sin() * a * a * FRAC_PI_2 / n as f64
+        })
+        .sum::<f64>()
+        * 500.0;
+    for (name, kind, key, want) in [
+        ("spot", "spot", "luminous_flux_lm", spot_lm),
+        ("panel", "emissive", "luminous_flux_lm", PI * 100.0),
+        (
+            "sun",
+            "directional",
+            "horizontal_illuminance_lux",
+            1000.0 / 2f64.sqrt(),
+        ),
+        ("sky", "sky", "horizontal_illuminance_lux", PI * 200.0),
+    ] {
+        let l = by_name(name);
+        assert_eq!(l["type"], kind, "{l}");
+        let got = num(l, key);
+        assert!(
+            (got - want).abs() < 1e-4 * want,
+            "{name}: {key} {got}, expected {want}"
+        );
+    }
+}
