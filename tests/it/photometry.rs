@@ -517,6 +517,17 @@ fn misspelt_photometry_keys_warn_with_the_nearest_name() {
     );
 }
 
+/// `tonemeter render SCENE` (1 spp, 8×6 px) into `out`; the report `scene.json`.
+fn render_report(scene: &Path, out: &Path) -> serde_json::Value {
+    let r = Command::new(env!("CARGO_BIN_EXE_tonemeter"))
+        .args(["render", scene.to_str().unwrap(), "--spp", "1"])
+        .args(["--resolution", "8x6", "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    serde_json::from_slice(&std::fs::read(out.join("scene.json")).unwrap()).unwrap()
+}
+
 #[test]
 fn report_lists_each_light_with_its_flux() {
     let dir = scratch_dir("ies-report");
@@ -533,21 +544,7 @@ fn report_lists_each_light_with_its_flux() {
     g.camera("top", &View::look_at([0.0, 6.0, 0.1], [0.0, 0.0, 0.0], 1.0));
     let scene = g.write(&dir, "scene.gltf").unwrap();
     let out = dir.join("out");
-    let r = Command::new(env!("CARGO_BIN_EXE_tonemeter"))
-        .args([
-            "render",
-            scene.to_str().unwrap(),
-            "--spp",
-            "1",
-            "--resolution",
-            "8x6",
-        ])
-        .args(["--out", out.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    let report: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out.join("scene.json")).unwrap()).unwrap();
+    let report = render_report(&scene, &out);
     let lights = report["lights"].as_array().expect("lights");
     assert_eq!(lights.len(), 2, "{lights:?}");
     let lamp = &lights[0];
@@ -815,21 +812,7 @@ fn report_gives_distant_lights_horizontal_illuminance_and_emitters_their_flux() 
     )
     .unwrap();
     let out = dir.join("out");
-    let r = Command::new(env!("CARGO_BIN_EXE_tonemeter"))
-        .args([
-            "render",
-            dir.join("scene.toml").to_str().unwrap(),
-            "--spp",
-            "1",
-            "--resolution",
-            "8x6",
-        ])
-        .args(["--out", out.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    let report: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out.join("scene.json")).unwrap()).unwrap();
+    let report = render_report(&dir.join("scene.toml"), &out);
     let lights = report["lights"].as_array().expect("lights");
     let by_name = |n: &str| {
         lights
