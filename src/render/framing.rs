@@ -98,6 +98,11 @@ fn sources(desc: &SceneDesc) -> Vec<Source> {
                 position: *position,
                 cone: Some((direction.normalize_or_zero(), outer_cone_rad.cos())),
             },
+            // A photometric table may light any direction: counted as a point without a cone.
+            Light::Photometric { position, .. } => Source::Point {
+                position: *position,
+                cone: None,
+            },
             Light::Directional { direction, .. } => Source::Direction(*direction),
         })
         .collect();

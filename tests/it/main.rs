@@ -19,6 +19,7 @@ mod illuminance_image;
 mod malformed;
 mod materials_reference;
 mod module_cycles;
+mod photometry;
 mod regress;
 mod regress_detect;
 mod scene_load;

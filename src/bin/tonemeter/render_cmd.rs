@@ -428,6 +428,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
         0.0,
         &desc.warnings,
     );
+    report.lights = tonemeter::report::lights(&desc);
     write_display_images(&args, &names, &out, &stem, &mut report, &mut staged)?;
     if !out.sensor_sets.is_empty() {
         staged.write_with(&path("sensors.csv"), |p| {

@@ -98,7 +98,8 @@ pub(crate) fn extent(desc: &SceneDesc) -> (Vec3A, Vec3A) {
     let (mut lo, mut hi) = crate::render::camera::bounds(desc);
     for l in &desc.lights {
         if let crate::scene::Light::Point { position, .. }
-        | crate::scene::Light::Spot { position, .. } = l
+        | crate::scene::Light::Spot { position, .. }
+        | crate::scene::Light::Photometric { position, .. } = l
         {
             lo = lo.min(Vec3A::from(*position));
             hi = hi.max(Vec3A::from(*position));
