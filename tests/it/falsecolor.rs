@@ -226,3 +226,24 @@ fn illuminance_images_linear_scale_and_refusals() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("min > 0"));
     assert!(!none.exists());
 }
+
+#[test]
+fn a_closed_stdout_ends_the_command_without_a_panic() {
+    let dir = scratch_dir("falsecolor_pipe");
+    let exr_path = dir.join("grey.exr");
+    let values: Vec<f32> = (1..=64).map(|i| i as f32).collect();
+    write_grey_exr(&exr_path, 8, &values, Units::AbsoluteCdM2);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_tonemeter"))
+        .arg("falsecolor")
+        .arg(&exr_path)
+        .arg("-o")
+        .arg(dir.join("grey.png"))
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take()); // the reader goes away, as `| head -0` would
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}

@@ -118,6 +118,16 @@ pub(crate) fn usage(message: impl Into<String>) -> anyhow::Error {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if !matches!(cli.command, Command::View(_)) {
+        // Rust ignores SIGPIPE, so printing into a closed pipe (`tonemeter ... | head`) would
+        // panic; a command-line tool should end quietly instead, as `cat` does. Not for `view`:
+        // its server must survive a browser closing a connection.
+        // SAFETY: called before any thread is started; restores the default disposition.
+        #[cfg(unix)]
+        unsafe {
+            libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+        }
+    }
     let result = match cli.command {
         Command::Render(a) => render_cmd::run(a),
         Command::Tonemap(a) => tonemap_cmd::run(a),
