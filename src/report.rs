@@ -378,7 +378,8 @@ pub fn lights(desc: &crate::scene::SceneDesc) -> Vec<LightReport> {
         ));
     }
     if let Some(s) = desc.sky_cd_m2.filter(|s| luminance(*s) > 0.0) {
-        out.push(entry("sky", "sky", None, Some(PI * y(&s))));
+        let e = desc.sky_model.horizontal_illuminance(luminance(s)) as f64;
+        out.push(entry("sky", "sky", None, Some(e)));
     }
     out
 }

@@ -10,7 +10,7 @@ use std::sync::Arc;
 use super::sampling::{cosine_hemisphere, uniform_triangle, Frame};
 use crate::color::luminance;
 use crate::scene::photometry::Distribution;
-use crate::scene::{AlphaMode, Light as LightDesc, SceneDesc};
+use crate::scene::{AlphaMode, Light as LightDesc, SceneDesc, SkyModel};
 
 /// One light.
 #[derive(Debug, Clone, Copy)]
@@ -75,10 +75,12 @@ pub enum Light {
         /// Illuminance per channel on a surface facing the light, lux.
         illuminance_lux: Vec3A,
     },
-    /// Uniform sky.
+    /// The sky: uniform or varying with the zenith angle.
     Sky {
-        /// Luminance per channel, cd/m².
+        /// Reference luminance per channel (everywhere, or at the zenith), cd/m².
         luminance_cd_m2: Vec3A,
+        /// How it varies with direction.
+        model: SkyModel,
     },
 }
 
@@ -263,6 +265,7 @@ impl LightSet {
                 sky = Some(lights.len());
                 lights.push(Light::Sky {
                     luminance_cd_m2: Vec3A::from(s),
+                    model: desc.sky_model,
                 });
                 power.push(PI * PI * scene_radius * scene_radius * luminance(s));
             }
@@ -310,10 +313,14 @@ impl LightSet {
         self.sky.map_or(0.0, |i| self.probability[i])
     }
 
-    /// The sky luminance, if any.
-    pub fn sky(&self) -> Option<Vec3A> {
+    /// The sky's luminance seen along unit direction `dir`, if there is a sky.
+    #[inline]
+    pub fn sky(&self, dir: Vec3A) -> Option<Vec3A> {
         self.sky.map(|i| match self.lights[i] {
-            Light::Sky { luminance_cd_m2 } => luminance_cd_m2,
+            Light::Sky {
+                luminance_cd_m2,
+                model,
+            } => luminance_cd_m2 * model.relative_luminance(dir.y),
             _ => Vec3A::ZERO,
         })
     }
@@ -480,7 +487,10 @@ impl LightSet {
                 p,
                 illuminance_lux / prob,
             )),
-            Light::Sky { luminance_cd_m2 } => {
+            Light::Sky {
+                luminance_cd_m2,
+                model,
+            } => {
                 let wi = Frame::new(n).to_world(cosine_hemisphere(u.0, u.1));
                 let pdf = prob * wi.dot(n).max(0.0) / PI;
                 if pdf <= 0.0 {
@@ -490,7 +500,7 @@ impl LightSet {
                     wi,
                     distance: f32::INFINITY,
                     point: p,
-                    value: luminance_cd_m2,
+                    value: luminance_cd_m2 * model.relative_luminance(wi.y),
                     pdf,
                     is_delta: false,
                 })

@@ -340,7 +340,7 @@ impl<'a> Stages<'a> {
     /// [`Self::escaped`] from the shading normal `n` of the vertex the bounce left.
     #[inline(always)]
     pub(crate) fn escaped_from(&self, n: Vec3A, bounce: &Bounce, beta: Vec3A) -> Option<Vec3A> {
-        let sky = self.lights.sky()?;
+        let sky = self.lights.sky(bounce.dir)?;
         let pdf_light = self.lights.sky_probability() * bounce.dir.dot(n).max(0.0) / PI;
         Some(beta * sky * power_heuristic(bounce.pdf, pdf_light))
     }

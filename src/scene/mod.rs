@@ -369,6 +369,39 @@ pub struct RenderHints {
     pub seed: Option<u64>,
 }
 
+/// How the sky's luminance varies over directions (+Y is the zenith).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SkyModel {
+    /// The same luminance in every direction, below the horizon too.
+    #[default]
+    Uniform,
+    /// The CIE traditional overcast sky (Moon and Spencer, 1942; CIE standard general sky
+    /// type 16): L(θ) = L_z (1 + 2 cos θ)/3 at zenith angle θ above the horizon, nothing below
+    /// it. Its unoccluded horizontal illuminance is 7π L_z / 9.
+    CieOvercast,
+}
+
+impl SkyModel {
+    /// The luminance in direction `y_up` (the unit direction's +Y component, cos θ) relative
+    /// to the sky's reference luminance.
+    #[inline(always)]
+    pub fn relative_luminance(self, y_up: f32) -> f32 {
+        match self {
+            SkyModel::Uniform => 1.0,
+            SkyModel::CieOvercast if y_up > 0.0 => (1.0 + 2.0 * y_up) / 3.0,
+            SkyModel::CieOvercast => 0.0,
+        }
+    }
+
+    /// The unoccluded horizontal illuminance (lux) of a sky of reference luminance `l` (cd/m²).
+    pub fn horizontal_illuminance(self, l: f32) -> f32 {
+        match self {
+            SkyModel::Uniform => std::f32::consts::PI * l,
+            SkyModel::CieOvercast => 7.0 * std::f32::consts::PI * l / 9.0,
+        }
+    }
+}
+
 /// Everything a render needs, as plain data.
 #[derive(Debug, Clone, Default)]
 pub struct SceneDesc {
@@ -384,8 +417,11 @@ pub struct SceneDesc {
     pub lights: Vec<Light>,
     /// Cameras, in file order.
     pub cameras: Vec<Camera>,
-    /// Uniform sky luminance per channel in cd/m² seen by rays that miss.
+    /// Sky luminance per channel in cd/m² seen by rays that miss: everywhere for a uniform
+    /// sky, at the zenith for the others ([`Self::sky_model`]).
     pub sky_cd_m2: Option<[f32; 3]>,
+    /// How the sky's luminance varies with direction.
+    pub sky_model: SkyModel,
     /// Virtual diffusors placed in the scene files.
     pub diffusors: Vec<Diffusor>,
     /// Sensor grids of the scene files (and any a caller adds, such as `--grid` and

@@ -53,7 +53,10 @@ struct RenderT {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct SkyT {
-    luminance_cd_m2: f32,
+    model: Option<String>,
+    luminance_cd_m2: Option<f32>,
+    zenith_luminance_cd_m2: Option<f32>,
+    horizontal_illuminance_lux: Option<f32>,
     color: Option<[f32; 3]>,
 }
 
@@ -153,6 +156,66 @@ fn colour(
         ));
     }
     Ok(c)
+}
+
+/// The `[sky]` table's model and reference luminance (cd/m²: everywhere for `uniform`, at the
+/// zenith for `cie-overcast`), from exactly one of `luminance_cd_m2` (uniform),
+/// `zenith_luminance_cd_m2` (overcast) or `horizontal_illuminance_lux` (either).
+fn sky_model_and_luminance(
+    src: &Src,
+    span: std::ops::Range<usize>,
+    s: &SkyT,
+) -> crate::Result<(crate::scene::SkyModel, f32)> {
+    use crate::scene::SkyModel;
+    const MODELS: [&str; 2] = ["uniform", "cie-overcast"];
+    let model = match s.model.as_deref().unwrap_or("uniform") {
+        "uniform" => SkyModel::Uniform,
+        "cie-overcast" => SkyModel::CieOvercast,
+        other => {
+            let hint = crate::scene::names::hint(other, &MODELS);
+            return Err(src.err(
+                span,
+                format!("sky.model {other:?} is not a sky model tonemeter knows{hint}"),
+            ));
+        }
+    };
+    let given = [
+        s.luminance_cd_m2.map(|v| ("sky.luminance_cd_m2", v)),
+        s.zenith_luminance_cd_m2
+            .map(|v| ("sky.zenith_luminance_cd_m2", v)),
+        s.horizontal_illuminance_lux
+            .map(|v| ("sky.horizontal_illuminance_lux", v)),
+    ];
+    let mut given = given.into_iter().flatten();
+    let (Some((key, v)), None) = (given.next(), given.next()) else {
+        return Err(src.err(
+            span,
+            "[sky] needs exactly one of luminance_cd_m2 (uniform), zenith_luminance_cd_m2 \
+             (cie-overcast) or horizontal_illuminance_lux"
+                .to_string(),
+        ));
+    };
+    let v = non_negative(src, span.clone(), v, key)?;
+    let wrong_key = match (model, key) {
+        (SkyModel::Uniform, "sky.zenith_luminance_cd_m2") => Some("luminance_cd_m2"),
+        (SkyModel::CieOvercast, "sky.luminance_cd_m2") => Some("zenith_luminance_cd_m2"),
+        _ => None,
+    };
+    if let Some(right) = wrong_key {
+        return Err(src.err(
+            span,
+            format!(
+                "{key} does not fit the {} sky; give {right}",
+                s.model.as_deref().unwrap_or("uniform")
+            ),
+        ));
+    }
+    let l = if key == "sky.horizontal_illuminance_lux" {
+        v / model.horizontal_illuminance(1.0)
+    } else {
+        v
+    };
+    Ok((model, l))
 }
 
 fn non_negative(src: &Src, span: std::ops::Range<usize>, v: f32, what: &str) -> crate::Result<f32> {
@@ -338,9 +401,10 @@ pub(crate) fn load_scaled(path: &Path, emission_scale: Option<f32>) -> crate::Re
     // ---- sky
     if let Some(s) = &file.sky {
         let (span, s) = (s.span(), s.get_ref());
-        let l = non_negative(&src, span.clone(), s.luminance_cd_m2, "sky.luminance_cd_m2")?;
+        let (model, l) = sky_model_and_luminance(&src, span.clone(), s)?;
         let c = colour(&src, span, s.color, "sky")?;
         scene.sky_cd_m2 = Some(with_luminance(c, l));
+        scene.sky_model = model;
     }
 
     // ---- lights (added)
