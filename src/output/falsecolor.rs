@@ -143,16 +143,16 @@ impl Scale {
 
     /// The `steps + 1` boundaries from `min` to `max`; step `k` spans `[b[k], b[k+1])`.
     pub fn boundaries(&self) -> Vec<f64> {
-        let n = self.steps as f64;
-        (0..=self.steps)
-            .map(|k| {
-                let t = k as f64 / n;
-                match self.spacing {
-                    Spacing::Log => self.min * (self.max / self.min).powf(t),
-                    Spacing::Linear => self.min + (self.max - self.min) * t,
-                }
-            })
-            .collect()
+        (0..=self.steps).map(|k| self.boundary(k)).collect()
+    }
+
+    /// Boundary `k` (0 ..= steps): the lower edge of step `k`.
+    fn boundary(&self, k: usize) -> f64 {
+        let t = k as f64 / self.steps as f64;
+        match self.spacing {
+            Spacing::Log => self.min * (self.max / self.min).powf(t),
+            Spacing::Linear => self.min + (self.max - self.min) * t,
+        }
     }
 
     /// The step a value falls in; below `min` (and NaN) gives 0, at or above `max` the last.
@@ -169,11 +169,10 @@ impl Scale {
         let mut k = (k as usize).min(self.steps - 1);
         // The closed form can land one step off right at a boundary through rounding; the
         // boundaries the legend prints are the ones that decide.
-        let b = self.boundaries();
-        while k + 1 < self.steps && value >= b[k + 1] {
+        while k + 1 < self.steps && value >= self.boundary(k + 1) {
             k += 1;
         }
-        while k > 0 && value < b[k] {
+        while k > 0 && value < self.boundary(k) {
             k -= 1;
         }
         k

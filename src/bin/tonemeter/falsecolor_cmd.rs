@@ -3,7 +3,6 @@
 
 use anyhow::bail;
 use std::path::PathBuf;
-use tonemeter::color::luminance;
 use tonemeter::image::{RadianceImage, Units};
 use tonemeter::output::falsecolor::{self, Options, Quantity, Scale, Spacing};
 
@@ -36,20 +35,26 @@ pub struct FalsecolorArgs {
     no_legend: bool,
 }
 
+/// `--scale`'s value; anything else is a usage error.
+fn spacing(name: &str) -> anyhow::Result<Spacing> {
+    match name {
+        "log" => Ok(Spacing::Log),
+        "linear" => Ok(Spacing::Linear),
+        s => Err(crate::usage(format!(
+            "unknown --scale {s:?}; valid: log, linear"
+        ))),
+    }
+}
+
 /// The scale as the user asked for it, fitted to the image where they left it open.
 pub(crate) fn fit_scale(
     values: &[f32],
-    spacing: &str,
+    spacing_name: &str,
     steps: usize,
     min: Option<f64>,
     max: Option<f64>,
 ) -> anyhow::Result<Scale> {
-    let spacing = match spacing {
-        "log" => Spacing::Log,
-        "linear" => Spacing::Linear,
-        s => bail!("unknown --scale {s:?}; valid: log, linear"),
-    };
-    Ok(Scale::fit(values, spacing, steps, min, max)?)
+    Ok(Scale::fit(values, spacing(spacing_name)?, steps, min, max)?)
 }
 
 /// The quantity an image holds, or why it cannot be shown in absolute units.
@@ -90,13 +95,21 @@ pub(crate) fn print_legend(scale: &Scale, quantity: Quantity) {
 
 /// Run `tonemeter falsecolor`; returns the exit code.
 pub fn run(a: FalsecolorArgs) -> anyhow::Result<u8> {
+    // The values of the command line first (usage errors, exit 2), before the image is read.
+    spacing(&a.scale)?;
+    if !(2..=falsecolor::MAX_STEPS).contains(&a.steps) {
+        return Err(crate::usage(format!(
+            "--steps must be 2 to {}, got {}",
+            falsecolor::MAX_STEPS,
+            a.steps
+        )));
+    }
     let img = tonemeter::image::exr::read(&a.input)?;
     let quantity = quantity_of(&img, &a.input)?;
-    let values: Vec<f32> = img.rgb.iter().map(|&c| luminance(c)).collect();
+    let values = img.luminance();
     let scale = fit_scale(&values, &a.scale, a.steps, a.min, a.max)?;
-    if let Some(dir) = a.output.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir)
-            .map_err(|e| anyhow::anyhow!("cannot create output folder {}: {e}", dir.display()))?;
+    if let Some(dir) = a.output.parent() {
+        crate::create_output_folder(dir)?;
     }
     let options = Options {
         contours: a.contours,
