@@ -7,6 +7,7 @@ pub mod falsecolor;
 pub mod grid_chart;
 pub mod histogram;
 pub mod markers;
+pub mod partial;
 pub mod sensors_csv;
 pub mod sheet;
 pub mod staged;

@@ -11,7 +11,8 @@
 //! - [`batch`]: the same paths in batches, stage by stage in SIMD lanes, bit-identical to
 //!   the reference (its tests compare the two);
 //! - [`sensor`]: the film, the diffusors' light meter, and the accumulator both use;
-//! - [`pass`]: the one pass over all sensors' work.
+//! - [`pass`]: the one pass over all sensors' work;
+//! - [`shard`]: a share of every element's samples, and the merge of shards' sums.
 //!
 //! The public face is [`render`] with its [`RenderSettings`] and [`RenderOutput`].
 
@@ -27,11 +28,12 @@ pub(crate) mod sampling;
 pub(crate) mod sensor;
 pub(crate) mod settings;
 pub(crate) mod shading;
+pub mod shard;
 pub(crate) mod simd;
 pub(crate) mod vertex;
 
 pub use pass::{
-    record_rays, render, NoProgress, Progress, RelErrorCheck, RenderOutput, RenderStats,
-    SensorSetOutput,
+    finish_merged, record_rays, render, render_share, NoProgress, Progress, RelErrorCheck,
+    RenderOutput, RenderStats, SensorSetOutput,
 };
 pub use settings::{IntegratorKind, RenderOverrides, RenderSettings, MIN_SENSOR_SAMPLES};

@@ -11,10 +11,12 @@ use std::time::Instant;
 use super::camera::{self, PinholeCamera};
 use super::path::PathIntegrator;
 use super::sensor::film::TILE;
-use super::sensor::film::{Film, PixelOut};
-use super::sensor::meter::{meter_one_with, MeterBudget};
+use super::sensor::film::{finish_pixel, Film};
+use super::sensor::meter::{meter_sums, reading, MeterBudget};
 use super::sensor::placement;
+use super::sensor::sums::ElementSums;
 use super::settings::{IntegratorKind, RenderSettings};
+use super::shard::{PartialSums, Share};
 use super::vertex::Stages;
 use crate::accel::{Accel, RayQuery, RayRecorder, RecordedRay};
 use crate::image::{DiffusorReading, ImageMeta, RadianceImage, Units};
@@ -164,7 +166,60 @@ pub fn render(
     settings: &RenderSettings,
     progress: &dyn Progress,
 ) -> crate::Result<RenderOutput> {
-    render_with(desc, extra_diffusors, settings, progress, |a| a).map(|(out, _)| out)
+    render_with(
+        desc,
+        extra_diffusors,
+        settings,
+        progress,
+        |a| a,
+        Plan::Whole,
+    )
+    .map(|(out, _, _)| out)
+}
+
+/// Render only `share` of every pixel's, diffusor's and sensor point's samples (see
+/// [`Share`]) and return their sums: one shard of the render [`render`] would make.
+/// A target relative error cannot be sharded (where to stop depends on all the samples).
+pub fn render_share(
+    desc: &SceneDesc,
+    extra_diffusors: &[Diffusor],
+    settings: &RenderSettings,
+    share: Share,
+    progress: &dyn Progress,
+) -> crate::Result<PartialSums> {
+    if settings.diffusor_rel_error.is_some() {
+        return Err(crate::Error::Config(
+            "a target relative error (--diffusor-rel-error) cannot be sharded: where a diffusor stops depends on all its samples".into(),
+        ));
+    }
+    let plan = Plan::Share(share);
+    let (_, sums, _) = render_with(desc, extra_diffusors, settings, progress, |a| a, plan)?;
+    Ok(sums.unwrap_or_default())
+}
+
+/// The output [`render`] would make, finished from `sums`: the merged sums of shards that
+/// together cover every sample (no samples are taken; the scene is set up for the
+/// diffusors' placement and the camera's projection). An error when the sums do not fit
+/// the settings' image size or the render's diffusor count.
+pub fn finish_merged(
+    desc: &SceneDesc,
+    extra_diffusors: &[Diffusor],
+    settings: &RenderSettings,
+    sums: &PartialSums,
+    progress: &dyn Progress,
+) -> crate::Result<RenderOutput> {
+    let plan = Plan::Merged(sums);
+    render_with(desc, extra_diffusors, settings, progress, |a| a, plan).map(|(out, _, _)| out)
+}
+
+/// Which samples a render takes.
+enum Plan<'a> {
+    /// All of them.
+    Whole,
+    /// A share of them, returning the sums.
+    Share(Share),
+    /// None: finish these merged sums.
+    Merged(&'a PartialSums),
 }
 
 /// Render as [`render`] does and also return every ray the render pass traced (camera,
@@ -175,7 +230,14 @@ pub fn record_rays(
     desc: &SceneDesc,
     settings: &RenderSettings,
 ) -> crate::Result<(RenderOutput, Accel, Vec<RecordedRay>)> {
-    let (out, rec) = render_with(desc, &[], settings, &NoProgress, RayRecorder::new)?;
+    let (out, _, rec) = render_with(
+        desc,
+        &[],
+        settings,
+        &NoProgress,
+        RayRecorder::new,
+        Plan::Whole,
+    )?;
     let (accel, rays) = rec.into_parts();
     Ok((out, accel, rays))
 }
@@ -193,14 +255,13 @@ enum WorkItem {
 enum WorkOut {
     Tile {
         index: usize,
-        pixels: Vec<PixelOut>,
+        pixels: Vec<ElementSums>,
         rays: u64,
-        nonfinite: u64,
         seconds: f64,
     },
     Diffusors {
         start: usize,
-        readings: Vec<DiffusorReading>,
+        sums: Vec<ElementSums>,
         rays: u64,
         seconds: f64,
     },
@@ -248,7 +309,8 @@ fn render_with<Q: RayQuery>(
     settings: &RenderSettings,
     progress: &dyn Progress,
     wrap: impl FnOnce(Accel) -> Q,
-) -> crate::Result<(RenderOutput, Q)> {
+    plan: Plan,
+) -> crate::Result<(RenderOutput, Option<PartialSums>, Q)> {
     settings.check()?;
     if settings.integrator.measures_light() && !desc.has_light() {
         return Err(crate::Error::scene(
@@ -355,7 +417,14 @@ fn render_with<Q: RayQuery>(
         sensor_spp,
         u64::from(TILE * TILE) * u64::from(settings.spp),
     );
-    let work = work_list(film.tile_count(), &runs);
+    let share = match plan {
+        Plan::Share(share) => share,
+        _ => Share::WHOLE,
+    };
+    let work = match plan {
+        Plan::Merged(_) => Vec::new(),
+        _ => work_list(film.tile_count(), &runs),
+    };
     let most_samples: u64 = (0..diffusors.len())
         .map(|i| u64::from(budget_of(i).samples))
         .sum();
@@ -377,35 +446,38 @@ fn render_with<Q: RayQuery>(
                     WorkItem::Diffusors(a, b) => {
                         let mut scratch = Default::default();
                         let mut rays = 0;
-                        let mut readings = Vec::with_capacity(b - a);
+                        let mut sums = Vec::with_capacity(b - a);
                         for i in a..b {
-                            let (reading, r) = meter_one_with(
+                            let budget = budget_of(i);
+                            let (s, r) = meter_sums(
                                 i,
                                 &diffusors[i],
                                 &integ,
-                                budget_of(i),
+                                budget,
                                 settings.seed,
                                 &mut scratch,
+                                share.range(budget.samples),
                             );
-                            progress.advance(reading.samples);
+                            progress.advance(s.samples());
                             rays += r;
-                            readings.push(reading);
+                            sums.push(s);
                         }
                         WorkOut::Diffusors {
                             start: a,
-                            readings,
+                            sums,
                             rays,
                             seconds: t0.elapsed().as_secs_f64(),
                         }
                     }
                     WorkItem::Tile(t) => {
-                        let tile = film.render_tile(t, &integ, &cam, settings);
-                        progress.advance(tile.pixels.len() as u64 * settings.spp as u64);
+                        let samples = share.range(settings.spp);
+                        let n = samples.len() as u64;
+                        let tile = film.render_tile(t, &integ, &cam, settings, samples);
+                        progress.advance(tile.pixels.len() as u64 * n);
                         WorkOut::Tile {
                             index: t,
                             pixels: tile.pixels,
                             rays: tile.rays,
-                            nonfinite: tile.nonfinite,
                             seconds: t0.elapsed().as_secs_f64(),
                         }
                     }
@@ -414,11 +486,43 @@ fn render_with<Q: RayQuery>(
             .collect()
     });
     let render_s = t_render.elapsed().as_secs_f64();
+    // The merged sums stand in for the pass's output, work item by work item.
+    let (outs, rays_before, render_s) = match plan {
+        Plan::Merged(m) => {
+            if m.pixels.len() != (w * h) as usize || m.diffusors.len() != diffusors.len() {
+                return Err(crate::Error::Config(format!(
+                    "the merged sums are for a {}x{} image with {} diffusors and sensor points, the render has {w}x{h} and {}",
+                    m.width, m.height, m.diffusors.len(), diffusors.len()
+                )));
+            }
+            let tiles = (0..film.tile_count()).map(|t| {
+                Ok(WorkOut::Tile {
+                    index: t,
+                    pixels: film.tile_pixels(t).map(|i| m.pixels[i]).collect(),
+                    rays: 0,
+                    seconds: 0.0,
+                })
+            });
+            let runs = runs.iter().map(|&(a, b)| {
+                Ok(WorkOut::Diffusors {
+                    start: a,
+                    sums: m.diffusors[a..b].to_vec(),
+                    rays: 0,
+                    seconds: 0.0,
+                })
+            });
+            (tiles.chain(runs).collect(), m.rays, m.render_s)
+        }
+        _ => (outs, 0, render_s),
+    };
+    let mut partial =
+        matches!(plan, Plan::Share(_)).then(|| PartialSums::zero(w, h, diffusors.len()));
 
     let mut readings: Vec<Option<DiffusorReading>> = vec![None; diffusors.len()];
     let mut stats = RenderStats {
         build_s,
         render_s,
+        rays: rays_before,
         threads,
         embree_version: accel.embree_version(),
         camera: scene_camera.name.clone(),
@@ -430,25 +534,36 @@ fn render_with<Q: RayQuery>(
                 index,
                 pixels,
                 rays,
-                nonfinite,
                 seconds,
             } => {
                 stats.rays += rays;
-                stats.nonfinite_samples += nonfinite;
                 stats.tile_thread_s += seconds;
-                stats.pixel_samples += pixels.len() as u64 * u64::from(settings.spp);
-                film.add_tile(index, pixels);
+                for p in &pixels {
+                    stats.nonfinite_samples += p.nonfinite();
+                    stats.pixel_samples += p.samples() + p.nonfinite();
+                }
+                if let Some(part) = &mut partial {
+                    for (i, p) in film.tile_pixels(index).zip(&pixels) {
+                        part.pixels[i] = *p;
+                    }
+                }
+                let finished = pixels.iter().map(|p| finish_pixel(p, settings.spp));
+                film.add_tile(index, finished.collect());
             }
             WorkOut::Diffusors {
                 start,
-                readings: run,
+                sums,
                 rays,
                 seconds,
             } => {
                 stats.rays += rays;
                 stats.diffusor_thread_s += seconds;
-                for (k, mut reading) in run.into_iter().enumerate() {
+                for (k, s) in sums.iter().enumerate() {
                     let index = start + k;
+                    if let Some(part) = &mut partial {
+                        part.diffusors[index] = *s;
+                    }
+                    let mut reading = reading(&diffusors[index], s);
                     stats.diffusor_samples += reading.samples;
                     // The placement's warning first, then the estimate's own (non-finite
                     // samples), then a reading of exactly nothing: no sample found light.
@@ -533,6 +648,10 @@ fn render_with<Q: RayQuery>(
         .map(|d| cam.project(Vec3A::from(d.position)))
         .collect();
     drop(integ);
+    if let Some(part) = &mut partial {
+        part.rays = stats.rays;
+        part.render_s = render_s;
+    }
     Ok((
         RenderOutput {
             image,
@@ -543,6 +662,7 @@ fn render_with<Q: RayQuery>(
             stats,
             warnings,
         },
+        partial,
         query,
     ))
 }

@@ -9,6 +9,7 @@ mod compare_cmd;
 mod falsecolor_cmd;
 mod regress_cmd;
 mod render_cmd;
+mod shard_cmd;
 mod stability_cmd;
 mod tonemap_cmd;
 mod view_cmd;
@@ -37,6 +38,10 @@ enum Command {
     /// Render a glTF/OBJ scene to EXR (cd/m²) + JSON report + PNG previews.
     #[command(after_help = EXIT_CODES)]
     Render(render_cmd::RenderArgs),
+    /// Merge the shards of a render (`render --shard I/N`) into exactly what one render with
+    /// every sample writes.
+    #[command(after_help = EXIT_CODES)]
+    Merge(shard_cmd::MergeArgs),
     /// Tone map an RGB EXR (from tonemeter or any renderer) to PNG.
     #[command(after_help = EXIT_CODES)]
     Tonemap(tonemap_cmd::TonemapArgs),
@@ -130,6 +135,7 @@ fn main() -> ExitCode {
     }
     let result = match cli.command {
         Command::Render(a) => render_cmd::run(a),
+        Command::Merge(a) => shard_cmd::run(a),
         Command::Tonemap(a) => tonemap_cmd::run(a),
         Command::Compare(a) => compare_cmd::run(a),
         Command::Regress(a) => regress_cmd::run(a),

@@ -115,6 +115,17 @@ pub struct RenderArgs {
     /// Refuse renders with more camera samples than this (spp × pixels).
     #[arg(long, default_value_t = 100_000_000_000)]
     pub max_samples: u64,
+    /// Render only shard I of N (0-based) of every pixel's, diffusor's and sensor point's
+    /// samples into `<stem>.shard-I-of-N.exr` (exact sums) and `.json` (manifest), for
+    /// `tonemeter merge`; `auto` takes I and N from a Slurm array, `auto/N` I from
+    /// Kubernetes' JOB_COMPLETION_INDEX (README "Shards").
+    #[arg(long, value_parser = crate::shard_cmd::parse_shard)]
+    pub shard: Option<crate::shard_cmd::ShardArg>,
+    /// Render only the camera samples A..B (0-based, B exclusive) of each pixel, and the same
+    /// fraction of every diffusor's and sensor point's, as a shard
+    /// (`<stem>.samples-A-B-of-SPP.exr`).
+    #[arg(long, value_parser = crate::shard_cmd::parse_samples, conflicts_with = "shard")]
+    pub samples: Option<(u32, u32)>,
 }
 
 /// Check the user-raisable limits on a loaded scene and the final settings, before the BVH or
@@ -292,6 +303,15 @@ impl Progress for BarProgress {
 
 /// Run `tonemeter render`.
 pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
+    run_with(args, None)
+}
+
+/// Run `tonemeter render`, or with `merged` finish those sums of shards instead of
+/// rendering (`tonemeter merge`).
+pub(crate) fn run_with(
+    args: RenderArgs,
+    merged: Option<tonemeter::render::shard::PartialSums>,
+) -> anyhow::Result<u8> {
     let t_total = Instant::now();
     let cancel = Arc::new(AtomicBool::new(false));
     {
@@ -311,6 +331,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
     if args.spp == Some(0) {
         return Err(crate::usage("--spp must be at least 1"));
     }
+    crate::shard_cmd::check_usage(&args)?;
     let names = operator_names(&args)?;
     if matches!(args.integrator, IntegratorArg::Illuminance) && !args.tonemap.is_empty() {
         return Err(crate::usage("--tonemap maps luminance, but --integrator illuminance makes an image in lux; its preview is in false colour (see `tonemeter falsecolor`)"));
@@ -365,6 +386,9 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
         );
     }
     check_limits(&args, &desc, &settings)?;
+    if let Some(part) = crate::shard_cmd::requested(&args, &settings)? {
+        return crate::shard_cmd::render_part(&args, &desc, &settings, part);
+    }
     let stem = crate::stem(&args.scene);
     let path = |ext: &str| args.out.join(format!("{stem}.{ext}"));
     // Every file this render may write, checked before the render spends its time.
@@ -395,7 +419,10 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
         bar,
         cancel: cancel.clone(),
     };
-    let result = render::render(&desc, &args.diffusor, &settings, &progress);
+    let result = match &merged {
+        None => render::render(&desc, &args.diffusor, &settings, &progress),
+        Some(sums) => render::finish_merged(&desc, &args.diffusor, &settings, sums, &progress),
+    };
     let (done, total) = (progress.bar.position(), progress.bar.length().unwrap_or(0));
     progress.bar.finish_and_clear();
     let out = match result {

@@ -4,56 +4,97 @@
 
 use glam::Vec3A;
 
+use super::fixed::{Wide, MAX_MAGNITUDE, WORDS};
 use crate::color::{luminance, LUMA_B, LUMA_G, LUMA_R};
 
-/// Sums over the finite samples of one sensor element, in f64 and in the order the samples
-/// are added (sample order, so a reading does not depend on how its samples were traced).
-#[derive(Debug, Clone, Copy, Default)]
+/// Sums over the finite samples of one sensor element, as exact fixed-point integers
+/// ([`super::fixed`]): the sums do not depend on the order the samples were added in, so
+/// the sums of disjoint ranges of samples add up to exactly those of all of them.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub(crate) struct Accumulator {
     /// Σ of each channel.
-    sum: [f64; 3],
+    sum: [Wide; 3],
     /// Σ Y², Y the luminance of one sample.
-    sum_y2: f64,
+    sum_y2: Wide,
     /// Σ of each channel's square.
-    sum_sq: [f64; 3],
+    sum_sq: [Wide; 3],
     /// Samples added.
-    n: u32,
+    n: u64,
 }
 
+/// 32-bit words of an [`Accumulator`]'s sums and count.
+pub(crate) const ACCUMULATOR_WORDS: usize = 7 * WORDS + 2;
+
 impl Accumulator {
-    /// Add a sample; false (and nothing added) when a channel is NaN or infinite.
+    /// Add a sample; false (and nothing added) when a channel is NaN, infinite or larger in
+    /// magnitude than the fixed-point sums allow ([`MAX_MAGNITUDE`]).
     #[inline]
     pub(crate) fn add(&mut self, sample: Vec3A) -> bool {
-        if !sample.is_finite() {
+        if !(sample.abs().max_element() as f64 <= MAX_MAGNITUDE) {
             return false;
         }
         self.n += 1;
         let rgb = sample.to_array();
         for ((acc, sq), &v) in self.sum.iter_mut().zip(&mut self.sum_sq).zip(&rgb) {
-            *acc += v as f64;
-            *sq += v as f64 * v as f64;
+            acc.add(Wide::of(v as f64));
+            // Exact: a product of two 24-bit mantissas fits in f64's 53.
+            sq.add(Wide::of(v as f64 * v as f64));
         }
         let y = luminance(rgb) as f64;
-        self.sum_y2 += y * y;
+        self.sum_y2.add(Wide::of(y * y));
         true
     }
 
+    /// Add the sums of another range of samples.
+    pub(crate) fn merge(&mut self, other: &Accumulator) {
+        for c in 0..3 {
+            self.sum[c].add(other.sum[c]);
+            self.sum_sq[c].add(other.sum_sq[c]);
+        }
+        self.sum_y2.add(other.sum_y2);
+        self.n += other.n;
+    }
+
+    /// The sums and the count as 32-bit words: Σ R, G, B, Σ Y², Σ R², G², B² (each
+    /// [`WORDS`] words, least significant first), then n (low word first).
+    pub(crate) fn words(&self) -> [u32; ACCUMULATOR_WORDS] {
+        let mut out = [0u32; ACCUMULATOR_WORDS];
+        let wides = self.sum.iter().chain([&self.sum_y2]).chain(&self.sum_sq);
+        for (k, w) in wides.enumerate() {
+            out[k * WORDS..(k + 1) * WORDS].copy_from_slice(&w.words());
+        }
+        out[7 * WORDS] = self.n as u32;
+        out[7 * WORDS + 1] = (self.n >> 32) as u32;
+        out
+    }
+
+    /// The accumulator of [`Self::words`].
+    pub(crate) fn from_words(w: &[u32]) -> Accumulator {
+        let wide = |k: usize| Wide::from_words(&w[k * WORDS..(k + 1) * WORDS]);
+        Accumulator {
+            sum: [wide(0), wide(1), wide(2)],
+            sum_y2: wide(3),
+            sum_sq: [wide(4), wide(5), wide(6)],
+            n: w[7 * WORDS] as u64 | (w[7 * WORDS + 1] as u64) << 32,
+        }
+    }
+
     /// The number of samples added.
-    pub(crate) fn count(&self) -> u32 {
+    pub(crate) fn count(&self) -> u64 {
         self.n
     }
 
     /// The mean of each channel (zero without samples).
     pub(crate) fn mean(&self) -> [f64; 3] {
         let nf = self.n.max(1) as f64;
-        [self.sum[0] / nf, self.sum[1] / nf, self.sum[2] / nf]
+        self.sum.map(|s| s.value() / nf)
     }
 
     /// The luminance of the mean, from the f64 sums (zero without samples).
     pub(crate) fn mean_luminance(&self) -> f64 {
         let nf = self.n.max(1) as f64;
-        let y =
-            LUMA_R as f64 * self.sum[0] + LUMA_G as f64 * self.sum[1] + LUMA_B as f64 * self.sum[2];
+        let [r, g, b] = self.sum.map(Wide::value);
+        let y = LUMA_R as f64 * r + LUMA_G as f64 * g + LUMA_B as f64 * b;
         y / nf
     }
 
@@ -61,13 +102,13 @@ impl Accumulator {
     /// over n, about `mean_y` — the luminance of the mean as the sensor reports it. Zero
     /// with fewer than two samples.
     pub(crate) fn variance_of_mean(&self, mean_y: f64) -> f64 {
-        self.spread(self.sum_y2, mean_y)
+        self.spread(self.sum_y2.value(), mean_y)
     }
 
     /// The variance of each channel's mean, as [`Self::variance_of_mean`] is of the
     /// luminance's, about `mean` (the channels as the sensor reports them).
     pub(crate) fn channel_variance_of_mean(&self, mean: [f64; 3]) -> [f64; 3] {
-        [0, 1, 2].map(|c| self.spread(self.sum_sq[c], mean[c]))
+        [0, 1, 2].map(|c| self.spread(self.sum_sq[c].value(), mean[c]))
     }
 
     /// The sample variance (Bessel-corrected) over n, from Σ x² and the mean it is about.

@@ -12,7 +12,7 @@ use crate::render::sampler::{Sampler, Stream};
 use crate::render::settings::{IntegratorKind, RenderSettings};
 use crate::render::vertex::PathSample;
 
-use super::accumulator::Accumulator;
+use super::sums::ElementSums;
 
 /// Tile edge in pixels: small enough to balance 2 threads on small images, large enough
 /// that per-tile overhead vanishes.
@@ -26,13 +26,11 @@ pub(crate) struct PixelOut {
     emitter: f32,
 }
 
-/// A rendered tile: its pixels in row-major order, and its counters.
+/// A rendered tile: its pixels' sums in row-major order, and the rays traced.
 pub(crate) struct TileOut {
-    pub pixels: Vec<PixelOut>,
+    pub pixels: Vec<ElementSums>,
     /// Rays traced.
     pub rays: u64,
-    /// Samples dropped because they were NaN or infinite.
-    pub nonfinite: u64,
 }
 
 /// The film of one render: the tile grid, and the image as tiles are added.
@@ -79,21 +77,28 @@ impl Film {
         )
     }
 
-    /// Trace every sample of tile `index` (`s.spp` a pixel) with `s.integrator` and finish
-    /// its pixels. Sample j of pixel p always draws from the stream `(seed, p, j)`, so the
-    /// tile is the same whoever renders it.
+    /// Trace the samples `samples` (a range of `0..s.spp`) of every pixel of tile `index`
+    /// with `s.integrator` and sum them. Sample j of pixel p always draws from the stream
+    /// `(seed, p, j)`, so the tile is the same whoever renders it, in whatever shares.
     pub(crate) fn render_tile<Q: RayQuery>(
         &self,
         index: usize,
         integ: &PathIntegrator<Q>,
         cam: &PinholeCamera,
         s: &RenderSettings,
+        samples: std::ops::Range<u32>,
     ) -> TileOut {
         let (x0, y0, x1, y1) = self.tile_rect(index);
-        let mut pixels = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
-        let (mut rays, mut nonfinite) = (0u64, 0u64);
+        let n_pixels = ((x1 - x0) * (y1 - y0)) as usize;
+        let mut pixels = Vec::with_capacity(n_pixels);
+        let mut rays = 0u64;
         let origin = cam.origin();
-        let spp = s.spp as u64;
+        let first_sample = samples.start as u64;
+        let spp = samples.len() as u64;
+        if spp == 0 {
+            pixels.resize(n_pixels, ElementSums::default());
+            return TileOut { pixels, rays };
+        }
         let tile_w = (x1 - x0) as u64;
         let n_samples = tile_w * (y1 - y0) as u64 * spp;
         let pixel_of = |j: u64| {
@@ -105,20 +110,19 @@ impl Film {
         };
         let camera_start = |j: u64| {
             let (x, y, pixel_index) = pixel_of(j);
-            let mut sampler = Sampler::new(s.seed, Stream::Pixel(pixel_index), j % spp);
+            let mut sampler =
+                Sampler::new(s.seed, Stream::Pixel(pixel_index), first_sample + j % spp);
             let (jx, jy) = sampler.next_2d();
             (cam.direction(x as f32 + jx, y as f32 + jy), sampler)
         };
-        // Samples in (pixel, sample index) order; a pixel is finished when its last sample
+        // Samples in (pixel, sample index) order; a pixel is done when its last sample
         // has been added, whatever batch it came in.
-        let mut pixel = PixelSum::default();
+        let mut pixel = ElementSums::default();
         let mut add = |ps: &PathSample, j: u64| {
             rays += ps.rays as u64;
-            if !pixel.add(ps) {
-                nonfinite += 1;
-            }
+            pixel.add_path_sample(ps);
             if j % spp == spp - 1 {
-                pixels.push(std::mem::take(&mut pixel).finish(s.spp));
+                pixels.push(std::mem::take(&mut pixel));
             }
         };
         if s.integrator == IntegratorKind::Path {
@@ -145,11 +149,14 @@ impl Film {
                 add(&integ.debug_sample(s.integrator, origin, dir), j);
             }
         }
-        TileOut {
-            pixels,
-            rays,
-            nonfinite,
-        }
+        TileOut { pixels, rays }
+    }
+
+    /// The indices (`y · width + x`) of the pixels of tile `index`, in row-major order.
+    pub(crate) fn tile_pixels(&self, index: usize) -> impl Iterator<Item = usize> {
+        let (x0, y0, x1, y1) = self.tile_rect(index);
+        let width = self.width as usize;
+        (y0..y1).flat_map(move |y| (x0..x1).map(move |x| y as usize * width + x as usize))
     }
 
     /// Put the pixels of tile `index` (from [`Self::render_tile`]) into the image.
@@ -176,39 +183,33 @@ impl Film {
     }
 }
 
-/// One pixel's sums over its samples.
-#[derive(Default)]
-struct PixelSum {
-    radiance: Accumulator,
-    /// Samples whose first hit was self-emitting.
-    emitter_hits: u32,
+impl ElementSums {
+    /// Add a camera sample (a non-finite one is counted, not summed).
+    fn add_path_sample(&mut self, ps: &PathSample) {
+        if self.radiance.add(ps.radiance) {
+            self.emitter_hits += ps.first_hit_emissive as u64;
+        } else {
+            self.nonfinite += 1;
+        }
+    }
 }
 
-impl PixelSum {
-    /// Add a sample; false (and nothing added) if its radiance is not finite.
-    fn add(&mut self, ps: &PathSample) -> bool {
-        if !self.radiance.add(ps.radiance) {
-            return false;
-        }
-        self.emitter_hits += ps.first_hit_emissive as u32;
-        true
-    }
-
-    /// Mean, variances of the mean and emitter fraction over `spp` samples. The variances
-    /// are about the pixel as stored (its f32 mean and that mean's luminance).
-    fn finish(self, spp: u32) -> PixelOut {
-        let mean = self.radiance.mean();
-        let rgb = [mean[0] as f32, mean[1] as f32, mean[2] as f32];
-        let y = crate::color::luminance(rgb) as f64;
-        let channel_variance = self
-            .radiance
-            .channel_variance_of_mean(rgb.map(f64::from))
-            .map(|v| v as f32);
-        PixelOut {
-            rgb,
-            variance: self.radiance.variance_of_mean(y) as f32,
-            channel_variance,
-            emitter: self.emitter_hits as f32 / spp as f32,
-        }
+/// A pixel's mean, variances of the mean and emitter fraction from its sums over all its
+/// `spp` samples. The variances are about the pixel as stored (its f32 mean and that
+/// mean's luminance). A pure function of the sums, so a pixel merged from shards is
+/// finished to the same bits as one rendered whole.
+pub(crate) fn finish_pixel(sums: &ElementSums, spp: u32) -> PixelOut {
+    let mean = sums.radiance.mean();
+    let rgb = [mean[0] as f32, mean[1] as f32, mean[2] as f32];
+    let y = crate::color::luminance(rgb) as f64;
+    let channel_variance = sums
+        .radiance
+        .channel_variance_of_mean(rgb.map(f64::from))
+        .map(|v| v as f32);
+    PixelOut {
+        rgb,
+        variance: sums.radiance.variance_of_mean(y) as f32,
+        channel_variance,
+        emitter: sums.emitter_hits as f32 / spp as f32,
     }
 }

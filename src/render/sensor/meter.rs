@@ -20,6 +20,7 @@ use crate::render::sampling::{cosine_hemisphere, Frame};
 use crate::scene::Diffusor;
 
 use super::accumulator::Accumulator;
+use super::sums::ElementSums;
 
 /// Something that returns unbiased single-sample estimates of RGB irradiance.
 pub trait IrradianceEstimator: Sync {
@@ -132,51 +133,83 @@ pub(crate) fn meter_one_with<E: IrradianceEstimator>(
     seed: u64,
     scratch: &mut E::Scratch,
 ) -> (DiffusorReading, u64) {
+    let (sums, rays) = meter_sums(
+        index,
+        diffusor,
+        estimator,
+        budget,
+        seed,
+        scratch,
+        0..budget.samples,
+    );
+    (reading(diffusor, &sums), rays)
+}
+
+/// The sums of the samples `samples` (a range of `0..budget.samples`) of diffusor `index`,
+/// and the rays traced. With `budget.rel_error` the samples stop early at the target (only
+/// meaningful for the whole range, which is why a sharded render refuses a target).
+pub(crate) fn meter_sums<E: IrradianceEstimator>(
+    index: usize,
+    diffusor: &Diffusor,
+    estimator: &E,
+    budget: MeterBudget,
+    seed: u64,
+    scratch: &mut E::Scratch,
+    samples: std::ops::Range<u32>,
+) -> (ElementSums, u64) {
     let p = Vec3A::from(diffusor.position);
     let n = Vec3A::from(diffusor.normal).normalize_or(Vec3A::Y);
-    let mut irradiance = Accumulator::default();
+    let mut sums = ElementSums::default();
     let mut rays = 0u64;
-    let mut taken = 0u32;
-    // Samples that were NaN or infinite: dropped from the estimate, as a pixel's are.
-    let mut nonfinite = 0u32;
+    let mut taken = samples.start;
     let (mut samplers, mut estimates) = (Vec::new(), Vec::new());
-    while taken < budget.samples {
-        let end = (taken + BATCH).min(budget.samples);
+    while taken < samples.end {
+        let end = (taken + BATCH).min(samples.end);
         samplers.extend(
             (taken..end).map(|k| Sampler::new(seed, Stream::Diffusor(index as u64), k as u64)),
         );
         estimator.irradiance_samples(p, n, &mut samplers, &mut estimates, scratch);
         for &(e, r) in &estimates {
             rays += r as u64;
-            if !irradiance.add(e) {
-                nonfinite += 1;
+            // Samples that were NaN or infinite: dropped from the estimate, as a pixel's are.
+            if !sums.radiance.add(e) {
+                sums.nonfinite += 1;
             }
         }
         taken = end;
         if let Some(target) = budget.rel_error {
             if taken >= 1024 {
-                let (mean, se) = illuminance_and_error(&irradiance);
+                let (mean, se) = illuminance_and_error(&sums.radiance);
                 if mean > 0.0 && se / mean <= target {
                     break;
                 }
             }
         }
     }
-    let (illuminance, se) = illuminance_and_error(&irradiance);
-    let reading = DiffusorReading {
+    (sums, rays)
+}
+
+/// The reading of `diffusor` from its sums over all the samples it took: a pure function
+/// of the sums, so a reading merged from shards is the same as one metered whole.
+pub(crate) fn reading(diffusor: &Diffusor, sums: &ElementSums) -> DiffusorReading {
+    let n = Vec3A::from(diffusor.normal).normalize_or(Vec3A::Y);
+    let irradiance = &sums.radiance;
+    let (illuminance, se) = illuminance_and_error(irradiance);
+    let nonfinite = sums.nonfinite;
+    let taken = irradiance.count() + nonfinite;
+    DiffusorReading {
         name: diffusor.name.clone(),
         position: diffusor.position.to_array(),
         normal: n.to_array(),
         illuminance_lux: illuminance,
         std_error_lux: se,
         irradiance_rgb: irradiance.mean(),
-        samples: irradiance.count() as u64,
+        samples: irradiance.count(),
         source: format!("{:?}", diffusor.source).to_lowercase(),
         warning: (nonfinite > 0).then(|| {
             format!("{nonfinite} of {taken} samples were NaN or infinite and were dropped")
         }),
-    };
-    (reading, rays)
+    }
 }
 
 /// The illuminance (lux: the luminance of the mean irradiance) and its standard error.

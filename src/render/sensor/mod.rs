@@ -4,5 +4,7 @@
 
 pub(crate) mod accumulator;
 pub(crate) mod film;
+pub(crate) mod fixed;
 pub(crate) mod meter;
 pub(crate) mod placement;
+pub mod sums;
