@@ -42,6 +42,7 @@ mod comparison;
 mod config;
 mod rendered;
 mod run;
+pub mod shard;
 mod update;
 
 pub use builtin::builtin_scene;

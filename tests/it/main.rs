@@ -25,6 +25,7 @@ mod regress_detect;
 mod scene_load;
 mod scene_warnings;
 mod scenes_generated;
+mod shards;
 mod sky;
 mod stability;
 mod survey_claims;

@@ -32,6 +32,11 @@ pub struct RegressArgs {
     /// Only the cases with these names (repeatable).
     #[arg(long = "case", value_name = "NAME")]
     cases: Vec<String>,
+    /// Run only job I of N (0-based) of the cases: a deterministic share balanced by the
+    /// cases' expected cost, so that N jobs (a CI matrix) run every case exactly once; `auto`
+    /// as for `render --shard`.
+    #[arg(long, value_parser = crate::shard_cmd::parse_shard)]
+    shard: Option<crate::shard_cmd::ShardArg>,
 }
 
 /// Run `tonemeter regress`; returns the exit code.
@@ -82,11 +87,31 @@ pub fn run(args: RegressArgs) -> anyhow::Result<u8> {
         compare: CompareOptions::default(),
         tonemap_rel_tol: regress::DEFAULT_TONEMAP_REL_TOL,
     };
-    let cases: Vec<_> = config
+    let mut cases: Vec<_> = config
         .cases
         .iter()
         .filter(|c| args.cases.is_empty() || args.cases.contains(&c.name))
         .collect();
+    if let Some(shard) = args.shard {
+        let (index, count) = crate::shard_cmd::resolve(shard)?;
+        let jobs = regress::shard::deal(&cases, count as usize, args.update);
+        let all = cases.len();
+        cases = cases
+            .into_iter()
+            .zip(jobs)
+            .filter(|&(_, j)| j as u64 == index)
+            .map(|(c, _)| c)
+            .collect();
+        let names: Vec<&str> = cases.iter().map(|c| c.name.as_str()).collect();
+        println!(
+            "shard {index}/{count}: {} of {all} cases: {}",
+            cases.len(),
+            names.join(", ")
+        );
+        if cases.is_empty() {
+            return Ok(0);
+        }
+    }
     if cases.is_empty() {
         eprintln!(
             "tonemeter: error: {}: no [[case]] to run",

@@ -109,6 +109,14 @@ fn shard_from_env(count: Option<u64>) -> anyhow::Result<(u64, u64)> {
     Ok((index, n))
 }
 
+/// The index and count of `--shard` (from the environment for `auto`).
+pub fn resolve(shard: ShardArg) -> anyhow::Result<(u64, u64)> {
+    match shard {
+        ShardArg::Fixed(i, n) => Ok((i, n)),
+        ShardArg::Auto(count) => shard_from_env(count),
+    }
+}
+
 /// The options a shard cannot honour, as usage errors (checked before any file is read).
 pub fn check_usage(args: &RenderArgs) -> anyhow::Result<()> {
     if args.shard.is_none() && args.samples.is_none() {
@@ -134,8 +142,7 @@ pub struct Part {
 /// The part `--shard` or `--samples` asks for, if any (`settings.spp` resolved).
 pub fn requested(args: &RenderArgs, settings: &RenderSettings) -> anyhow::Result<Option<Part>> {
     let (i, n) = match (args.shard, args.samples) {
-        (Some(ShardArg::Fixed(i, n)), _) => (i, n),
-        (Some(ShardArg::Auto(count)), _) => shard_from_env(count)?,
+        (Some(shard), _) => resolve(shard)?,
         (None, Some((a, b))) => {
             if b > settings.spp {
                 return Err(crate::usage(format!(
