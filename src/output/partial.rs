@@ -1,7 +1,7 @@
 //! A shard's sums as an OpenEXR file: layer `pixels` (the image's size) and, when the
 //! render has diffusors or sensor points, layer `diffusors` (one pixel per element, in the
 //! render's order, height 1). Each layer has the [`ELEMENT_WORDS`] channels of
-//! [`word_names`], all `u32`: the exact fixed-point sums, 32 bits a channel. ZIP16
+//! [`word_names`], all `u32`: the exact fixed-point sums, 32 bits a channel. RLE
 //! compression, increasing line order (the bytes depend only on the sums).
 //!
 //! [`add_from_bytes`] adds a file's sums into running totals, so merging any number of
@@ -49,7 +49,13 @@ fn layer(
     Layer::new(
         (w, h),
         attrs,
-        Encoding::SMALL_LOSSLESS,
+        // RLE: the sums' high words are runs of zeros and their low words noise that no
+        // compressor shrinks, so ZIP would cost time for nothing.
+        Encoding {
+            compression: exr::prelude::Compression::RLE,
+            blocks: exr::prelude::Blocks::ScanLines,
+            line_order: exr::prelude::LineOrder::Increasing,
+        },
         AnyChannels::sort(SmallVec::from_vec(channels)),
     )
 }

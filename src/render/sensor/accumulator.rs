@@ -30,7 +30,8 @@ impl Accumulator {
     /// magnitude than the fixed-point sums allow ([`MAX_MAGNITUDE`]).
     #[inline]
     pub(crate) fn add(&mut self, sample: Vec3A) -> bool {
-        if !(sample.abs().max_element() as f64 <= MAX_MAGNITUDE) {
+        // `max_element` skips NaN, hence the separate finiteness test.
+        if !sample.is_finite() || sample.abs().max_element() as f64 > MAX_MAGNITUDE {
             return false;
         }
         self.n += 1;

@@ -90,6 +90,11 @@ impl Wide {
     /// The value in the summed quantity's units (the integer over 2^FRACTION_BITS), rounded
     /// to f64 — a pure function of the integer.
     pub(crate) fn value(self) -> f64 {
+        // From the magnitude: for a negative integer, `lo` of the two's complement is close
+        // to 2^128 and would cancel against `hi · 2^128` in f64.
+        if self.hi < 0 {
+            return -self.negated().value();
+        }
         (self.hi as f64 * 2f64.powi(128) + self.lo as f64) / SCALE
     }
 
