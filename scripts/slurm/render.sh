@@ -101,7 +101,7 @@ cat >"$merge_script" <<EOF
 #!/usr/bin/env bash
 # The merge of $stem's $shards shards (written by scripts/slurm/render.sh).
 set -euo pipefail
-exec$(quoted "$tonemeter" merge "${parts[@]}" --out "$out")
+exec$(quoted "$tonemeter" merge "${parts[@]}") --threads "\${SLURM_CPUS_PER_TASK:-$cpus}"$(quoted --out "$out")
 EOF
 chmod +x "$shard_script" "$merge_script"
 
