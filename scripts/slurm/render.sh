@@ -8,7 +8,8 @@
 # that runs only after every shard succeeded (--dependency=afterok), which writes into DIR
 # what a single `tonemeter render SCENE --out DIR` writes. DIR must be on a file system all
 # nodes share; the shards go to DIR/shards, one log per task to DIR/logs, the job scripts to
-# DIR/slurm. Render options (--spp, --resolution, --seed, ...) are passed to every shard.
+# DIR/slurm. The jobs run in the current folder, which must be shared too (a relative SCENE
+# stays relative). Render options (--spp, --resolution, --seed, ...) are passed to every shard.
 #
 #   --only-shard I[,J...]  resubmit only these shards (after a failure) and a new merge after them
 #   --merge-only           submit only the merge (the shards' files are already in DIR/shards)
@@ -19,7 +20,7 @@
 set -euo pipefail
 
 usage() {
-  sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//' >&2
+  sed -n '2,/^set /p' "$0" | sed -n 's/^# \{0,1\}//p' >&2
   exit 2
 }
 bad() { echo "render.sh: $*" >&2; exit 2; }
@@ -76,7 +77,6 @@ fi
 [ -x "$tonemeter" ] || { echo "render.sh: $tonemeter is not an executable" >&2; exit 1; }
 
 abs() { (cd "$(dirname "$1")" && printf '%s/%s\n' "$(pwd)" "$(basename "$1")"); }
-scene=$(abs "$scene")
 tonemeter=$(abs "$tonemeter")
 mkdir -p "$out/shards" "$out/logs" "$out/slurm"
 out=$(cd "$out" && pwd)
@@ -105,7 +105,9 @@ exec$(quoted "$tonemeter" merge "${parts[@]}") --threads "\${SLURM_CPUS_PER_TASK
 EOF
 chmod +x "$shard_script" "$merge_script"
 
-common=(--parsable --cpus-per-task "$cpus")
+# The jobs run where this was started (the scene path stays as given, so the outputs'
+# metadata equal those of `tonemeter render` run here).
+common=(--parsable --chdir "$(pwd)" --cpus-per-task "$cpus")
 [ -n "$partition" ] && common+=(--partition "$partition")
 [ -n "$time_limit" ] && common+=(--time "$time_limit")
 jobid() { local id; id=$("$@") || exit 1; echo "${id%%;*}"; }
@@ -139,7 +141,7 @@ else
   echo "merge:  job $merge_job, into $out"
 fi
 echo "logs:   $out/logs"
-echo "watch:  squeue -j ${shard_job:+$shard_job,}$merge_job"
+echo "watch:  squeue -t all -j ${shard_job:+$shard_job,}$merge_job -o '%.10i %.24j %.10T %.8M %R'"
 if [ "$merge_only" = 0 ]; then
   echo "if a shard fails, the merge never starts (squeue: DependencyNeverSatisfied): scancel $merge_job, then"
   echo "  resubmit shard I alone, with a new merge: $again --only-shard I"

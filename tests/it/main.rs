@@ -26,6 +26,7 @@ mod scene_load;
 mod scene_warnings;
 mod scenes_generated;
 mod sky;
+mod slurm;
 mod stability;
 mod survey_claims;
 mod tonemap_cli;
