@@ -70,6 +70,7 @@ if [ -n "$only" ]; then
 fi
 command -v sbatch >/dev/null || { echo "render.sh: sbatch not found (is this a Slurm login node?)" >&2; exit 1; }
 
+given_tonemeter=$tonemeter
 if [ -z "$tonemeter" ]; then
   tonemeter=$(command -v tonemeter) \
     || { echo "render.sh: no tonemeter on PATH; pass --tonemeter PATH or set TONEMETER" >&2; exit 1; }
@@ -116,7 +117,8 @@ jobid() { local id; id=$("$@") || exit 1; echo "${id%%;*}"; }
 again=$(quoted "$0" "$scene" --shards "$shards" --out "$out" --cpus-per-task "$cpus")
 [ -n "$partition" ] && again+=$(quoted --partition "$partition")
 [ -n "$time_limit" ] && again+=$(quoted --time "$time_limit")
-again+=$(quoted --tonemeter "$tonemeter" ${render_opts[@]+"${render_opts[@]}"})
+[ -n "$given_tonemeter" ] && again+=$(quoted --tonemeter "$tonemeter")
+[ ${#render_opts[@]} -gt 0 ] && again+=$(quoted "${render_opts[@]}")
 
 dep=() shard_job=""
 if [ "$merge_only" = 0 ]; then
