@@ -29,7 +29,10 @@ install() {
   echo "local-cluster: slurm-wlm or munge is missing; running: apt-get update && apt-get install -y --no-install-recommends slurm-wlm munge (a minute the first time)" >&2
   [ "$(id -u)" = 0 ] || skip "slurm-wlm/munge missing and not root, cannot apt-get install them"
   command -v apt-get >/dev/null 2>&1 || skip "slurm-wlm/munge missing and no apt-get"
-  { apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends slurm-wlm munge; } >&2 \
+  # The view test may be installing Chromium at the same time: the two installs take turns
+  # (flock on a shared file), and apt waits for a lock held by anything else.
+  flock /tmp/tonemeter-apt.lock sh -c 'apt-get -o DPkg::Lock::Timeout=900 update &&
+    DEBIAN_FRONTEND=noninteractive apt-get -o DPkg::Lock::Timeout=900 install -y --no-install-recommends slurm-wlm munge' >&2 \
     || skip "apt-get install slurm-wlm munge failed (no network or no Debian mirror?)"
   have_slurm || skip "apt-get ran but slurmctld/slurmd/sbatch/munged are still missing"
 }

@@ -9,7 +9,8 @@ if [ ! -x /usr/bin/chromium ]; then
   echo "view e2e: /usr/bin/chromium is missing; running: apt-get update && apt-get install -y chromium (a few minutes the first time)" >&2
   if [ "$(id -u)" != 0 ]; then skip "/usr/bin/chromium missing and not root, cannot apt-get install chromium"; fi
   command -v apt-get >/dev/null 2>&1 || skip "/usr/bin/chromium missing and no apt-get"
-  { apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y chromium; } >&2 \
+  # Take turns with other tests' installs (scripts/slurm/local-cluster.sh install).
+  flock /tmp/tonemeter-apt.lock sh -c 'apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y chromium' >&2 \
     || skip "apt-get install chromium failed (no network or no Debian mirror?)"
   [ -x /usr/bin/chromium ] || skip "apt-get ran but /usr/bin/chromium is still missing"
 fi
