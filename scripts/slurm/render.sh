@@ -47,7 +47,7 @@ while [ $# -gt 0 ]; do
     --only-shard) need_value "$@"; only=$2; shift 2 ;;
     --only-shard=*) only=${1#*=}; shift ;;
     --merge-only) merge_only=1; shift ;;
-    --shard | --shard=* | --threads | --threads=*)
+    --shard | --shard=* | --samples | --samples=* | --threads | --threads=*)
       bad "$1 is set by this script (one shard per array task, --threads from --cpus-per-task)" ;;
     -*) render_opts+=("$1"); shift ;;
     *)
@@ -60,7 +60,7 @@ done
 [ -n "$shards" ] || bad "--shards N is required"
 [[ $shards =~ ^[1-9][0-9]*$ ]] || bad "--shards must be a whole number ≥ 1, not '$shards'"
 [[ $cpus =~ ^[1-9][0-9]*$ ]] || bad "--cpus-per-task must be a whole number ≥ 1, not '$cpus'"
-[ -f "$scene" ] || { echo "render.sh: $scene: no such scene file" >&2; exit 1; }
+[ -f "$scene" ] || { echo "render.sh: $scene: no such scene file (the scene comes first: render.sh SCENE --shards N ...)" >&2; exit 1; }
 if [ -n "$only" ]; then
   [ "$merge_only" = 0 ] || bad "--only-shard and --merge-only exclude each other"
   [[ $only =~ ^[0-9]+(,[0-9]+)*$ ]] || bad "--only-shard takes shard numbers like 2 or 1,3, not '$only'"
