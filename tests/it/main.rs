@@ -27,6 +27,7 @@ mod scene_warnings;
 mod scenes_generated;
 mod shards;
 mod sky;
+mod slurm;
 mod stability;
 mod survey_claims;
 mod tonemap_cli;
