@@ -141,6 +141,8 @@ pub struct RenderReport {
     pub camera: String,
     /// Integrator (path, debug, normals).
     pub integrator: String,
+    /// How next-event estimates chose their light (`contribution`, `power`).
+    pub light_selection: String,
     /// Samples per pixel.
     pub spp: u32,
     /// Seed.
@@ -201,6 +203,7 @@ impl RenderReport {
             scene: scene.into(),
             camera: s.camera.clone(),
             integrator: format!("{:?}", settings.integrator).to_lowercase(),
+            light_selection: settings.light_selection.name().into(),
             spp: settings.spp,
             seed: settings.seed,
             threads: s.threads,

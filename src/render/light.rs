@@ -1,12 +1,14 @@
 //! Light sources in photometric units and their sampling for next-event estimation:
 //! emissive triangles (cd/m²), point and spot lights (cd), directional lights (lux) and a
 //! uniform sky (cd/m²), and point lights following a photometric table (cd by direction).
-//! One light is chosen per estimate with probability ∝ its power.
+//! One light is chosen per estimate by [`super::light_select`]: ∝ an estimate of its
+//! contribution at the shading point, or ∝ its power.
 
 use glam::Vec3A;
 use std::f32::consts::PI;
 use std::sync::Arc;
 
+use super::light_select::{LightSelection, Receiver, Selector};
 use super::sampling::{cosine_hemisphere, uniform_triangle, Frame};
 use crate::color::luminance;
 use crate::scene::photometry::Distribution;
@@ -146,7 +148,8 @@ pub struct FlatTriangle {
     pub double_sided: bool,
 }
 
-/// All lights plus a power-proportional selection distribution.
+/// All lights, their power-proportional selection distribution and the selection by
+/// contribution built on it.
 pub struct LightSet {
     /// The lights.
     pub lights: Vec<Light>,
@@ -157,6 +160,7 @@ pub struct LightSet {
     sky: Option<usize>,
     /// The intensity tables of photometric lights.
     tables: Vec<Arc<Distribution>>,
+    pub(super) selector: Selector,
 }
 
 impl LightSet {
@@ -288,6 +292,7 @@ impl LightSet {
         if let Some(last) = cdf.last_mut() {
             *last = 1.0;
         }
+        let selector = Selector::new(&lights, &power, &probability);
         LightSet {
             lights,
             cdf,
@@ -295,22 +300,35 @@ impl LightSet {
             mesh_first_light,
             sky,
             tables,
+            selector,
         }
     }
 
-    /// Selection probability of the triangle light on (mesh, triangle), if it emits.
+    /// Choose lights by `mode` from now on.
+    pub fn set_selection(&mut self, mode: LightSelection) {
+        self.selector.set_mode(mode);
+    }
+
+    /// The probability that [`Self::choose`] picks light `index` for `r`.
     #[inline]
-    pub fn triangle_probability(&self, mesh: u32, triangle: u32) -> f32 {
+    pub fn probability(&self, index: usize, r: &Receiver) -> f32 {
+        self.selector
+            .probability(self, r, index, self.probability[index])
+    }
+
+    /// Selection probability for `r` of the triangle light on (mesh, triangle), if it emits.
+    #[inline]
+    pub fn triangle_probability(&self, mesh: u32, triangle: u32, r: &Receiver) -> f32 {
         match self.mesh_first_light.get(mesh as usize) {
-            Some(&first) if first != u32::MAX => self.probability[(first + triangle) as usize],
+            Some(&first) if first != u32::MAX => self.probability((first + triangle) as usize, r),
             _ => 0.0,
         }
     }
 
-    /// Selection probability of the sky.
+    /// Selection probability of the sky for `r`.
     #[inline]
-    pub fn sky_probability(&self) -> f32 {
-        self.sky.map_or(0.0, |i| self.probability[i])
+    pub fn sky_probability(&self, r: &Receiver) -> f32 {
+        self.sky.map_or(0.0, |i| self.probability(i, r))
     }
 
     /// The sky's luminance seen along unit direction `dir`, if there is a sky.
@@ -325,17 +343,29 @@ impl LightSet {
         })
     }
 
-    /// Pick a light: returns (index, probability).
+    /// Pick a light for receiver `r` with `u` ∈ [0, 1): returns (index, probability).
     #[inline]
-    pub fn choose(&self, u: f32) -> Option<(usize, f32)> {
-        if self.cdf.is_empty() {
-            return None;
-        }
-        let i = self
-            .cdf
-            .partition_point(|&c| c <= u)
-            .min(self.cdf.len() - 1);
-        Some((i, self.probability[i]))
+    pub fn choose(&self, u: f32, r: &Receiver) -> Option<(usize, f32)> {
+        self.selector
+            .choose(self, r, u, |s, e, u| self.choose_power(s, e, u))
+    }
+
+    /// The power selection among lights `start..end` with `u` ∈ [0, 1) over that range:
+    /// (index, its probability among all lights).
+    #[inline]
+    fn choose_power(&self, start: usize, end: usize, u: f32) -> (usize, f32) {
+        let lo = if start == 0 { 0.0 } else { self.cdf[start - 1] };
+        let hi = self.cdf[end - 1];
+        let target = if start == 0 && end == self.cdf.len() {
+            u
+        } else {
+            lo + u * (hi - lo)
+        };
+        let i = start
+            + self.cdf[start..end]
+                .partition_point(|&c| c <= target)
+                .min(end - start - 1);
+        (i, self.probability[i])
     }
 
     /// Light `index` if it is a triangle of constant emission: the one kind whose samples

@@ -20,6 +20,7 @@ pub(crate) mod bsdf;
 pub(crate) mod camera;
 pub(crate) mod framing;
 pub(crate) mod light;
+pub(crate) mod light_select;
 pub(crate) mod pass;
 pub(crate) mod path;
 pub(crate) mod sampler;
@@ -30,6 +31,7 @@ pub(crate) mod shading;
 pub(crate) mod simd;
 pub(crate) mod vertex;
 
+pub use light_select::LightSelection;
 pub use pass::{
     record_rays, render, NoProgress, Progress, RelErrorCheck, RenderOutput, RenderStats,
     SensorSetOutput,

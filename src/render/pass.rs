@@ -305,14 +305,16 @@ fn render_with<Q: RayQuery>(
     let cam = PinholeCamera::new(&scene_camera, w, h);
     let (lo, hi) = camera::bounds(desc);
     let scene_radius = ((hi - lo).length() * 0.5).max(1e-3);
+    let mut stages = Stages::new(
+        desc,
+        scene_radius,
+        settings.max_depth,
+        settings.rr_depth.max(1),
+    );
+    stages.lights.set_selection(settings.light_selection);
     let integ = PathIntegrator {
         accel: &query,
-        stages: Stages::new(
-            desc,
-            scene_radius,
-            settings.max_depth,
-            settings.rr_depth.max(1),
-        ),
+        stages,
     };
 
     let mut diffusors = placement::diffusors(

@@ -124,13 +124,19 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
                 f32::INFINITY,
                 RayKind::Bounce,
             ) else {
-                if let Some(c) = self.stages.escaped(&v, &bounce, beta) {
+                if let Some(c) = self
+                    .stages
+                    .escaped(&v.light_receiver(origin), &bounce, beta)
+                {
                     *l += c;
                 }
                 return;
             };
             let sp = self.stages.shading.surface(bounce.origin, bounce.dir, &hit);
-            if let Some(c) = self.stages.landed(&sp, &bounce, beta) {
+            if let Some(c) = self
+                .stages
+                .landed(&sp, &bounce, beta, &v.light_receiver(origin))
+            {
                 *l += c;
             }
             depth += 1;

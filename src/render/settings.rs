@@ -57,6 +57,8 @@ pub struct RenderSettings {
     pub sensor_budget: Option<u64>,
     /// Place an N×N grid of diffusors at the first camera hits.
     pub auto_diffusors: Option<u32>,
+    /// How next-event estimates choose their light.
+    pub light_selection: super::LightSelection,
 }
 
 impl Default for RenderSettings {
@@ -76,6 +78,7 @@ impl Default for RenderSettings {
             sensor_spp: 1024,
             sensor_budget: None,
             auto_diffusors: None,
+            light_selection: super::LightSelection::default(),
         }
     }
 }

@@ -12,6 +12,7 @@ use std::f32::consts::PI;
 
 use super::bsdf::{Bsdf, BsdfAt};
 use super::light::{LightSample, LightSet};
+use super::light_select::Receiver;
 use super::sampler::Sampler;
 use super::sampling::{power_heuristic, power_heuristic_over_pdf, Frame};
 use super::shading::{ShadingScene, SurfacePoint};
@@ -60,6 +61,16 @@ pub(crate) struct Vertex {
 }
 
 impl Vertex {
+    /// The vertex as a light selection sees it, with its rays starting at `origin`.
+    #[inline(always)]
+    pub(crate) fn light_receiver(&self, origin: Vec3A) -> Receiver {
+        Receiver {
+            p: origin,
+            n: self.frame.n,
+            two_sided: self.bsdf.transmits(),
+        }
+    }
+
     /// A virtual diffusor at `p` facing unit normal `n`: an ideal cosine receiver.
     #[inline]
     pub(crate) fn receiver(p: Vec3A, n: Vec3A) -> Vertex {
@@ -241,17 +252,26 @@ impl<'a> Stages<'a> {
         origin: Vec3A,
         sampler: &mut Sampler,
     ) -> Option<LightSample> {
-        let (li, prob, u_pos) = self.choose_light(sampler)?;
+        let r = Receiver {
+            p: origin,
+            n,
+            two_sided: transmits,
+        };
+        let (li, prob, u_pos) = self.choose_light(sampler, &r)?;
         self.light_point_on(li, prob, u_pos, n, ng, transmits, origin)
     }
 
-    /// The first half of [`Self::light_point_from`]: its numbers, the chosen light and
-    /// the light's selection probability (None: no light).
+    /// The first half of [`Self::light_point_from`]: its numbers, the light chosen for
+    /// `r` and the light's selection probability (None: no light).
     #[inline(always)]
-    pub(crate) fn choose_light(&self, sampler: &mut Sampler) -> Option<(usize, f32, (f32, f32))> {
+    pub(crate) fn choose_light(
+        &self,
+        sampler: &mut Sampler,
+        r: &Receiver,
+    ) -> Option<(usize, f32, (f32, f32))> {
         let u_light = sampler.next_f32();
         let u_pos = sampler.next_2d();
-        let (li, prob) = self.lights.choose(u_light)?;
+        let (li, prob) = self.lights.choose(u_light, r)?;
         Some((li, prob, u_pos))
     }
 
@@ -331,29 +351,31 @@ impl<'a> Stages<'a> {
         bounce_along(v, origin, bsdf_direction(v, sampler)?, beta)
     }
 
-    /// What a bounce ray that left the scene brings back (the sky, MIS-weighted).
+    /// What a bounce ray that left the scene brings back (the sky, MIS-weighted); `r` is
+    /// the vertex the bounce left as the light selection saw it.
     #[inline(always)]
-    pub(crate) fn escaped(&self, v: &Vertex, bounce: &Bounce, beta: Vec3A) -> Option<Vec3A> {
-        self.escaped_from(v.frame.n, bounce, beta)
-    }
-
-    /// [`Self::escaped`] from the shading normal `n` of the vertex the bounce left.
-    #[inline(always)]
-    pub(crate) fn escaped_from(&self, n: Vec3A, bounce: &Bounce, beta: Vec3A) -> Option<Vec3A> {
+    pub(crate) fn escaped(&self, r: &Receiver, bounce: &Bounce, beta: Vec3A) -> Option<Vec3A> {
         let sky = self.lights.sky(bounce.dir)?;
-        let pdf_light = self.lights.sky_probability() * bounce.dir.dot(n).max(0.0) / PI;
+        let pdf_light = self.lights.sky_probability(r) * bounce.dir.dot(r.n).max(0.0) / PI;
         Some(beta * sky * power_heuristic(bounce.pdf, pdf_light))
     }
 
-    /// Emission found by a bounce ray that hit `sp` (MIS-weighted against the light sample).
+    /// Emission found by a bounce ray that hit `sp` (MIS-weighted against the light sample
+    /// the bounce's vertex, `r` to the light selection, took).
     #[inline(always)]
-    pub(crate) fn landed(&self, sp: &SurfacePoint, bounce: &Bounce, beta: Vec3A) -> Option<Vec3A> {
+    pub(crate) fn landed(
+        &self,
+        sp: &SurfacePoint,
+        bounce: &Bounce,
+        beta: Vec3A,
+        r: &Receiver,
+    ) -> Option<Vec3A> {
         let le = self.shading.emission(sp, bounce.dir);
         let emits = le.max_element() > 0.0;
         if !emits {
             return None;
         }
-        let prob = self.lights.triangle_probability(sp.mesh, sp.triangle);
+        let prob = self.lights.triangle_probability(sp.mesh, sp.triangle, r);
         let area = self.shading.triangle(sp.mesh, sp.triangle).area;
         let dist2 = (sp.p - bounce.origin).length_squared();
         let cos_l = sp.ng.dot(bounce.dir).abs().max(1e-8);

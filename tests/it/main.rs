@@ -16,6 +16,7 @@ mod falsecolor;
 mod gltf_surface_detail;
 mod grids;
 mod illuminance_image;
+mod light_selection;
 mod malformed;
 mod materials_reference;
 mod module_cycles;

@@ -14,6 +14,15 @@ use tonemeter::output::staged::Staged;
 use tonemeter::render::{self, IntegratorKind, Progress, RenderOverrides, RenderSettings};
 use tonemeter::scene::{self, Diffusor, DiffusorSource, GridCells, GridSpec, SensorSet};
 
+/// Light selection on the command line.
+#[derive(Clone, Copy, ValueEnum)]
+pub enum LightSelectionArg {
+    /// ∝ an estimate of each light's illuminance at the shading point.
+    Contribution,
+    /// ∝ each light's power.
+    Power,
+}
+
 /// Estimator choice on the command line.
 #[derive(Clone, Copy, ValueEnum)]
 pub enum IntegratorArg {
@@ -62,6 +71,10 @@ pub struct RenderArgs {
     /// Estimator.
     #[arg(long, value_enum, default_value = "path")]
     pub integrator: IntegratorArg,
+    /// How each next-event estimate chooses its light: `contribution` (∝ an estimate of
+    /// each light's illuminance at the shading point) or `power` (∝ each light's power).
+    #[arg(long, value_enum, default_value = "contribution")]
+    pub light_selection: LightSelectionArg,
     /// Add a diffusor: NAME@x,y,z[/nx,ny,nz] (metres; normal default +Y). Repeatable.
     #[arg(long = "diffusor", value_parser = parse_diffusor)]
     pub diffusor: Vec<Diffusor>,
@@ -353,6 +366,10 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
         sensor_spp: args.sensor_spp,
         sensor_budget: args.sensor_budget,
         auto_diffusors: args.diffusors,
+        light_selection: match args.light_selection {
+            LightSelectionArg::Contribution => render::LightSelection::Contribution,
+            LightSelectionArg::Power => render::LightSelection::Power,
+        },
         ..RenderSettings::resolve(&desc, &overrides)
     };
     if settings.width == 0 || settings.height == 0 || settings.spp == 0 {

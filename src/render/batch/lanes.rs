@@ -189,6 +189,17 @@ impl Lanes {
         )
     }
 
+    /// Lane `i`'s vertex as the light selection sees it (`Vertex::light_receiver`).
+    #[inline(always)]
+    pub(super) fn light_receiver(&self, i: usize) -> crate::render::light_select::Receiver {
+        let (n, _, origin) = self.normals_and_origin(i);
+        crate::render::light_select::Receiver {
+            p: origin,
+            n,
+            two_sided: self.transmits(i),
+        }
+    }
+
     /// Whether lane `i`'s surface transmits light.
     #[inline(always)]
     pub(super) fn transmits(&self, i: usize) -> bool {

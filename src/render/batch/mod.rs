@@ -259,7 +259,7 @@ fn sample_stage<Q: RayQuery>(
         // on triangles of constant emission (nearly all samples of most scenes) in
         // lanes, the other lights' points after them.
         let chosen = if live {
-            st.choose_light(&mut p.sampler)
+            st.choose_light(&mut p.sampler, &lanes.light_receiver(i))
         } else {
             None
         };
@@ -362,8 +362,7 @@ fn hit_stage(
                 surfaces.push((i as u32, sp))
             }
             None => {
-                let (n, _, _) = lanes.normals_and_origin(i);
-                if let Some(c) = st.escaped_from(n, bounce, p.beta) {
+                if let Some(c) = st.escaped(&lanes.light_receiver(i), bounce, p.beta) {
                     p.l += c;
                 }
                 p.bounce = None;
@@ -380,7 +379,8 @@ fn hit_stage(
         let Some(bounce) = &p.bounce else {
             continue;
         };
-        if let Some(c) = st.landed(sp, bounce, p.beta) {
+        // (Lane `i` still holds this path's vertex: lanes `< k ≤ i` are rewritten.)
+        if let Some(c) = st.landed(sp, bounce, p.beta, &lanes.light_receiver(*i as usize)) {
             p.l += c;
         }
         p.depth += 1;
