@@ -21,6 +21,7 @@ pub(crate) mod bsdf;
 pub(crate) mod camera;
 pub(crate) mod framing;
 pub(crate) mod light;
+pub(crate) mod light_select;
 pub(crate) mod pass;
 pub(crate) mod path;
 pub(crate) mod sampler;
@@ -32,6 +33,7 @@ pub mod shard;
 pub(crate) mod simd;
 pub(crate) mod vertex;
 
+pub use light_select::LightSelection;
 pub use pass::{
     finish_merged, record_rays, render, render_share, NoProgress, Progress, RelErrorCheck,
     RenderOutput, RenderStats, SensorSetOutput,
