@@ -275,10 +275,11 @@ pub struct LightReport {
     /// material); a photometric light has the type it was attached to.
     #[serde(rename = "type")]
     pub kind: String,
-    /// The photometric file (IES or EULUMDAT), for lights that follow one.
+    /// The photometric file (IES or EULUMDAT), or the sky's environment map, for lights
+    /// that follow one.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub file: Option<String>,
-    /// The photometric file's format, e.g. `IES LM-63-2002`.
+    /// The file's format, e.g. `IES LM-63-2002` or `OpenEXR`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub format: Option<String>,
     /// Luminous flux emitted, lm: 4π·I for a point light, the cone's flux for a spot, the
@@ -380,6 +381,13 @@ pub fn lights(desc: &crate::scene::SceneDesc) -> Vec<LightReport> {
     if let Some(s) = desc.sky_cd_m2.filter(|s| luminance(*s) > 0.0) {
         let e = desc.sky_model.horizontal_illuminance(luminance(s)) as f64;
         out.push(entry("sky", "sky", None, Some(e)));
+    }
+    if let Some(m) = &desc.sky_map {
+        out.push(LightReport {
+            file: Some(m.file.display().to_string()),
+            format: Some(m.format.to_string()),
+            ..entry("sky", "sky", None, Some(m.horizontal_illuminance_lux()))
+        });
     }
     out
 }

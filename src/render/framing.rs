@@ -106,7 +106,7 @@ fn sources(desc: &SceneDesc) -> Vec<Source> {
             Light::Directional { direction, .. } => Source::Direction(*direction),
         })
         .collect();
-    if desc.sky_cd_m2.is_some_and(|s| s.iter().any(|&c| c > 0.0)) {
+    if desc.sky_cd_m2.is_some_and(|s| s.iter().any(|&c| c > 0.0)) || desc.sky_map.is_some() {
         out.push(Source::Everywhere);
     }
     let emitters: Vec<Vec3> = desc

@@ -1,6 +1,7 @@
 //! Light sources in photometric units and their sampling for next-event estimation:
 //! emissive triangles (cd/m²), point and spot lights (cd), directional lights (lux) and a
-//! uniform sky (cd/m²), and point lights following a photometric table (cd by direction).
+//! uniform sky (cd/m²), an environment map as the sky (cd/m², sampled by its
+//! [`SkyDistribution`]), and point lights following a photometric table (cd by direction).
 //! One light is chosen per estimate with probability ∝ its power.
 
 use glam::Vec3A;
@@ -8,7 +9,9 @@ use std::f32::consts::PI;
 use std::sync::Arc;
 
 use super::sampling::{cosine_hemisphere, uniform_triangle, Frame};
+use super::sky_distribution::SkyDistribution;
 use crate::color::luminance;
+use crate::scene::envmap::EnvMap;
 use crate::scene::photometry::Distribution;
 use crate::scene::{AlphaMode, Light as LightDesc, SceneDesc, SkyModel};
 
@@ -82,6 +85,14 @@ pub enum Light {
         /// How it varies with direction.
         model: SkyModel,
     },
+    /// The sky as an environment map ([`LightSet`]'s `sky_map`).
+    SkyMap,
+}
+
+/// An environment map and its importance-sampling distribution (in the map's frame).
+struct SkyMap {
+    map: Arc<EnvMap>,
+    distribution: SkyDistribution,
 }
 
 /// A light sample for a receiving point.
@@ -157,6 +168,8 @@ pub struct LightSet {
     sky: Option<usize>,
     /// The intensity tables of photometric lights.
     tables: Vec<Arc<Distribution>>,
+    /// The environment map of a [`Light::SkyMap`].
+    sky_map: Option<SkyMap>,
 }
 
 impl LightSet {
@@ -260,7 +273,22 @@ impl LightSet {
             }
         }
         let mut sky = None;
-        if let Some(s) = desc.sky_cd_m2 {
+        let sky_map = desc.sky_map.as_ref().and_then(|map| {
+            let t = &map.texels_cd_m2;
+            let distribution = SkyDistribution::from_cells(map.width, map.height, |c, r| {
+                luminance(t[(r * map.width + c) as usize])
+            })?;
+            sky = Some(lights.len());
+            lights.push(Light::SkyMap);
+            // As the uniform sky's π² r² L: π r² times a quarter of ∫ L dω.
+            let integral = map.luminance_integral() as f32;
+            power.push(PI * scene_radius * scene_radius * 0.25 * integral);
+            Some(SkyMap {
+                map: map.clone(),
+                distribution,
+            })
+        });
+        if let Some(s) = desc.sky_cd_m2.filter(|_| sky_map.is_none()) {
             if luminance(s) > 0.0 {
                 sky = Some(lights.len());
                 lights.push(Light::Sky {
@@ -295,6 +323,7 @@ impl LightSet {
             mesh_first_light,
             sky,
             tables,
+            sky_map,
         }
     }
 
@@ -307,12 +336,6 @@ impl LightSet {
         }
     }
 
-    /// Selection probability of the sky.
-    #[inline]
-    pub fn sky_probability(&self) -> f32 {
-        self.sky.map_or(0.0, |i| self.probability[i])
-    }
-
     /// The sky's luminance seen along unit direction `dir`, if there is a sky.
     #[inline]
     pub fn sky(&self, dir: Vec3A) -> Option<Vec3A> {
@@ -321,8 +344,25 @@ impl LightSet {
                 luminance_cd_m2,
                 model,
             } => luminance_cd_m2 * model.relative_luminance(dir.y),
+            Light::SkyMap => self
+                .sky_map
+                .as_ref()
+                .map_or(Vec3A::ZERO, |s| s.map.radiance(dir)),
             _ => Vec3A::ZERO,
         })
+    }
+
+    /// The pdf in solid angle (selection included) with which [`Self::sample`] picks unit
+    /// direction `dir` from the sky, for a receiver of shading normal `n`; 0 without a sky.
+    #[inline]
+    pub fn sky_pdf(&self, dir: Vec3A, n: Vec3A) -> f32 {
+        match self.sky.map(|i| (i, &self.lights[i])) {
+            Some((i, Light::SkyMap)) => self.sky_map.as_ref().map_or(0.0, |s| {
+                self.probability[i] * s.distribution.pdf(s.map.to_map(dir))
+            }),
+            Some((i, _)) => self.probability[i] * dir.dot(n).max(0.0) / PI,
+            None => 0.0,
+        }
     }
 
     /// Pick a light: returns (index, probability).
@@ -502,6 +542,22 @@ impl LightSet {
                     point: p,
                     value: luminance_cd_m2 * model.relative_luminance(wi.y),
                     pdf,
+                    is_delta: false,
+                })
+            }
+            Light::SkyMap => {
+                let s = self.sky_map.as_ref()?;
+                let (d, pdf) = s.distribution.sample(u);
+                let value = s.map.radiance_map_frame(d);
+                if pdf <= 0.0 || value == Vec3A::ZERO {
+                    return None;
+                }
+                Some(LightSample {
+                    wi: s.map.to_world(d),
+                    distance: f32::INFINITY,
+                    point: p,
+                    value,
+                    pdf: prob * pdf,
                     is_delta: false,
                 })
             }

@@ -2,8 +2,8 @@
 //!
 //! - [`simd`]: the lane width and the per-lane helpers of the batched kernels;
 //! - [`sampler`], [`sampling`]: deterministic random numbers, Monte Carlo warps;
-//! - [`bsdf`], [`light`], [`shading`], [`camera`], [`framing`]: the reflection model, the
-//!   lights, the scene as the integrator reads it at hits, the pinhole camera and the
+//! - [`bsdf`], [`sky_distribution`], [`light`], [`shading`], [`camera`], [`framing`]: the
+//!   reflection model, the sky's importance sampling, the lights, the scene as the integrator reads it at hits, the pinhole camera and the
 //!   automatic one of a scene without a camera;
 //! - [`settings`]: what a render is asked to do;
 //! - [`vertex`]: the path vertex and the stages of extending a path — the contract of
@@ -28,6 +28,7 @@ pub(crate) mod sensor;
 pub(crate) mod settings;
 pub(crate) mod shading;
 pub(crate) mod simd;
+pub(crate) mod sky_distribution;
 pub(crate) mod vertex;
 
 pub use pass::{

@@ -8,7 +8,6 @@
 //! which their rays reach Embree differs.
 
 use glam::Vec3A;
-use std::f32::consts::PI;
 
 use super::bsdf::{Bsdf, BsdfAt};
 use super::light::{LightSample, LightSet};
@@ -341,7 +340,7 @@ impl<'a> Stages<'a> {
     #[inline(always)]
     pub(crate) fn escaped_from(&self, n: Vec3A, bounce: &Bounce, beta: Vec3A) -> Option<Vec3A> {
         let sky = self.lights.sky(bounce.dir)?;
-        let pdf_light = self.lights.sky_probability() * bounce.dir.dot(n).max(0.0) / PI;
+        let pdf_light = self.lights.sky_pdf(bounce.dir, n);
         Some(beta * sky * power_heuristic(bounce.pdf, pdf_light))
     }
 

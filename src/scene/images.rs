@@ -24,6 +24,11 @@ pub(crate) fn with_texel_limit<T>(texels: u64, load: impl FnOnce() -> T) -> T {
     load()
 }
 
+/// The texel limit of the load running on this thread.
+pub(crate) fn texel_limit() -> u64 {
+    TEXEL_LIMIT.with(|c| c.get())
+}
+
 /// The bytes of the image file `rel` (relative to the scene's `folder`), which `what`
 /// describes (the material slot); the error is the whole message.
 pub(crate) fn read_image_file(folder: &Path, rel: &str, what: &str) -> Result<Vec<u8>, String> {

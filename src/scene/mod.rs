@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 
 mod advice;
 pub mod emission;
+pub mod envmap;
 mod files;
 pub mod gltf;
 mod images;
@@ -422,6 +423,9 @@ pub struct SceneDesc {
     pub sky_cd_m2: Option<[f32; 3]>,
     /// How the sky's luminance varies with direction.
     pub sky_model: SkyModel,
+    /// An environment map as the sky (sidecar `[sky] map`): it replaces
+    /// [`Self::sky_cd_m2`], which is then `None`.
+    pub sky_map: Option<std::sync::Arc<envmap::EnvMap>>,
     /// Virtual diffusors placed in the scene files.
     pub diffusors: Vec<Diffusor>,
     /// Sensor grids of the scene files (and any a caller adds, such as `--grid` and
@@ -449,6 +453,10 @@ impl SceneDesc {
     pub fn has_light(&self) -> bool {
         !self.lights.is_empty()
             || self.sky_cd_m2.is_some_and(|s| s.iter().any(|&c| c > 0.0))
+            || self
+                .sky_map
+                .as_ref()
+                .is_some_and(|m| m.luminance_integral() > 0.0)
             || self
                 .meshes
                 .iter()

@@ -58,6 +58,10 @@ struct SkyT {
     zenith_luminance_cd_m2: Option<f32>,
     horizontal_illuminance_lux: Option<f32>,
     color: Option<[f32; 3]>,
+    map: Option<String>,
+    units: Option<String>,
+    scale: Option<f32>,
+    rotation_deg: Option<f32>,
 }
 
 #[derive(Deserialize, Clone, Copy, PartialEq, Debug)]
@@ -121,20 +125,33 @@ impl Src<'_> {
         let (line, _) = self.line_col(span.start);
         Error::scene_at(self.path, format!("line {line}"), msg)
     }
-    /// A toml parse/deserialize error, at the line and column toml reports.
+    /// A toml parse/deserialize error, at the line and column toml reports; an unknown key
+    /// gets the nearest valid one.
     fn toml_err(&self, e: &toml::de::Error) -> Error {
+        let message = e.message().trim();
+        let message = format!("{message}{}", unknown_key_hint(message));
         match e.span() {
             Some(span) => {
                 let (line, col) = self.line_col(span.start);
-                Error::scene_at(
-                    self.path,
-                    format!("line {line} column {col}"),
-                    e.message().trim().to_string(),
-                )
+                Error::scene_at(self.path, format!("line {line} column {col}"), message)
             }
-            None => Error::scene(self.path, e.message().trim().to_string()),
+            None => Error::scene(self.path, message),
         }
     }
+}
+
+/// ` (did you mean 'X'?)` for serde's "unknown field `k`, expected one of `a`, `b`", when
+/// a valid key is near `k`.
+fn unknown_key_hint(message: &str) -> String {
+    let Some(rest) = message.strip_prefix("unknown field `") else {
+        return String::new();
+    };
+    let mut quoted = rest.split('`').step_by(2);
+    let Some(name) = quoted.next() else {
+        return String::new();
+    };
+    let valid: Vec<&str> = quoted.collect();
+    super::names::did_you_mean(name, &valid)
 }
 
 fn finite3(v: [f32; 3]) -> bool {
@@ -216,6 +233,93 @@ fn sky_model_and_luminance(
         v
     };
     Ok((model, l))
+}
+
+/// The `[sky]` table with `map`: the environment map file `rel` (relative to the sidecar's
+/// `folder`), its texels scaled to cd/m² by exactly one of `units = "cd/m2"` (they are),
+/// `scale` (a factor) or `horizontal_illuminance_lux` (the factor that gives that unoccluded
+/// horizontal illuminance), and turned by `rotation_deg` about +Y.
+fn sky_map(
+    src: &Src,
+    span: std::ops::Range<usize>,
+    s: &SkyT,
+    rel: &str,
+    folder: &Path,
+) -> crate::Result<super::envmap::EnvMap> {
+    let other = [
+        ("model", s.model.is_some()),
+        ("luminance_cd_m2", s.luminance_cd_m2.is_some()),
+        ("zenith_luminance_cd_m2", s.zenith_luminance_cd_m2.is_some()),
+        ("color", s.color.is_some()),
+    ];
+    if let Some((k, _)) = other.iter().find(|(_, g)| *g) {
+        return Err(src.err(
+            span,
+            format!("sky.{k} does not apply to a sky map: the map gives the sky's luminance"),
+        ));
+    }
+    let rotation_deg = match s.rotation_deg {
+        Some(r) if !r.is_finite() => {
+            return Err(src.err(span, format!("sky.rotation_deg must be finite, got {r}")))
+        }
+        r => r.unwrap_or(0.0),
+    };
+    enum Units {
+        Absolute,
+        Scale(f32),
+        Horizontal(f32),
+    }
+    let units = match (&s.units, s.scale, s.horizontal_illuminance_lux) {
+        (Some(u), None, None) if u == "cd/m2" => Units::Absolute,
+        (Some(u), None, None) => {
+            return Err(src.err(
+                span,
+                format!(
+                    "sky.units {u:?} is not a unit tonemeter knows for a sky map{}",
+                    super::names::hint(u, &["cd/m2"])
+                ),
+            ))
+        }
+        (None, Some(k), None) => Units::Scale(non_negative(src, span.clone(), k, "sky.scale")?),
+        (None, None, Some(e)) => Units::Horizontal(non_negative(
+            src,
+            span.clone(),
+            e,
+            "sky.horizontal_illuminance_lux",
+        )?),
+        _ => {
+            return Err(src.err(
+                span,
+                "a sky map needs exactly one of units = \"cd/m2\" (its texels are cd/m²), \
+                 scale (a factor to cd/m²) or horizontal_illuminance_lux",
+            ))
+        }
+    };
+    let file = folder.join(rel);
+    let (format, w, h, texels) = super::envmap::read_file(&file, super::images::texel_limit())
+        .map_err(|m| src.err(span.clone(), format!("sky.map: {m}")))?;
+    let mut map = super::envmap::EnvMap::new(file, format, w, h, texels, rotation_deg);
+    let k = match units {
+        Units::Absolute => 1.0,
+        Units::Scale(k) => k,
+        Units::Horizontal(e) => {
+            let e0 = map.horizontal_illuminance_lux();
+            if e0 <= 0.0 {
+                return Err(src.err(
+                    span,
+                    "sky.horizontal_illuminance_lux: the map is black above the horizon, so no \
+                     scale gives it a horizontal illuminance",
+                ));
+            }
+            (e as f64 / e0) as f32
+        }
+    };
+    if k != 1.0 {
+        for t in &mut map.texels_cd_m2 {
+            *t = t.map(|c| c * k);
+        }
+    }
+    Ok(map)
 }
 
 fn non_negative(src: &Src, span: std::ops::Range<usize>, v: f32, what: &str) -> crate::Result<f32> {
@@ -401,10 +505,22 @@ pub(crate) fn load_scaled(path: &Path, emission_scale: Option<f32>) -> crate::Re
     // ---- sky
     if let Some(s) = &file.sky {
         let (span, s) = (s.span(), s.get_ref());
-        let (model, l) = sky_model_and_luminance(&src, span.clone(), s)?;
-        let c = colour(&src, span, s.color, "sky")?;
-        scene.sky_cd_m2 = Some(with_luminance(c, l));
-        scene.sky_model = model;
+        if let Some(rel) = &s.map {
+            scene.sky_map = Some(std::sync::Arc::new(sky_map(&src, span, s, rel, &folder)?));
+        } else {
+            let map_key = [
+                ("units", s.units.is_some()),
+                ("scale", s.scale.is_some()),
+                ("rotation_deg", s.rotation_deg.is_some()),
+            ];
+            if let Some((k, _)) = map_key.iter().find(|(_, g)| *g) {
+                return Err(src.err(span, format!("sky.{k} applies only to a sky map (sky.map)")));
+            }
+            let (model, l) = sky_model_and_luminance(&src, span.clone(), s)?;
+            let c = colour(&src, span, s.color, "sky")?;
+            scene.sky_cd_m2 = Some(with_luminance(c, l));
+            scene.sky_model = model;
+        }
     }
 
     // ---- lights (added)

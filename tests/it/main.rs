@@ -11,6 +11,7 @@ mod cli_render;
 mod compare;
 mod compare_colour;
 mod diffusors;
+mod envmap;
 mod exr_io;
 mod falsecolor;
 mod gltf_surface_detail;
