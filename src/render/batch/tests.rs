@@ -145,6 +145,8 @@ fn irradiance_batches_equal_one_sample_at_a_time() {
         .lights
         .push(photometric_light(Vec3::from((lo + hi) * 0.5)));
     assert_irradiance_batches_match(&default, 8, 64);
+    default.sky_map = Some(sky_map());
+    assert_irradiance_batches_match(&default, 8, 64);
     assert_irradiance_batches_match(&with_surface_details(load("scenes/default.gltf")), 8, 64);
     assert_irradiance_batches_match(&load(STAIRCASE), 8, 100);
 }
@@ -238,6 +240,29 @@ fn with_surface_details(mut d: SceneDesc) -> SceneDesc {
     d
 }
 
+/// A 16 × 8 sky map with a bright patch over a varying rest, turned 30° about +Y.
+fn sky_map() -> std::sync::Arc<crate::scene::envmap::EnvMap> {
+    let texels = (0..16 * 8)
+        .map(|i| {
+            let (c, r) = (i % 16, i / 16);
+            let l = if (c, r) == (5, 2) {
+                5e4
+            } else {
+                50.0 + 20.0 * (c + 3 * r) as f32
+            };
+            [l, 0.9 * l, 1.1 * l]
+        })
+        .collect();
+    std::sync::Arc::new(crate::scene::envmap::EnvMap::new(
+        "test.exr".into(),
+        "OpenEXR",
+        16,
+        8,
+        texels,
+        30.0,
+    ))
+}
+
 /// Textured, large: the real staircase scene kept beside the repository.
 const STAIRCASE: &str = "../shared/scenes/staircase/staircase.glb";
 
@@ -310,6 +335,9 @@ fn batches_equal_one_path_at_a_time() {
         },
         photometric_light(centre),
     ]);
+    assert_batches_match(&default, 8, 64);
+    // The sky as an environment map (importance-sampled, MIS on escaped paths).
+    default.sky_map = Some(sky_map());
     assert_batches_match(&default, 8, 64);
     assert_batches_match(&with_surface_details(load("scenes/default.gltf")), 8, 64);
     assert_batches_match(&load(STAIRCASE), 8, 64);
