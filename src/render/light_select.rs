@@ -142,7 +142,7 @@ impl Cluster {
                     intensity += (pw / (4.0 * PI)) as f64;
                     all_directed = false;
                 }
-                Light::Directional { .. } | Light::Sky { .. } => return None,
+                Light::Directional { .. } | Light::Sky { .. } | Light::SkyMap => return None,
             }
         }
         if lo.x > hi.x {
@@ -222,6 +222,10 @@ impl LightSet {
                 let sides = if r.two_sided { 2.0 } else { 1.0 };
                 sides * model.horizontal_illuminance(luminance(luminance_cd_m2.into()))
             }
+            Light::SkyMap => {
+                let sides = if r.two_sided { 2.0 } else { 1.0 };
+                sides * self.sky_map_mean_illuminance_lux()
+            }
             Light::Point { .. }
             | Light::Spot { .. }
             | Light::Photometric { .. }
@@ -265,7 +269,10 @@ pub(crate) struct Selector {
 
 /// Whether a light may be merged with its neighbours into a cluster group.
 fn mergeable(l: &Light) -> bool {
-    !matches!(l, Light::Directional { .. } | Light::Sky { .. })
+    !matches!(
+        l,
+        Light::Directional { .. } | Light::Sky { .. } | Light::SkyMap
+    )
 }
 
 impl Selector {

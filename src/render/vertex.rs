@@ -8,7 +8,6 @@
 //! which their rays reach Embree differs.
 
 use glam::Vec3A;
-use std::f32::consts::PI;
 
 use super::bsdf::{Bsdf, BsdfAt};
 use super::light::{LightSample, LightSet};
@@ -356,7 +355,7 @@ impl<'a> Stages<'a> {
     #[inline(always)]
     pub(crate) fn escaped(&self, r: &Receiver, bounce: &Bounce, beta: Vec3A) -> Option<Vec3A> {
         let sky = self.lights.sky(bounce.dir)?;
-        let pdf_light = self.lights.sky_probability(r) * bounce.dir.dot(r.n).max(0.0) / PI;
+        let pdf_light = self.lights.sky_pdf(bounce.dir, r);
         Some(beta * sky * power_heuristic(bounce.pdf, pdf_light))
     }
 
