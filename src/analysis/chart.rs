@@ -76,7 +76,8 @@ pub struct ChartResult {
     pub rungs: Vec<Rung>,
 }
 
-fn fnv1a(bytes: &[u8], mut h: u64) -> u64 {
+/// FNV-1a over `bytes`, continuing from `h` (the cache keys of references).
+pub fn fnv1a(bytes: &[u8], mut h: u64) -> u64 {
     for &b in bytes {
         h ^= b as u64;
         h = h.wrapping_mul(0x100000001b3);

@@ -8,6 +8,7 @@ pub mod chart;
 pub mod plot;
 pub mod regions;
 pub mod stability;
+pub mod time_to_error;
 
 use crate::image::RadianceImage;
 use crate::render::{self, NoProgress, RenderOutput, RenderSettings};

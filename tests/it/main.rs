@@ -28,6 +28,7 @@ mod scenes_generated;
 mod sky;
 mod stability;
 mod survey_claims;
+mod time_to_error;
 mod tonemap_cli;
 mod tonemap_props;
 mod tonemap_stderr;

@@ -31,9 +31,24 @@ pub struct ChartArgs {
     /// Output folder for `<stem>.chart.{png,svg,csv,json}` and the cached reference.
     #[arg(long, default_value = "out")]
     pub out: PathBuf,
+    /// Time to error of two or more render settings instead (`<stem>.time-to-error.{png,svg,csv}`):
+    /// each rendered through `tonemeter render` over the ladder and --seeds, against its own
+    /// reference; by default guiding off and on.
+    #[arg(long)]
+    pub time_to_error: bool,
+    /// With --time-to-error: a setting to compare, LABEL=FLAGS (render flags, e.g.
+    /// "deep=--max-depth 12"); repeatable.
+    #[arg(long, requires = "time_to_error")]
+    pub variant: Vec<String>,
+    /// With --time-to-error: seeds per rung.
+    #[arg(long, default_value_t = 4, requires = "time_to_error")]
+    pub seeds: u32,
 }
 
 pub fn run(args: ChartArgs) -> anyhow::Result<u8> {
+    if args.time_to_error {
+        return crate::time_to_error_cmd::run(&args);
+    }
     let settings = chart::ChartSettings {
         spp: args.spp.clone(),
         reference_spp: args.reference_spp,

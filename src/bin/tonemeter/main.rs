@@ -10,6 +10,7 @@ mod falsecolor_cmd;
 mod regress_cmd;
 mod render_cmd;
 mod stability_cmd;
+mod time_to_error_cmd;
 mod tonemap_cmd;
 mod view_cmd;
 mod view_http;
