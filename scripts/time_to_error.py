@@ -247,10 +247,8 @@ class Mitsuba:
         self.np, self.mi = np, mi
         self.name = "Mitsuba llvm_ad_rgb"
         self.version = f"mitsuba {mi.__version__} llvm_ad_rgb"
-        doc = {"materials": [{} for _ in meta["albedo"]]}
         # Emitters: the glTF materials' luminance, read back from the lambert glb.
-        doc0, _ = xc.read_glb(frame_dir / "lambert.glb")
-        doc["materials"] = doc0["materials"]
+        doc, _ = xc.read_glb(frame_dir / "lambert.glb")
         meshes = [(Path(p), mat, has_n, n) for p, mat, has_n, n in meta["meshes"]]
         cam = {k: (np.array(v) if isinstance(v, list) else v) for k, v in meta["camera"].items()}
         d = self._scene_dict(xc, meshes, doc, meta, cam, res, depth)

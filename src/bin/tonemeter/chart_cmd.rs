@@ -46,9 +46,6 @@ pub struct ChartArgs {
 }
 
 pub fn run(args: ChartArgs) -> anyhow::Result<u8> {
-    if args.time_to_error {
-        return crate::time_to_error_cmd::run(&args);
-    }
     let settings = chart::ChartSettings {
         spp: args.spp.clone(),
         reference_spp: args.reference_spp,

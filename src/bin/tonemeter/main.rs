@@ -135,6 +135,7 @@ fn main() -> ExitCode {
         Command::Compare(a) => compare_cmd::run(a),
         Command::Regress(a) => regress_cmd::run(a),
         Command::Stability(a) => stability_cmd::run(a),
+        Command::Chart(a) if a.time_to_error => time_to_error_cmd::run(&a),
         Command::Chart(a) => chart_cmd::run(a),
         Command::View(a) => view_cmd::run(a),
         Command::Falsecolor(a) => falsecolor_cmd::run(a),
