@@ -32,6 +32,7 @@ mod sky;
 mod slurm;
 mod stability;
 mod survey_claims;
+mod time_to_error;
 mod tonemap_cli;
 mod tonemap_props;
 mod tonemap_stderr;

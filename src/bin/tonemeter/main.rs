@@ -11,6 +11,7 @@ mod regress_cmd;
 mod render_cmd;
 mod shard_cmd;
 mod stability_cmd;
+mod time_to_error_cmd;
 mod tonemap_cmd;
 mod view_cmd;
 mod view_http;
@@ -140,6 +141,7 @@ fn main() -> ExitCode {
         Command::Compare(a) => compare_cmd::run(a),
         Command::Regress(a) => regress_cmd::run(a),
         Command::Stability(a) => stability_cmd::run(a),
+        Command::Chart(a) if a.time_to_error => time_to_error_cmd::run(&a),
         Command::Chart(a) => chart_cmd::run(a),
         Command::View(a) => view_cmd::run(a),
         Command::Falsecolor(a) => falsecolor_cmd::run(a),
