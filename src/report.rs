@@ -172,6 +172,9 @@ pub struct RenderReport {
     /// With `--diffusor-rel-error`: how many diffusors and sensor points missed it.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub diffusor_rel_error: Option<RelErrorSection>,
+    /// With path guiding: the training passes' cost and the guide's size.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub guiding: Option<crate::render::GuidingStats>,
     /// Samples per second of the image and of the diffusors.
     pub throughput: Throughput,
     /// Non-fatal problems.
@@ -244,6 +247,7 @@ impl RenderReport {
                 })
                 .collect(),
             diffusor_rel_error: out.rel_error.as_ref().map(RelErrorSection::from),
+            guiding: s.guiding.clone(),
             throughput: {
                 let rate = |n: u64, t: f64| if t > 0.0 { n as f64 / t } else { 0.0 };
                 let image = rate(s.pixel_samples, s.tile_thread_s);

@@ -7,6 +7,8 @@
 //!   automatic one of a scene without a camera;
 //! - [`settings`]: what a render is asked to do;
 //! - [`vertex`]: the path vertex and the stages of extending a path — the contract of
+//! - [`guiding`]: the path guide (where light arrives from, learned in training passes)
+//!   that the stages sample from when a render guides;
 //! - [`path`]: the path tracer one path at a time, the readable reference, and
 //! - [`batch`]: the same paths in batches, stage by stage in SIMD lanes, bit-identical to
 //!   the reference (its tests compare the two);
@@ -19,6 +21,7 @@ pub(crate) mod batch;
 pub(crate) mod bsdf;
 pub(crate) mod camera;
 pub(crate) mod framing;
+pub(crate) mod guiding;
 pub(crate) mod light;
 pub(crate) mod pass;
 pub(crate) mod path;
@@ -31,7 +34,9 @@ pub(crate) mod simd;
 pub(crate) mod vertex;
 
 pub use pass::{
-    record_rays, render, NoProgress, Progress, RelErrorCheck, RenderOutput, RenderStats,
-    SensorSetOutput,
+    record_rays, render, GuidingStats, NoProgress, Progress, RelErrorCheck, RenderOutput,
+    RenderStats, SensorSetOutput,
 };
-pub use settings::{IntegratorKind, RenderOverrides, RenderSettings, MIN_SENSOR_SAMPLES};
+pub use settings::{
+    IntegratorKind, RenderOverrides, RenderSettings, DEFAULT_GUIDING, MIN_SENSOR_SAMPLES,
+};

@@ -61,6 +61,25 @@ pub struct RenderStats {
     pub embree_version: i64,
     /// Camera used.
     pub camera: String,
+    /// Path guiding's training passes (None: the render did not guide).
+    pub guiding: Option<GuidingStats>,
+}
+
+/// What path guiding cost and holds.
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct GuidingStats {
+    /// Wall time of the training passes, s (not in `render_s`).
+    pub train_s: f64,
+    /// Training paths traced (their estimates are discarded).
+    pub training_paths: u64,
+    /// Rays the training paths traced (not in `rays`).
+    pub training_rays: u64,
+    /// Memory the guide holds, bytes (at most [`super::guiding::MAX_BYTES`]).
+    pub bytes: u64,
+    /// Spatial cells of the guide, and how many of them guide.
+    pub cells: u64,
+    /// Cells that learned enough to guide.
+    pub guiding_cells: u64,
 }
 
 /// What a render produces.
@@ -305,7 +324,7 @@ fn render_with<Q: RayQuery>(
     let cam = PinholeCamera::new(&scene_camera, w, h);
     let (lo, hi) = camera::bounds(desc);
     let scene_radius = ((hi - lo).length() * 0.5).max(1e-3);
-    let integ = PathIntegrator {
+    let mut integ = PathIntegrator {
         accel: &query,
         stages: Stages::new(
             desc,
@@ -332,6 +351,11 @@ fn render_with<Q: RayQuery>(
     }
     let measures_light = settings.integrator.measures_light();
     let sensor_spp = settings.sensor_samples(diffusors.len() - n_individual)?;
+    let budget_samples = |i: usize| match (measures_light, i < n_individual) {
+        (false, _) => 0,
+        (true, true) => settings.diffusor_spp,
+        (true, false) => sensor_spp,
+    };
     let placement_warnings: Vec<Option<String>> = pool.install(|| {
         diffusors
             .par_iter()
@@ -340,13 +364,43 @@ fn render_with<Q: RayQuery>(
             .collect()
     });
 
+    let guiding = (settings.guiding && measures_light).then(|| {
+        let receivers: Vec<_> = diffusors
+            .iter()
+            .enumerate()
+            .map(|(i, d)| {
+                let n = Vec3A::from(d.normal).normalize_or(Vec3A::Y);
+                (Vec3A::from(d.position), n, budget_samples(i))
+            })
+            .collect();
+        let t0 = Instant::now();
+        let t = super::guiding::train(
+            &mut integ,
+            lo,
+            hi,
+            &cam,
+            (w, h),
+            settings.spp,
+            &receivers,
+            settings.seed,
+            &pool,
+        );
+        let guide = integ.stages.guide.as_ref();
+        let (cells, guiding_cells) = guide.map_or((0, 0), |g| g.cells());
+        GuidingStats {
+            train_s: t0.elapsed().as_secs_f64(),
+            training_paths: t.paths,
+            training_rays: t.rays,
+            bytes: guide.map_or(0, |g| g.bytes()) as u64,
+            cells: cells as u64,
+            guiding_cells: guiding_cells as u64,
+        }
+    });
+    let integ = integ;
+
     let mut film = Film::new(w, h);
     let budget_of = |i: usize| MeterBudget {
-        samples: match (measures_light, i < n_individual) {
-            (false, _) => 0,
-            (true, true) => settings.diffusor_spp,
-            (true, false) => sensor_spp,
-        },
+        samples: budget_samples(i),
         rel_error: settings.diffusor_rel_error,
     };
     let runs = diffusor_runs(
@@ -422,6 +476,7 @@ fn render_with<Q: RayQuery>(
         threads,
         embree_version: accel.embree_version(),
         camera: scene_camera.name.clone(),
+        guiding,
         ..Default::default()
     };
     for out in outs {

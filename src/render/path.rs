@@ -25,8 +25,6 @@ pub(crate) struct PathIntegrator<'a, Q: RayQuery = Accel> {
 impl<Q: RayQuery> PathIntegrator<'_, Q> {
     /// One camera sample along `org + t·dir` (dir unit length). The film runs its samples
     /// in batches ([`super::batch`]); this is their reference, which they match bit for bit.
-    // Only the batch's tests call it: the render pass runs the batches.
-    #[cfg_attr(not(test), allow(dead_code))]
     pub fn camera_sample(&self, org: Vec3A, dir: Vec3A, sampler: &mut Sampler) -> PathSample {
         let mut rays = 1;
         let Some(hit) = self

@@ -14,6 +14,8 @@ pub enum Stream {
     Diffusor(u64),
     /// Diffusor placement checks (inside-geometry probe) for diffusor `index`.
     DiffusorCheck(u64),
+    /// Path guiding's training paths (pass and sensor in `index`).
+    Guide(u64),
 }
 
 /// A per-sample random stream; dimensions are consumed in order.
@@ -36,6 +38,7 @@ impl Sampler {
             Stream::Pixel(i) => (1u64, i),
             Stream::Diffusor(i) => (2, i),
             Stream::DiffusorCheck(i) => (3, i),
+            Stream::Guide(i) => (4, i),
         };
         let state = mix64(mix64(seed ^ kind.wrapping_mul(0xA076_1D64_78BD_642F)) ^ element);
         Sampler {

@@ -57,6 +57,9 @@ pub struct RenderSettings {
     pub sensor_budget: Option<u64>,
     /// Place an N×N grid of diffusors at the first camera hits.
     pub auto_diffusors: Option<u32>,
+    /// Path guiding: learn where light arrives from in training passes, then sample a mix
+    /// of that guide and the BSDF at diffuse and rough vertices ([`super::guiding`]).
+    pub guiding: bool,
 }
 
 impl Default for RenderSettings {
@@ -76,6 +79,7 @@ impl Default for RenderSettings {
             sensor_spp: 1024,
             sensor_budget: None,
             auto_diffusors: None,
+            guiding: DEFAULT_GUIDING,
         }
     }
 }
@@ -176,6 +180,9 @@ impl RenderSettings {
         Ok(self.sensor_spp.min(share.min(u64::from(u32::MAX)) as u32))
     }
 }
+
+/// Whether renders guide unless told otherwise.
+pub const DEFAULT_GUIDING: bool = false;
 
 /// Samples per sensor point the default total budget allows at least (so that a small
 /// preview render with a fine grid still meters it).

@@ -11,6 +11,7 @@ use glam::Vec3A;
 use std::f32::consts::PI;
 
 use super::bsdf::{Bsdf, BsdfAt};
+use super::guiding::Guide;
 use super::light::{LightSample, LightSet};
 use super::sampler::Sampler;
 use super::sampling::{power_heuristic, power_heuristic_over_pdf, Frame};
@@ -160,6 +161,9 @@ pub(crate) struct Stages<'a> {
     pub max_depth: u32,
     /// Depth at which Russian roulette starts.
     pub rr_depth: u32,
+    /// The path guide, if the render guides ([`super::guiding`]): the diffuse and rough
+    /// vertices then sample a mix of it and the BSDF, and weigh light samples by the mix.
+    pub guide: Option<Guide>,
 }
 
 impl<'a> Stages<'a> {
@@ -170,6 +174,7 @@ impl<'a> Stages<'a> {
             lights: LightSet::new(desc, scene_radius),
             max_depth,
             rr_depth,
+            guide: None,
         }
     }
 
@@ -300,7 +305,10 @@ impl<'a> Stages<'a> {
         ls: &LightSample,
     ) -> Option<ShadowRay> {
         let wi_local = v.frame.to_local(ls.wi);
-        let (f, pdf_bsdf) = v.bsdf.eval(wi_local.to_array());
+        let (f, mut pdf_bsdf) = v.bsdf.eval(wi_local.to_array());
+        if let Some((g, at)) = self.guided(v) {
+            pdf_bsdf = g.mixed_pdf(at, ls.wi, pdf_bsdf);
+        }
         let weight = if ls.is_delta {
             1.0
         } else {
@@ -328,7 +336,17 @@ impl<'a> Stages<'a> {
         beta: &mut Vec3A,
         sampler: &mut Sampler,
     ) -> Option<Bounce> {
+        if let Some((g, at)) = self.guided(v) {
+            return g.bounce(v, at, origin, beta, sampler);
+        }
         bounce_along(v, origin, bsdf_direction(v, sampler)?, beta)
+    }
+
+    /// The guide and how it guides vertex `v`, if it does.
+    #[inline(always)]
+    fn guided(&self, v: &Vertex) -> Option<(&Guide, (f32, usize))> {
+        let g = self.guide.as_ref()?;
+        Some((g, g.at(v)?))
     }
 
     /// What a bounce ray that left the scene brings back (the sky, MIS-weighted).

@@ -115,6 +115,18 @@ pub struct RenderArgs {
     /// Refuse renders with more camera samples than this (spp × pixels).
     #[arg(long, default_value_t = 100_000_000_000)]
     pub max_samples: u64,
+    /// Path guiding: learn where light arrives from in short training passes, then sample
+    /// diffuse and rough bounces (camera and diffusor paths) from a mix of that guide and
+    /// the BSDF, with MIS (unbiased either way) [default: off].
+    #[arg(long, value_enum)]
+    pub guiding: Option<OnOff>,
+}
+
+/// A switch on the command line.
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum OnOff {
+    On,
+    Off,
 }
 
 /// Check the user-raisable limits on a loaded scene and the final settings, before the BVH or
@@ -353,6 +365,9 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
         sensor_spp: args.sensor_spp,
         sensor_budget: args.sensor_budget,
         auto_diffusors: args.diffusors,
+        guiding: args
+            .guiding
+            .map_or(render::DEFAULT_GUIDING, |g| g == OnOff::On),
         ..RenderSettings::resolve(&desc, &overrides)
     };
     if settings.width == 0 || settings.height == 0 || settings.spp == 0 {
@@ -730,6 +745,16 @@ fn print_summary(scene: &Path, r: &tonemeter::report::RenderReport) {
                     .unwrap_or_else(|| "undefined (0 lux)".into())
             ),
         }
+    }
+    if let Some(g) = &r.guiding {
+        println!(
+            "guiding: {} of {} cells guide, {:.2} MiB; training {} paths in {:.3} s",
+            g.guiding_cells,
+            g.cells,
+            g.bytes as f64 / (1024.0 * 1024.0),
+            g.training_paths,
+            g.train_s
+        );
     }
     let t = &r.throughput;
     if let Some(d) = t.diffusor_samples_per_thread_s {

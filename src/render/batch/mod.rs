@@ -75,6 +75,17 @@ impl Batch {
         starts: &mut Vec<(Vec3A, Sampler)>,
         out: &mut Vec<PathSample>,
     ) {
+        if integ.stages.guide.is_some() {
+            // A guided vertex samples and weighs in scalar code (the guide's tables are
+            // per cell, not per lane): the reference, one path at a time.
+            out.clear();
+            out.extend(
+                starts
+                    .drain(..)
+                    .map(|(dir, mut s)| integ.camera_sample(org, dir, &mut s)),
+            );
+            return;
+        }
         if starts.len() <= BATCH {
             return self.one_camera_batch(integ, org, starts, out);
         }
@@ -164,6 +175,15 @@ impl Batch {
         out: &mut Vec<(Vec3A, u32)>,
     ) {
         out.clear();
+        if integ.stages.guide.is_some() {
+            // As in `camera`: guided paths run one at a time.
+            out.extend(
+                samplers
+                    .drain(..)
+                    .map(|mut s| integ.irradiance_sample(p, n, &mut s)),
+            );
+            return;
+        }
         let v = Vertex::receiver(p, n);
         let origin = spawn_origin(&v);
         let mut part = std::mem::take(&mut self.samples);

@@ -478,6 +478,14 @@ impl BsdfAt {
         self.pt > 0.0
     }
 
+    /// Whether path guiding may sample this BSDF's continuations: wo is above the surface,
+    /// nothing is transmitted, and the reflection is diffuse or rough (a sharp specular
+    /// lobe that is likely to be sampled would only lose the guide's share of samples).
+    #[inline(always)]
+    pub fn guidable(&self) -> bool {
+        self.valid && self.pt == 0.0 && (self.a2 >= 0.01 || self.ps < 0.5)
+    }
+
     /// Sample an incident direction from three uniform numbers: [`Self::sample_direction`]
     /// then [`Self::evaluate_sampled`], which a path vertex calls apart.
     #[cfg(test)]
