@@ -15,6 +15,7 @@ mod exr_io;
 mod falsecolor;
 mod gltf_surface_detail;
 mod grids;
+mod guiding;
 mod illuminance_image;
 mod malformed;
 mod materials_reference;

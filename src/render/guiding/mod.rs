@@ -295,7 +295,10 @@ mod tests {
         }
         let mean = z2 / n as f64;
         // Var(z²) = 1/5 − 1/9 over the sphere: SE = 0.3/√n.
-        assert!((mean - 1.0 / 3.0).abs() < 4.0 * 0.3 / (n as f64).sqrt(), "{mean}");
+        assert!(
+            (mean - 1.0 / 3.0).abs() < 4.0 * 0.3 / (n as f64).sqrt(),
+            "{mean}"
+        );
     }
 
     /// A cell's pdf integrates to 1 over the sphere (by uniform sphere sampling).
@@ -310,6 +313,7 @@ mod tests {
         counts[0] = MIN_SPLATS;
         let g = Guide::from_sums(grid, &sums, &counts);
         assert_eq!(g.cells().1, 1);
+        assert!(g.bytes() <= MAX_BYTES);
         let mut s = Sampler::new(4, Stream::Pixel(0), 0);
         let n = 100_000;
         let mut acc = 0.0f64;
@@ -338,7 +342,10 @@ mod tests {
             Vec3A::ONE,
         ] {
             let g = Grid::new(Vec3A::ZERO, hi, MAX_CELLS);
-            assert!(g.len() <= MAX_CELLS && g.len() > MAX_CELLS / 4, "{hi:?} {g:?}");
+            assert!(
+                g.len() <= MAX_CELLS && g.len() > MAX_CELLS / 4,
+                "{hi:?} {g:?}"
+            );
         }
     }
 }

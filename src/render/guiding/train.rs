@@ -1,6 +1,6 @@
 //! Training a [`Guide`]: a fixed schedule of passes of camera and diffusor paths (each
 //! pass sampling with the guide of the passes before it), whose vertices splat the
-//! radiance they received into their cell's directional bins. The training paths' own
+//! radiance their bounce brought back into their cell's directional bins. The training paths' own
 //! estimates are discarded: the render that follows uses fresh random streams, so the
 //! guide it samples from is independent of its samples.
 //!
@@ -11,7 +11,7 @@
 use glam::Vec3A;
 use rayon::prelude::*;
 
-use super::{bin_of, Grid, Guide, BINS, MAX_CELLS};
+use super::{bin_of, Grid, Guide, BINS, MAX_BYTES, MAX_CELLS};
 use crate::accel::{RayKind, RayQuery};
 use crate::color::luminance;
 use crate::render::camera::PinholeCamera;
@@ -115,14 +115,20 @@ pub(crate) fn train<Q: RayQuery>(
                                 None => {
                                     // Stratified over the pixels, jittered inside them.
                                     let px = m * n_pixels / n_cam.max(1);
-                                    let (x, y) = (px % u64::from(pixels.0), px / u64::from(pixels.0));
+                                    let (x, y) =
+                                        (px % u64::from(pixels.0), px / u64::from(pixels.0));
                                     let (jx, jy) = sampler.next_2d();
                                     let dir = cam.direction(x as f32 + jx, y as f32 + jy);
                                     tr.camera_path(cam.origin(), dir, &mut sampler);
                                 }
                                 Some(i) => {
                                     let (p, n, _) = receivers[i];
-                                    tr.path(Vertex::receiver(p, n), 1, std::f32::consts::PI, &mut sampler);
+                                    tr.path(
+                                        Vertex::receiver(p, n),
+                                        1,
+                                        std::f32::consts::PI,
+                                        &mut sampler,
+                                    );
                                 }
                             }
                             rays += tr.rays;
@@ -142,7 +148,9 @@ pub(crate) fn train<Q: RayQuery>(
         }
         stats.paths += jobs.iter().map(|&(_, a, b)| b - a).sum::<u64>();
         let sums32: Vec<f32> = sums.iter().map(|&s| s as f32).collect();
-        integ.stages.guide = Some(Guide::from_sums(grid, &sums32, &counts));
+        let guide = Guide::from_sums(grid, &sums32, &counts);
+        debug_assert!(guide.bytes() <= MAX_BYTES);
+        integ.stages.guide = Some(guide);
     }
     stats
 }
@@ -181,8 +189,7 @@ impl<Q: RayQuery> Trainer<'_, '_, Q> {
     }
 
     /// Extend a path from `v` at `depth` as `PathIntegrator::continue_path` does (beta
-    /// starting at 1), splatting each light sample that arrives and, at the end, each
-    /// bounce's received radiance.
+    /// starting at 1) and, at its end, splat each bounce's received radiance.
     fn path(&mut self, mut v: Vertex, mut depth: u32, beta_scale: f32, sampler: &mut Sampler) {
         let st = &self.integ.stages;
         let accel = self.integ.accel;
@@ -199,16 +206,10 @@ impl<Q: RayQuery> Trainer<'_, '_, Q> {
                 self.rays += 1;
                 let from = origin_towards(&v, origin, shadow.dir);
                 if shadow.tfar > 0.0 && !accel.blocked(from, shadow.dir, 0.0, shadow.tfar) {
-                    let c = luminance(shadow.contrib.to_array());
-                    l += c;
-                    // The light sample's estimate of its radiance over its pdf: the
-                    // contribution over the throughput's f·|cos|.
-                    let local = v.frame.to_local(shadow.dir);
-                    let (f, _) = v.bsdf.eval(local.to_array());
-                    let w = luminance((beta * Vec3A::from(f) * local.z.abs()).to_array());
-                    if w > 0.0 && c.is_finite() {
-                        self.splats.push((cell, bin_of(shadow.dir) as u8, c / w));
-                    }
+                    // Not splatted: light samples take care of direct light, so the guide
+                    // learns what bounces bring back (emission found weighted by its MIS
+                    // weight, and light that has bounced), not where the lights are.
+                    l += luminance(shadow.contrib.to_array());
                 }
             }
             let Some(bounce) = st.bsdf_bounce(&v, origin, &mut beta, sampler) else {
