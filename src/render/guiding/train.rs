@@ -1,6 +1,7 @@
 //! Training a [`Guide`]: a fixed schedule of passes of camera and diffusor paths (each
 //! pass sampling with the guide of the passes before it), whose vertices splat the
-//! radiance their bounce brought back into their cell's directional bins. The training paths' own
+//! radiance they received (by their light samples and their bounces) into their cell's
+//! directional bins. The training paths' own
 //! estimates are discarded: the render that follows uses fresh random streams, so the
 //! guide it samples from is independent of its samples.
 //!
@@ -189,7 +190,8 @@ impl<Q: RayQuery> Trainer<'_, '_, Q> {
     }
 
     /// Extend a path from `v` at `depth` as `PathIntegrator::continue_path` does (beta
-    /// starting at 1) and, at its end, splat each bounce's received radiance.
+    /// starting at 1), splatting each light sample that arrives and, at the end, each
+    /// bounce's received radiance.
     fn path(&mut self, mut v: Vertex, mut depth: u32, beta_scale: f32, sampler: &mut Sampler) {
         let st = &self.integ.stages;
         let accel = self.integ.accel;
@@ -206,10 +208,17 @@ impl<Q: RayQuery> Trainer<'_, '_, Q> {
                 self.rays += 1;
                 let from = origin_towards(&v, origin, shadow.dir);
                 if shadow.tfar > 0.0 && !accel.blocked(from, shadow.dir, 0.0, shadow.tfar) {
-                    // Not splatted: light samples take care of direct light, so the guide
-                    // learns what bounces bring back (emission found weighted by its MIS
-                    // weight, and light that has bounced), not where the lights are.
-                    l += luminance(shadow.contrib.to_array());
+                    let c = luminance(shadow.contrib.to_array());
+                    l += c;
+                    // Splatted too (the guide learning bounced light alone measured worse):
+                    // the light sample's radiance over its pdf, the contribution over the
+                    // throughput's f·|cos|.
+                    let local = v.frame.to_local(shadow.dir);
+                    let (f, _) = v.bsdf.eval(local.to_array());
+                    let w = luminance((beta * Vec3A::from(f) * local.z.abs()).to_array());
+                    if w > 0.0 && c.is_finite() {
+                        self.splats.push((cell, bin_of(shadow.dir) as u8, c / w));
+                    }
                 }
             }
             let Some(bounce) = st.bsdf_bounce(&v, origin, &mut beta, sampler) else {
