@@ -7,6 +7,8 @@
 //!   automatic one of a scene without a camera;
 //! - [`settings`]: what a render is asked to do;
 //! - [`vertex`]: the path vertex and the stages of extending a path — the contract of
+//! - [`guiding`]: the path guide (where light arrives from, learned in training passes)
+//!   that the stages sample from when a render guides;
 //! - [`path`]: the path tracer one path at a time, the readable reference, and
 //! - [`batch`]: the same paths in batches, stage by stage in SIMD lanes, bit-identical to
 //!   the reference (its tests compare the two);
@@ -20,6 +22,7 @@ pub(crate) mod batch;
 pub(crate) mod bsdf;
 pub(crate) mod camera;
 pub(crate) mod framing;
+pub(crate) mod guiding;
 pub(crate) mod light;
 pub(crate) mod light_select;
 pub(crate) mod pass;
@@ -36,7 +39,9 @@ pub(crate) mod vertex;
 
 pub use light_select::LightSelection;
 pub use pass::{
-    finish_merged, record_rays, render, render_share, NoProgress, Progress, RelErrorCheck,
-    RenderOutput, RenderStats, SensorSetOutput,
+    finish_merged, record_rays, render, render_share, GuidingStats, NoProgress, Progress,
+    RelErrorCheck, RenderOutput, RenderStats, SensorSetOutput,
 };
-pub use settings::{IntegratorKind, RenderOverrides, RenderSettings, MIN_SENSOR_SAMPLES};
+pub use settings::{
+    IntegratorKind, RenderOverrides, RenderSettings, DEFAULT_GUIDING, MIN_SENSOR_SAMPLES,
+};

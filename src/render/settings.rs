@@ -59,6 +59,9 @@ pub struct RenderSettings {
     pub auto_diffusors: Option<u32>,
     /// How next-event estimates choose their light.
     pub light_selection: super::LightSelection,
+    /// Path guiding: learn where light arrives from in training passes, then sample a mix
+    /// of that guide and the BSDF at diffuse and rough vertices ([`super::guiding`]).
+    pub guiding: bool,
 }
 
 impl Default for RenderSettings {
@@ -79,6 +82,7 @@ impl Default for RenderSettings {
             sensor_budget: None,
             auto_diffusors: None,
             light_selection: super::LightSelection::default(),
+            guiding: DEFAULT_GUIDING,
         }
     }
 }
@@ -179,6 +183,9 @@ impl RenderSettings {
         Ok(self.sensor_spp.min(share.min(u64::from(u32::MAX)) as u32))
     }
 }
+
+/// Whether renders guide unless told otherwise.
+pub const DEFAULT_GUIDING: bool = false;
 
 /// Samples per sensor point the default total budget allows at least (so that a small
 /// preview render with a fine grid still meters it).

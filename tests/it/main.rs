@@ -16,6 +16,7 @@ mod exr_io;
 mod falsecolor;
 mod gltf_surface_detail;
 mod grids;
+mod guiding;
 mod illuminance_image;
 mod light_selection;
 mod malformed;
