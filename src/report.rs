@@ -271,7 +271,7 @@ impl RenderReport {
 pub struct LightReport {
     /// Name (the light's, or the emitting mesh's).
     pub name: String,
-    /// `point`, `spot`, `directional`, `sky` or `emissive` (a mesh with an emissive
+    /// `point`, `spot`, `directional`, `sun`, `sky` or `emissive` (a mesh with an emissive
     /// material); a photometric light has the type it was attached to.
     #[serde(rename = "type")]
     pub kind: String,
@@ -289,6 +289,22 @@ pub struct LightReport {
     /// surface facing up (+Y), lux.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub horizontal_illuminance_lux: Option<f64>,
+    /// For the sun: where it is and what it gives.
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    pub sun: Option<SunReport>,
+}
+
+/// The sun's entry in the report's `lights` (world axes +Y up, −Z north, +X east).
+#[derive(Debug, Clone, Serialize)]
+pub struct SunReport {
+    /// Unit direction the sunlight travels in (from the sun).
+    pub direction: [f32; 3],
+    /// Elevation above the horizon, degrees.
+    pub elevation_deg: f64,
+    /// Azimuth clockwise from north (−Z), degrees.
+    pub azimuth_deg: f64,
+    /// Illuminance on a surface facing the sun, lux.
+    pub normal_illuminance_lux: f64,
 }
 
 /// The report's `lights`: every punctual light, each emissive mesh and the sky, with the
@@ -305,6 +321,7 @@ pub fn lights(desc: &crate::scene::SceneDesc) -> Vec<LightReport> {
         format: None,
         luminous_flux_lm: flux,
         horizontal_illuminance_lux: e_h,
+        sun: None,
     };
     let mut out = Vec::new();
     for l in &desc.lights {
@@ -354,6 +371,27 @@ pub fn lights(desc: &crate::scene::SceneDesc) -> Vec<LightReport> {
                 None,
                 Some(y(illuminance_lux) * (-direction.y as f64).max(0.0)),
             ),
+            Light::Sun {
+                name,
+                to_sun,
+                normal_illuminance_lux,
+            } => {
+                let angles = crate::scene::sun_position::SunAngles::of_direction(to_sun.to_array());
+                LightReport {
+                    sun: Some(SunReport {
+                        direction: (-*to_sun).to_array(),
+                        elevation_deg: angles.elevation_deg,
+                        azimuth_deg: angles.azimuth_deg,
+                        normal_illuminance_lux: y(normal_illuminance_lux),
+                    }),
+                    ..entry(
+                        name,
+                        "sun",
+                        None,
+                        Some(y(normal_illuminance_lux) * (to_sun.y as f64).max(0.0)),
+                    )
+                }
+            }
         });
     }
     for m in &desc.meshes {

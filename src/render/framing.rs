@@ -104,6 +104,7 @@ fn sources(desc: &SceneDesc) -> Vec<Source> {
                 cone: None,
             },
             Light::Directional { direction, .. } => Source::Direction(*direction),
+            Light::Sun { to_sun, .. } => Source::Direction(-*to_sun),
         })
         .collect();
     if desc.sky_cd_m2.is_some_and(|s| s.iter().any(|&c| c > 0.0)) {

@@ -1,6 +1,7 @@
 //! Light sources in photometric units and their sampling for next-event estimation:
 //! emissive triangles (cd/m²), point and spot lights (cd), directional lights (lux) and a
-//! uniform sky (cd/m²), and point lights following a photometric table (cd by direction).
+//! uniform sky (cd/m²), point lights following a photometric table (cd by direction) and
+//! the sun (a distant disk of uniform luminance, sampled over its cone).
 //! One light is chosen per estimate with probability ∝ its power.
 
 use glam::Vec3A;
@@ -74,6 +75,16 @@ pub enum Light {
         direction: Vec3A,
         /// Illuminance per channel on a surface facing the light, lux.
         illuminance_lux: Vec3A,
+    },
+    /// The sun: a cone of directions of uniform luminance.
+    Sun {
+        /// Unit direction towards the sun's centre.
+        to_sun: Vec3A,
+        /// 1 − cos of the sun's angular radius (kept apart: in f32 the cosine itself is
+        /// too close to 1).
+        one_minus_cos: f32,
+        /// Luminance per channel, cd/m²: the normal illuminance over the disk's solid angle.
+        luminance_cd_m2: Vec3A,
     },
     /// The sky: uniform or varying with the zenith angle.
     Sky {
@@ -155,6 +166,7 @@ pub struct LightSet {
     /// Per mesh: index of its first triangle light, or u32::MAX if the mesh does not emit.
     mesh_first_light: Vec<u32>,
     sky: Option<usize>,
+    sun: Option<usize>,
     /// The intensity tables of photometric lights.
     tables: Vec<Arc<Distribution>>,
 }
@@ -167,6 +179,7 @@ impl LightSet {
         let mut power = Vec::new();
         let mut mesh_first_light = vec![u32::MAX; desc.meshes.len()];
         let mut tables = Vec::new();
+        let mut sun = None;
         for (mi, mesh) in desc.meshes.iter().enumerate() {
             let mat = &desc.materials[mesh.material];
             if !mat.is_emissive() {
@@ -257,6 +270,20 @@ impl LightSet {
                     });
                     power.push(PI * scene_radius * scene_radius * luminance(*illuminance_lux));
                 }
+                LightDesc::Sun {
+                    to_sun,
+                    normal_illuminance_lux,
+                    ..
+                } => {
+                    sun = Some(lights.len());
+                    lights.push(Light::sun(
+                        Vec3A::from(*to_sun),
+                        Vec3A::from(*normal_illuminance_lux),
+                    ));
+                    power.push(
+                        PI * scene_radius * scene_radius * luminance(*normal_illuminance_lux),
+                    );
+                }
             }
         }
         let mut sky = None;
@@ -294,7 +321,39 @@ impl LightSet {
             probability,
             mesh_first_light,
             sky,
+            sun,
             tables,
+        }
+    }
+
+    /// The sun's luminance seen along unit direction `dir` and the pdf (solid angle, with the
+    /// selection probability) of sampling `dir` from it, if `dir` meets the sun's disk.
+    #[inline]
+    pub fn sun(&self, dir: Vec3A) -> Option<(Vec3A, f32)> {
+        let i = self.sun?;
+        match self.lights[i] {
+            Light::Sun {
+                to_sun,
+                one_minus_cos,
+                luminance_cd_m2,
+            } => {
+                // |d − s|² = 2 (1 − cos): exact in f32 for directions this close.
+                let inside = (dir - to_sun).length_squared() <= 2.0 * one_minus_cos;
+                inside.then(|| {
+                    let pdf = self.probability[i] / (2.0 * PI * one_minus_cos);
+                    (luminance_cd_m2, pdf)
+                })
+            }
+            _ => None,
+        }
+    }
+
+    /// What a camera ray that leaves the scene along unit `dir` sees: the sky and the sun.
+    #[inline]
+    pub fn background(&self, dir: Vec3A) -> Option<Vec3A> {
+        match (self.sky(dir), self.sun(dir)) {
+            (None, None) => None,
+            (sky, sun) => Some(sky.unwrap_or(Vec3A::ZERO) + sun.map_or(Vec3A::ZERO, |(l, _)| l)),
         }
     }
 
@@ -320,7 +379,7 @@ impl LightSet {
             Light::Sky {
                 luminance_cd_m2,
                 model,
-            } => luminance_cd_m2 * model.relative_luminance(dir.y),
+            } => luminance_cd_m2 * model.relative_luminance(dir),
             _ => Vec3A::ZERO,
         })
     }
@@ -487,6 +546,26 @@ impl LightSet {
                 p,
                 illuminance_lux / prob,
             )),
+            Light::Sun {
+                to_sun,
+                one_minus_cos,
+                luminance_cd_m2,
+            } => {
+                // Uniform in the cone: 1 − cos θ uniform in [0, 1 − cos θ_max].
+                let w = u.0 * one_minus_cos;
+                let cos_t = 1.0 - w;
+                let sin_t = (w * (2.0 - w)).max(0.0).sqrt();
+                let phi = 2.0 * PI * u.1;
+                let local = Vec3A::new(sin_t * phi.cos(), sin_t * phi.sin(), cos_t);
+                Some(LightSample {
+                    wi: Frame::new(to_sun).to_world(local),
+                    distance: f32::INFINITY,
+                    point: p,
+                    value: luminance_cd_m2,
+                    pdf: prob / (2.0 * PI * one_minus_cos),
+                    is_delta: false,
+                })
+            }
             Light::Sky {
                 luminance_cd_m2,
                 model,
@@ -500,11 +579,26 @@ impl LightSet {
                     wi,
                     distance: f32::INFINITY,
                     point: p,
-                    value: luminance_cd_m2 * model.relative_luminance(wi.y),
+                    value: luminance_cd_m2 * model.relative_luminance(wi),
                     pdf,
                     is_delta: false,
                 })
             }
+        }
+    }
+}
+
+impl Light {
+    /// The sun towards unit `to_sun` giving `normal_illuminance_lux` on a surface facing it.
+    fn sun(to_sun: Vec3A, normal_illuminance_lux: Vec3A) -> Light {
+        let radius = (crate::scene::SUN_ANGULAR_DIAMETER_DEG / 2.0).to_radians();
+        // 1 − cos r = 2 sin²(r/2), in f64.
+        let one_minus_cos = 2.0 * (radius / 2.0).sin().powi(2);
+        let solid_angle = (std::f64::consts::TAU * one_minus_cos) as f32;
+        Light::Sun {
+            to_sun: to_sun.normalize_or(Vec3A::Y),
+            one_minus_cos: one_minus_cos as f32,
+            luminance_cd_m2: normal_illuminance_lux / solid_angle,
         }
     }
 }

@@ -34,7 +34,7 @@ impl<Q: RayQuery> PathIntegrator<'_, Q> {
             .trace(org, dir, 0.0, f32::INFINITY, RayKind::Camera)
         else {
             return PathSample {
-                radiance: self.stages.lights.sky(dir).unwrap_or(Vec3A::ZERO),
+                radiance: self.stages.lights.background(dir).unwrap_or(Vec3A::ZERO),
                 first_hit_emissive: false,
                 rays,
             };

@@ -331,7 +331,8 @@ impl<'a> Stages<'a> {
         bounce_along(v, origin, bsdf_direction(v, sampler)?, beta)
     }
 
-    /// What a bounce ray that left the scene brings back (the sky, MIS-weighted).
+    /// What a bounce ray that left the scene brings back (the sky and the sun, each
+    /// MIS-weighted against its own light samples).
     #[inline(always)]
     pub(crate) fn escaped(&self, v: &Vertex, bounce: &Bounce, beta: Vec3A) -> Option<Vec3A> {
         self.escaped_from(v.frame.n, bounce, beta)
@@ -340,9 +341,16 @@ impl<'a> Stages<'a> {
     /// [`Self::escaped`] from the shading normal `n` of the vertex the bounce left.
     #[inline(always)]
     pub(crate) fn escaped_from(&self, n: Vec3A, bounce: &Bounce, beta: Vec3A) -> Option<Vec3A> {
-        let sky = self.lights.sky(bounce.dir)?;
+        let sun = self
+            .lights
+            .sun(bounce.dir)
+            .map(|(l, pdf_light)| beta * l * power_heuristic(bounce.pdf, pdf_light));
+        let Some(sky) = self.lights.sky(bounce.dir) else {
+            return sun;
+        };
         let pdf_light = self.lights.sky_probability() * bounce.dir.dot(n).max(0.0) / PI;
-        Some(beta * sky * power_heuristic(bounce.pdf, pdf_light))
+        let sky = beta * sky * power_heuristic(bounce.pdf, pdf_light);
+        Some(sun.map_or(sky, |s| sky + s))
     }
 
     /// Emission found by a bounce ray that hit `sp` (MIS-weighted against the light sample).

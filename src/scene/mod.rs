@@ -9,6 +9,7 @@ use glam::{Affine2, Mat4, Vec2, Vec3};
 use std::path::{Path, PathBuf};
 
 mod advice;
+pub mod cie_sky;
 pub mod emission;
 mod files;
 pub mod gltf;
@@ -20,6 +21,8 @@ pub mod photometry;
 pub mod sensors;
 pub mod sidecar;
 mod sniff;
+pub mod sun;
+pub mod sun_position;
 mod triangles;
 
 pub use sensors::{GridCells, GridLayout, GridSpec, SensorSet};
@@ -312,7 +315,20 @@ pub enum Light {
         /// Illuminance per channel, lux.
         illuminance_lux: [f32; 3],
     },
+    /// The sun: a distant disk of angular diameter [`SUN_ANGULAR_DIAMETER_DEG`] and uniform
+    /// luminance, so its shadows have penumbrae and mirrors show it.
+    Sun {
+        /// Name.
+        name: String,
+        /// Unit direction towards the sun's centre (+Y up, −Z north, +X east).
+        to_sun: Vec3,
+        /// Illuminance per channel on a surface facing the sun (direct normal), lux.
+        normal_illuminance_lux: [f32; 3],
+    },
 }
+
+/// The sun's mean angular diameter, degrees.
+pub const SUN_ANGULAR_DIAMETER_DEG: f64 = 0.533;
 
 /// A perspective pinhole camera.
 #[derive(Debug, Clone)]
@@ -370,7 +386,7 @@ pub struct RenderHints {
 }
 
 /// How the sky's luminance varies over directions (+Y is the zenith).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum SkyModel {
     /// The same luminance in every direction, below the horizon too.
     #[default]
@@ -379,25 +395,40 @@ pub enum SkyModel {
     /// type 16): L(θ) = L_z (1 + 2 cos θ)/3 at zenith angle θ above the horizon, nothing below
     /// it. Its unoccluded horizontal illuminance is 7π L_z / 9.
     CieOvercast,
+    /// A CIE standard general sky (ISO 15469 / CIE S 011, types 1–15; see [`cie_sky`]) with
+    /// the sun in unit direction `sun` (above the horizon); nothing below the horizon.
+    CieGeneral {
+        /// The type, 1–15.
+        sky_type: u8,
+        /// Unit direction towards the sun (+Y the zenith).
+        sun: [f32; 3],
+    },
 }
 
 impl SkyModel {
-    /// The luminance in direction `y_up` (the unit direction's +Y component, cos θ) relative
-    /// to the sky's reference luminance.
+    /// The luminance in unit direction `dir` (+Y the zenith) relative to the sky's reference
+    /// luminance (everywhere for the uniform sky, at the zenith for the others).
     #[inline(always)]
-    pub fn relative_luminance(self, y_up: f32) -> f32 {
+    pub fn relative_luminance(self, dir: glam::Vec3A) -> f32 {
         match self {
             SkyModel::Uniform => 1.0,
-            SkyModel::CieOvercast if y_up > 0.0 => (1.0 + 2.0 * y_up) / 3.0,
+            SkyModel::CieOvercast if dir.y > 0.0 => (1.0 + 2.0 * dir.y) / 3.0,
             SkyModel::CieOvercast => 0.0,
+            SkyModel::CieGeneral { sky_type, sun } => {
+                cie_sky::relative_luminance(sky_type, sun, dir) as f32
+            }
         }
     }
 
-    /// The unoccluded horizontal illuminance (lux) of a sky of reference luminance `l` (cd/m²).
+    /// The unoccluded horizontal illuminance (lux) of a sky of reference luminance `l` (cd/m²);
+    /// for the general skies by the quadrature of [`cie_sky::horizontal_factor`].
     pub fn horizontal_illuminance(self, l: f32) -> f32 {
         match self {
             SkyModel::Uniform => std::f32::consts::PI * l,
             SkyModel::CieOvercast => 7.0 * std::f32::consts::PI * l / 9.0,
+            SkyModel::CieGeneral { sky_type, sun } => {
+                (cie_sky::horizontal_factor(sky_type, sun) * l as f64) as f32
+            }
         }
     }
 }

@@ -20,6 +20,8 @@ struct File {
     camera: Option<Spanned<CameraT>>,
     render: Option<Spanned<RenderT>>,
     sky: Option<Spanned<SkyT>>,
+    /// Read as a plain table: `--sun` gives the same keys ([`super::sun`]).
+    sun: Option<Spanned<toml::Table>>,
     #[serde(default)]
     light: Vec<Spanned<LightT>>,
     #[serde(default)]
@@ -165,13 +167,34 @@ fn sky_model_and_luminance(
     src: &Src,
     span: std::ops::Range<usize>,
     s: &SkyT,
+    sun: Option<[f32; 3]>,
 ) -> crate::Result<(crate::scene::SkyModel, f32)> {
     use crate::scene::SkyModel;
-    const MODELS: [&str; 2] = ["uniform", "cie-overcast"];
-    let model = match s.model.as_deref().unwrap_or("uniform") {
-        "uniform" => SkyModel::Uniform,
-        "cie-overcast" => SkyModel::CieOvercast,
-        other => {
+    const MODELS: [&str; 4] = ["uniform", "cie-overcast", "cie-clear", "cie-type-N"];
+    let name = s.model.as_deref().unwrap_or("uniform");
+    let general = cie_general_type(name);
+    let model = match (name, general) {
+        (_, Some(sky_type)) => {
+            let needs = super::cie_sky::needs_sun(sky_type);
+            let sun = match sun {
+                Some(d) => d,
+                None if needs => {
+                    return Err(src.err(
+                        span,
+                        format!(
+                            "sky.model {name:?} needs the sun's position: add a [sun] table \
+                             (date, time, timezone, latitude, longitude; or elevation_deg and \
+                             azimuth_deg) with the sun above the horizon"
+                        ),
+                    ))
+                }
+                None => [0.0, 1.0, 0.0],
+            };
+            SkyModel::CieGeneral { sky_type, sun }
+        }
+        ("uniform", _) => SkyModel::Uniform,
+        ("cie-overcast", _) => SkyModel::CieOvercast,
+        (other, _) => {
             let hint = crate::scene::names::hint(other, &MODELS);
             return Err(src.err(
                 span,
@@ -191,14 +214,16 @@ fn sky_model_and_luminance(
         return Err(src.err(
             span,
             "[sky] needs exactly one of luminance_cd_m2 (uniform), zenith_luminance_cd_m2 \
-             (cie-overcast) or horizontal_illuminance_lux"
+             (the CIE skies) or horizontal_illuminance_lux"
                 .to_string(),
         ));
     };
     let v = non_negative(src, span.clone(), v, key)?;
     let wrong_key = match (model, key) {
         (SkyModel::Uniform, "sky.zenith_luminance_cd_m2") => Some("luminance_cd_m2"),
-        (SkyModel::CieOvercast, "sky.luminance_cd_m2") => Some("zenith_luminance_cd_m2"),
+        (SkyModel::CieOvercast | SkyModel::CieGeneral { .. }, "sky.luminance_cd_m2") => {
+            Some("zenith_luminance_cd_m2")
+        }
         _ => None,
     };
     if let Some(right) = wrong_key {
@@ -216,6 +241,17 @@ fn sky_model_and_luminance(
         v
     };
     Ok((model, l))
+}
+
+/// The CIE general sky type a `[sky]` model names: `cie-clear` (type 12) or `cie-type-N`.
+fn cie_general_type(model: &str) -> Option<u8> {
+    match model {
+        "cie-clear" => Some(12),
+        n => n
+            .strip_prefix("cie-type-")
+            .and_then(|t| t.parse::<u8>().ok())
+            .filter(|t| (1..=15).contains(t)),
+    }
 }
 
 fn non_negative(src: &Src, span: std::ops::Range<usize>, v: f32, what: &str) -> crate::Result<f32> {
@@ -396,15 +432,6 @@ pub(crate) fn load_scaled(path: &Path, emission_scale: Option<f32>) -> crate::Re
         scene.hints.resolution = r.resolution.map(|[w, h]| (w, h)).or(scene.hints.resolution);
         scene.hints.max_depth = r.max_depth.or(scene.hints.max_depth);
         scene.hints.seed = r.seed.or(scene.hints.seed);
-    }
-
-    // ---- sky
-    if let Some(s) = &file.sky {
-        let (span, s) = (s.span(), s.get_ref());
-        let (model, l) = sky_model_and_luminance(&src, span.clone(), s)?;
-        let c = colour(&src, span, s.color, "sky")?;
-        scene.sky_cd_m2 = Some(with_luminance(c, l));
-        scene.sky_model = model;
     }
 
     // ---- lights (added)
@@ -613,7 +640,100 @@ pub(crate) fn load_scaled(path: &Path, emission_scale: Option<f32>) -> crate::Re
             .map_err(|e| src.err(span, e))?;
         scene.sensor_sets.push(set);
     }
+    // Last: whether a sun below the horizon leaves anything lit depends on the other lights.
+    daylight(&src, file.sky.as_ref(), file.sun.as_ref(), &mut scene)?;
     Ok(scene)
+}
+
+/// `[sky]` and `[sun]` alone, as `render --sky/--sun` gives them (`text` is TOML, `label`
+/// names it in messages): they replace the scene's sky and sun.
+pub fn apply_daylight(text: &str, label: &Path, scene: &mut SceneDesc) -> crate::Result<()> {
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct Daylight {
+        sky: Option<Spanned<SkyT>>,
+        sun: Option<Spanned<toml::Table>>,
+    }
+    let src = Src { path: label, text };
+    let d: Daylight = toml::from_str(text).map_err(|e| src.toml_err(&e))?;
+    if d.sun.is_some() {
+        scene.lights.retain(|l| !matches!(l, Light::Sun { .. }));
+    }
+    daylight(&src, d.sky.as_ref(), d.sun.as_ref(), scene)
+}
+
+/// Apply `[sky]` and `[sun]` to `scene`. The sun comes first: a CIE general sky needs its
+/// direction. A sun at or below the horizon is an error when the sky needs it or nothing else
+/// lights the scene, else a warning (the rest renders without it).
+fn daylight(
+    src: &Src,
+    sky: Option<&Spanned<SkyT>>,
+    sun: Option<&Spanned<toml::Table>>,
+    scene: &mut SceneDesc,
+) -> crate::Result<()> {
+    let sun = match sun {
+        Some(t) => Some((
+            t.span(),
+            super::sun::read(t.get_ref()).map_err(|e| src.err(t.span(), e))?,
+        )),
+        None => None,
+    };
+    let up = sun.as_ref().filter(|(_, s)| s.angles.elevation_deg > 0.0);
+    let below = sun.as_ref().filter(|(_, s)| s.angles.elevation_deg <= 0.0);
+    let below_message = |s: &super::sun::SunSpec| {
+        format!(
+            "the sun is below the horizon (elevation {:.2}° on {})",
+            s.angles.elevation_deg, s.given_as
+        )
+    };
+    if let (Some((span, b)), Some(m)) = (below, sky.and_then(|k| k.get_ref().model.as_deref())) {
+        if cie_general_type(m).is_some_and(super::cie_sky::needs_sun) {
+            return Err(src.err(
+                span.clone(),
+                format!("{}; sky.model {m:?} needs it above", below_message(b)),
+            ));
+        }
+    }
+    if let Some(s) = sky {
+        let (span, s) = (s.span(), s.get_ref());
+        let (model, l) = sky_model_and_luminance(src, span.clone(), s, up.map(|(_, s)| s.to_sun))?;
+        let c = colour(src, span, s.color, "sky")?;
+        scene.sky_cd_m2 = Some(with_luminance(c, l));
+        scene.sky_model = model;
+    }
+    let Some((span, s)) = sun else {
+        return Ok(());
+    };
+    if s.angles.elevation_deg <= 0.0 {
+        let what = below_message(&s);
+        if !scene.has_light() {
+            return Err(src.err(
+                span,
+                format!("{what} and nothing else lights the scene: nothing to render"),
+            ));
+        }
+        let (line, _) = src.line_col(span.start);
+        scene.warnings.push(format!(
+            "{}: line {line}: {what}: it gives no light; rendering the rest",
+            src.path.display()
+        ));
+        return Ok(());
+    }
+    let e = s.normal_illuminance_lux as f32;
+    let c = s.color.unwrap_or([1.0; 3]);
+    if s.normal_illuminance_lux == 0.0 && !scene.has_light() {
+        return Err(src.err(
+            span,
+            "sun.direct_normal_illuminance_lux is 0 and nothing else lights the scene: \
+             nothing to render",
+        ));
+    }
+    scene.lights.push(Light::Sun {
+        name: s.name,
+        to_sun: Vec3::from_array(s.to_sun),
+        normal_illuminance_lux: with_luminance(c, e),
+    });
+    Ok(())
 }
 
 /// A sidecar light with `ies`: nadir along `direction` (default straight down), C0 along

@@ -27,6 +27,7 @@ mod scene_warnings;
 mod scenes_generated;
 mod sky;
 mod stability;
+mod sun;
 mod survey_claims;
 mod tonemap_cli;
 mod tonemap_props;

@@ -46,7 +46,8 @@ fn render(scene: &Path, out: &Path) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(out.join("overcast.json")).unwrap()).unwrap()
 }
 
-fn reading(report: &serde_json::Value, name: &str) -> (f64, f64) {
+/// A diffusor's reading and standard error from a report, lux.
+pub(crate) fn reading(report: &serde_json::Value, name: &str) -> (f64, f64) {
     let d = report["diffusors"]
         .as_array()
         .unwrap()

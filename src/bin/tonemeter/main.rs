@@ -6,6 +6,7 @@ use std::process::ExitCode;
 
 mod chart_cmd;
 mod compare_cmd;
+mod daylight_args;
 mod falsecolor_cmd;
 mod regress_cmd;
 mod render_cmd;

@@ -56,6 +56,16 @@ pub struct RenderArgs {
     /// sidecar's, else 1].
     #[arg(long, value_parser = tonemeter::scene::emission::parse)]
     pub emission_scale: Option<f32>,
+    /// Replace the sky: MODEL[,key=value...] with the sidecar's [sky] keys, e.g.
+    /// `cie-clear,horizontal_illuminance_lux=20000` or `cie-overcast,zenith_luminance_cd_m2=3000`
+    /// (models: uniform, cie-overcast, cie-clear, cie-type-1 … cie-type-15).
+    #[arg(long, value_parser = crate::daylight_args::parse_sky)]
+    pub sky: Option<String>,
+    /// Replace the sun: key=value,... with the sidecar's [sun] keys, e.g.
+    /// `date=2025-06-21,time=12:00,timezone=2,latitude=48.14,longitude=11.58` or
+    /// `elevation_deg=40,azimuth_deg=180,direct_normal_illuminance_lux=80000`.
+    #[arg(long, value_parser = crate::daylight_args::parse_sun)]
+    pub sun: Option<String>,
     /// Output folder.
     #[arg(long, default_value = "out")]
     pub out: PathBuf,
@@ -322,6 +332,15 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
         emission_scale: args.emission_scale,
     };
     let mut desc = scene::load_with(&args.scene, &limits)?;
+    if args.sky.is_some() || args.sun.is_some() {
+        let text = format!(
+            "{}{}",
+            args.sky.as_deref().unwrap_or(""),
+            args.sun.as_deref().unwrap_or("")
+        );
+        let label = std::path::Path::new("--sky/--sun");
+        scene::sidecar::apply_daylight(&text, label, &mut desc)?;
+    }
     let (point_sets, point_warnings) =
         read_point_files(&args.sensors, desc.metres_per_unit.unwrap_or(1.0))?;
     desc.warnings.extend(point_warnings);

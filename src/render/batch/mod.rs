@@ -119,7 +119,7 @@ impl Batch {
         for (slot, (dir, mut sampler)) in starts.drain(..).enumerate() {
             let Some((_, sp)) = surfaces.next_if(|(s, _)| *s as usize == slot) else {
                 out.push(PathSample {
-                    radiance: st.lights.sky(dir).unwrap_or(Vec3A::ZERO),
+                    radiance: st.lights.background(dir).unwrap_or(Vec3A::ZERO),
                     first_hit_emissive: false,
                     rays: 1,
                 });
