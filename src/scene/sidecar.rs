@@ -694,6 +694,23 @@ fn daylight(
             ));
         }
     }
+    // A new sun alone (`--sun`) moves the sun of the scene's general sky (its zenith
+    // luminance stays).
+    if let (None, Some((span, spec)), crate::scene::SkyModel::CieGeneral { sky_type, sun }) =
+        (sky, sun.as_ref(), &mut scene.sky_model)
+    {
+        if spec.angles.elevation_deg > 0.0 {
+            *sun = spec.to_sun;
+        } else if super::cie_sky::needs_sun(*sky_type) {
+            return Err(src.err(
+                span.clone(),
+                format!(
+                    "{}; the scene's CIE type-{sky_type} sky needs it above",
+                    below_message(spec)
+                ),
+            ));
+        }
+    }
     if let Some(s) = sky {
         let (span, s) = (s.span(), s.get_ref());
         let (model, l) = sky_model_and_luminance(src, span.clone(), s, up.map(|(_, s)| s.to_sun))?;

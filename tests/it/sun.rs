@@ -417,3 +417,32 @@ fn bad_sky_and_sun_tables_are_one_line_errors() {
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
 }
+
+#[test]
+fn a_sun_from_the_cli_moves_the_sun_of_the_scenes_clear_sky() {
+    let dir = scratch_dir("sun_cli_moves_sky");
+    let scene = open_scene(
+        &dir,
+        "[sky]\nmodel = \"cie-clear\"\nzenith_luminance_cd_m2 = 1000\n\n[sun]\nelevation_deg = 30\n\
+         azimuth_deg = 90\ndirect_normal_illuminance_lux = 0\n",
+    );
+    let mut desc = tonemeter::scene::load(&scene).unwrap();
+    tonemeter::scene::sidecar::apply_daylight(
+        "[sun]\nelevation_deg = 50\nazimuth_deg = 250\n",
+        Path::new("--sky/--sun"),
+        &mut desc,
+    )
+    .unwrap();
+    let (zs, azs) = (40f64.to_radians(), 250f64.to_radians());
+    let (z, a) = (0.7, 4.0);
+    let want = cie_formula(12, z, a, zs, azs);
+    let got = desc.sky_model.relative_luminance(world(z, a)) as f64;
+    assert!((got - want).abs() < 2e-4 * want, "{got} vs {want}");
+    // One sun: the new one.
+    let suns: Vec<_> = desc
+        .lights
+        .iter()
+        .filter(|l| matches!(l, tonemeter::scene::Light::Sun { .. }))
+        .collect();
+    assert_eq!(suns.len(), 1);
+}
