@@ -142,7 +142,9 @@ impl Cluster {
                     intensity += (pw / (4.0 * PI)) as f64;
                     all_directed = false;
                 }
-                Light::Directional { .. } | Light::Sky { .. } | Light::SkyMap => return None,
+                Light::Directional { .. } | Light::Sky { .. } | Light::SkyMap | Light::Sun { .. } => {
+                    return None
+                }
             }
         }
         if lo.x > hi.x {
@@ -222,6 +224,15 @@ impl LightSet {
                 let sides = if r.two_sided { 2.0 } else { 1.0 };
                 sides * model.horizontal_illuminance(luminance(luminance_cd_m2.into()))
             }
+            Light::Sun {
+                to_sun,
+                one_minus_cos,
+                luminance_cd_m2,
+            } => {
+                // The disk's normal illuminance is L Ω, Ω = 2π (1 − cos of its radius).
+                let normal_lux = luminance(luminance_cd_m2.into()) * 2.0 * PI * one_minus_cos;
+                normal_lux * r.cos(to_sun)
+            }
             Light::SkyMap => {
                 let sides = if r.two_sided { 2.0 } else { 1.0 };
                 sides * self.sky_map_mean_illuminance_lux()
@@ -271,7 +282,7 @@ pub(crate) struct Selector {
 fn mergeable(l: &Light) -> bool {
     !matches!(
         l,
-        Light::Directional { .. } | Light::Sky { .. } | Light::SkyMap
+        Light::Directional { .. } | Light::Sky { .. } | Light::SkyMap | Light::Sun { .. }
     )
 }
 

@@ -368,13 +368,21 @@ impl<'a> Stages<'a> {
         Some((g, g.at(v)?))
     }
 
-    /// What a bounce ray that left the scene brings back (the sky, MIS-weighted); `r` is
-    /// the vertex the bounce left as the light selection saw it.
+    /// What a bounce ray that left the scene brings back (the sky and the sun, each
+    /// MIS-weighted against its own light samples); `r` is the vertex the bounce left as the
+    /// light selection saw it.
     #[inline(always)]
     pub(crate) fn escaped(&self, r: &Receiver, bounce: &Bounce, beta: Vec3A) -> Option<Vec3A> {
-        let sky = self.lights.sky(bounce.dir)?;
+        let sun = self
+            .lights
+            .sun(bounce.dir, r)
+            .map(|(l, pdf_light)| beta * l * power_heuristic(bounce.pdf, pdf_light));
+        let Some(sky) = self.lights.sky(bounce.dir) else {
+            return sun;
+        };
         let pdf_light = self.lights.sky_pdf(bounce.dir, r);
-        Some(beta * sky * power_heuristic(bounce.pdf, pdf_light))
+        let sky = beta * sky * power_heuristic(bounce.pdf, pdf_light);
+        Some(sun.map_or(sky, |s| sky + s))
     }
 
     /// Emission found by a bounce ray that hit `sp` (MIS-weighted against the light sample

@@ -32,6 +32,7 @@ mod shards;
 mod sky;
 mod slurm;
 mod stability;
+mod sun;
 mod survey_claims;
 mod time_to_error;
 mod tonemap_cli;
