@@ -154,12 +154,13 @@ pub struct LightSet {
     /// The lights.
     pub lights: Vec<Light>,
     cdf: Vec<f32>,
-    probability: Vec<f32>,
+    /// Per light, its probability under the power selection.
+    pub(super) probability: Vec<f32>,
     /// Per mesh: index of its first triangle light, or u32::MAX if the mesh does not emit.
     mesh_first_light: Vec<u32>,
     sky: Option<usize>,
     /// The intensity tables of photometric lights.
-    tables: Vec<Arc<Distribution>>,
+    pub(super) tables: Vec<Arc<Distribution>>,
     pub(super) selector: Selector,
 }
 

@@ -112,12 +112,12 @@ impl Cluster {
         for (l, &pw) in lights.iter().zip(power) {
             match *l {
                 Light::Triangle {
-                    area,
-                    normal,
                     p0,
                     e1,
                     e2,
                     double_sided,
+                    normal,
+                    area,
                     ..
                 } => {
                     for q in [p0, p0 + e1, p0 + e2] {
@@ -204,9 +204,10 @@ impl Cluster {
 }
 
 impl LightSet {
-    /// Light `index`'s own estimate of its unoccluded illuminance at `r`, lux: a delta
-    /// light's is its own sample (irradiance at normal incidence × the receiver's cosine),
-    /// the sky's its unoccluded illuminance, a triangle's its [`Cluster`]'s.
+    /// Light `index`'s own estimate of its unoccluded illuminance at `r`, lux: a point,
+    /// spot or directional light's is its own sample (irradiance at normal incidence × the
+    /// receiver's cosine), a photometric light's that of its peak intensity, the sky's its
+    /// unoccluded illuminance, a triangle's its [`Cluster`]'s.
     #[inline]
     pub(crate) fn estimate_lux(&self, index: usize, r: &Receiver) -> f32 {
         let light = &self.lights[index];
@@ -222,10 +223,20 @@ impl LightSet {
                 let sides = if r.two_sided { 2.0 } else { 1.0 };
                 sides * model.horizontal_illuminance(luminance(luminance_cd_m2.into()))
             }
-            Light::Point { .. }
-            | Light::Spot { .. }
-            | Light::Photometric { .. }
-            | Light::Directional { .. } => self
+            // Its peak intensity: a table lookup per group and vertex would cost more than
+            // the light sample it guides.
+            Light::Photometric {
+                position,
+                scale,
+                table,
+                ..
+            } => {
+                let d = position - r.p;
+                let dist2 = d.length_squared().max(1e-12);
+                let peak = self.tables[table as usize].peak_cd() as f32;
+                luminance(scale.into()) * peak * r.cos(d / dist2.sqrt()) / dist2
+            }
+            Light::Point { .. } | Light::Spot { .. } | Light::Directional { .. } => self
                 .sample(index, 1.0, r.p, r.n, (0.5, 0.5), |_, _, _, _, _| {
                     Vec3A::ZERO
                 })
@@ -445,5 +456,101 @@ impl Selector {
             return 0.0;
         }
         q[g] * (p_power / group.power_share)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::render::sampler::{Sampler, Stream};
+    use crate::scene::Light as LightDesc;
+    use glam::Vec3;
+
+    /// The default scene (several emissive meshes) with a sky, a point, a spot and a
+    /// directional light.
+    fn lights() -> LightSet {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/default.gltf");
+        let mut desc = crate::scene::load(std::path::Path::new(path)).unwrap();
+        desc.sky_cd_m2 = Some([300.0, 320.0, 400.0]);
+        desc.lights.extend([
+            LightDesc::Point {
+                name: "p".into(),
+                position: Vec3::new(0.5, 1.5, 0.2),
+                intensity_cd: [50.0, 40.0, 30.0],
+            },
+            LightDesc::Spot {
+                name: "s".into(),
+                position: Vec3::new(-0.5, 2.0, 0.0),
+                direction: Vec3::NEG_Y,
+                intensity_cd: [80.0; 3],
+                inner_cone_rad: 0.3,
+                outer_cone_rad: 0.6,
+            },
+            LightDesc::Directional {
+                name: "d".into(),
+                direction: Vec3::new(0.3, -1.0, 0.2).normalize(),
+                illuminance_lux: [1000.0; 3],
+            },
+        ]);
+        LightSet::new(&desc, 5.0)
+    }
+
+    /// At receivers all over the scene, facing every way: the probabilities of all lights
+    /// sum to 1, each is at least the defensive share of its power probability, and every
+    /// pick reports exactly the probability [`LightSet::probability`] gives its light.
+    #[test]
+    fn picks_report_the_probability_of_their_light() {
+        let set = lights();
+        assert!(
+            set.selector.groups.len() > 4,
+            "{}",
+            set.selector.groups.len()
+        );
+        let mut s = Sampler::new(3, Stream::Pixel(0), 0);
+        for _ in 0..200 {
+            let (a, b) = s.next_2d();
+            let (c, d) = s.next_2d();
+            let p = Vec3A::new(a * 6.0 - 3.0, b * 3.0, c * 6.0 - 3.0);
+            let z = 2.0 * d - 1.0;
+            let phi = 2.0 * PI * s.next_f32();
+            let rho = (1.0 - z * z).max(0.0).sqrt();
+            let n = Vec3A::new(rho * phi.cos(), z, rho * phi.sin());
+            let r = Receiver {
+                p,
+                n,
+                two_sided: s.next_f32() < 0.3,
+            };
+            let probs: Vec<f32> = (0..set.lights.len())
+                .map(|i| set.probability(i, &r))
+                .collect();
+            let total: f64 = probs.iter().map(|&p| p as f64).sum();
+            assert!((total - 1.0).abs() < 1e-4, "Σ p = {total}");
+            for (i, &p) in probs.iter().enumerate() {
+                assert!(
+                    p >= 0.999 * DEFENSIVE * set.probability[i],
+                    "light {i}: {p} < defensive share of {}",
+                    set.probability[i]
+                );
+            }
+            for _ in 0..20 {
+                let (i, p) = set.choose(s.next_f32(), &r).unwrap();
+                assert_eq!(p.to_bits(), probs[i].to_bits(), "light {i}");
+            }
+        }
+    }
+
+    /// The power selection's probabilities do not depend on the receiver.
+    #[test]
+    fn power_selection_is_the_power_table() {
+        let mut set = lights();
+        set.set_selection(LightSelection::Power);
+        let r = Receiver {
+            p: Vec3A::ONE,
+            n: Vec3A::Y,
+            two_sided: false,
+        };
+        for i in 0..set.lights.len() {
+            assert_eq!(set.probability(i, &r), set.probability[i]);
+        }
     }
 }
