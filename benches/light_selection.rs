@@ -1,15 +1,18 @@
 //! Per-sample cost of the light selection by contribution (the default) against the
 //! selection by power, side by side in one run, for every scene of `scenes/` and of the
-//! shared scene folder beside the repository: each scene is rendered on 1 thread with
-//! both selections alternately, best of `REPEATS`; a sample is a camera sample or a
-//! diffusor sample. The last column is the ratio new/old (1.05 = 5 % slower per sample).
+//! shared scene folder beside the repository (its Cornell box through `scenes/`' sidecar,
+//! which gives it its light): each scene is rendered on 1 thread with both selections
+//! alternately, best of `REPEATS`; a sample is a camera sample or a diffusor sample. Both
+//! the process CPU time and the wall time are shown: on a host shared with other tenants
+//! the wall time moves by tens of percent, the CPU time much less. The ratios are new/old
+//! (1.05 = 5 % slower per sample).
 
 mod common;
 use common::*;
 use tonemeter::render::{render, LightSelection, NoProgress, RenderSettings};
 
 /// (label, path relative to the crate root).
-const ALL_SCENES: [(&str, &str); 17] = [
+const ALL_SCENES: [(&str, &str); 16] = [
     ("backlit-room", "scenes/backlit-room.gltf"),
     ("blender-export", "scenes/blender-export.toml"),
     ("coal", "scenes/coal.gltf"),
@@ -28,10 +31,6 @@ const ALL_SCENES: [(&str, &str); 17] = [
     ("searchlight", "scenes/searchlight.gltf"),
     ("snow", "scenes/snow.gltf"),
     (
-        "cornell_box",
-        "../shared/scenes/cornell_box/cornell_box.obj",
-    ),
-    (
         "living-room",
         "../shared/scenes/living-room/living-room.glb",
     ),
@@ -42,10 +41,10 @@ const REPEATS: usize = 3;
 
 fn settings(light_selection: LightSelection) -> RenderSettings {
     RenderSettings {
-        width: 160,
-        height: 120,
-        spp: 4,
-        diffusor_spp: 1024,
+        width: 200,
+        height: 150,
+        spp: 32,
+        diffusor_spp: 8192,
         threads: 1,
         light_selection,
         ..RenderSettings::default()
@@ -54,7 +53,9 @@ fn settings(light_selection: LightSelection) -> RenderSettings {
 
 fn main() {
     println!("light_selection: {}", machine());
-    println!("scene: ns per sample by power (old), by contribution (new), new/old");
+    println!(
+        "scene: CPU ns per sample old (power), new (contribution), new/old; the same by wall time"
+    );
     let mut worst: (f64, &str) = (0.0, "");
     for (label, rel) in ALL_SCENES {
         let desc = load(rel);
@@ -63,25 +64,39 @@ fn main() {
             (s.width * s.height * s.spp) as f64
                 + desc.diffusors.len() as f64 * s.diffusor_spp as f64
         };
-        let mut best = [f64::INFINITY; 2];
+        if let Err(e) = render(&desc, &[], &settings(LightSelection::Power), &NoProgress) {
+            println!("{label}: not rendered ({e})");
+            continue;
+        }
+        let (mut cpu, mut wall) = ([f64::INFINITY; 2], [f64::INFINITY; 2]);
         for _ in 0..REPEATS {
             for (i, sel) in [LightSelection::Power, LightSelection::Contribution]
                 .into_iter()
                 .enumerate()
             {
-                let out = render(&desc, &[], &settings(sel), &NoProgress).expect("render");
-                best[i] = best[i].min(out.stats.render_s);
+                let (out, w, c) = timed(|| render(&desc, &[], &settings(sel), &NoProgress));
+                out.expect("render");
+                cpu[i] = cpu[i].min(c);
+                wall[i] = wall[i].min(w);
             }
         }
-        let ns = best.map(|s| s / samples * 1e9);
-        let ratio = ns[1] / ns[0];
+        let ns = |t: [f64; 2]| t.map(|s| s / samples * 1e9);
+        let (c, w) = (ns(cpu), ns(wall));
+        let ratio = c[1] / c[0];
         if ratio > worst.0 {
             worst = (ratio, label);
         }
         println!(
-            "{label}: {:.0} ns/sample old, {:.0} ns/sample new, ratio {ratio:.3}",
-            ns[0], ns[1]
+            "{label}: CPU {:.0} / {:.0} ns per sample, ratio {ratio:.3}; wall {:.0} / {:.0} ns, ratio {:.3}",
+            c[0],
+            c[1],
+            w[0],
+            w[1],
+            w[1] / w[0]
         );
     }
-    println!("largest ratio new/old: {:.3} ({})", worst.0, worst.1);
+    println!(
+        "largest CPU-time ratio new/old: {:.3} ({})",
+        worst.0, worst.1
+    );
 }
