@@ -507,6 +507,8 @@ pub(crate) fn load_scaled(path: &Path, emission_scale: Option<f32>) -> crate::Re
         let (span, s) = (s.span(), s.get_ref());
         if let Some(rel) = &s.map {
             scene.sky_map = Some(std::sync::Arc::new(sky_map(&src, span, s, rel, &folder)?));
+            // It replaces a glTF's uniform sky.
+            scene.sky_cd_m2 = None;
         } else {
             let map_key = [
                 ("units", s.units.is_some()),

@@ -44,7 +44,7 @@ const IGNORED_EXTENSIONS: &[(&str, &str)] = &[
     ("EXT_meshopt_compression", "meshopt-compressed geometry is not decoded; the uncompressed data, if the file has it, is used"),
     ("KHR_mesh_quantization", "quantized vertex attributes are not read (a primitive that uses them is an error)"),
     ("EXT_mesh_gpu_instancing", "GPU instances are not rendered; only each node's own mesh is"),
-    ("EXT_lights_image_based", "image-based lighting (an environment map) is not rendered; a uniform sky can be given in the scene's extras.tonemeter"),
+    ("EXT_lights_image_based", "image-based lighting is not read from glTF; a sidecar's [sky] map = \"file.exr\" gives an environment map, the scene's extras.tonemeter a uniform sky"),
 ];
 
 /// The material extensions tonemeter reads, and the keys each may hold.
