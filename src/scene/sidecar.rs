@@ -820,6 +820,8 @@ fn daylight(
         let (span, s) = (s.span(), s.get_ref());
         if let Some(rel) = &s.map {
             scene.sky_map = Some(std::sync::Arc::new(sky_map(src, span, s, rel, folder)?));
+            // It replaces a glTF's uniform sky.
+            scene.sky_cd_m2 = None;
         } else {
             let map_key = [
                 ("units", s.units.is_some()),
