@@ -402,7 +402,9 @@ impl LightSet {
                 to_sun,
                 one_minus_cos,
                 luminance_cd_m2,
-            } => ((dir - to_sun).length_squared() <= 2.0 * one_minus_cos).then_some(luminance_cd_m2),
+            } => {
+                ((dir - to_sun).length_squared() <= 2.0 * one_minus_cos).then_some(luminance_cd_m2)
+            }
             _ => None,
         }
     }
@@ -452,7 +454,9 @@ impl LightSet {
     /// selection, lux (0 without a map).
     #[inline]
     pub(crate) fn sky_map_mean_illuminance_lux(&self) -> f32 {
-        self.sky_map.as_ref().map_or(0.0, |s| s.mean_illuminance_lux)
+        self.sky_map
+            .as_ref()
+            .map_or(0.0, |s| s.mean_illuminance_lux)
     }
 
     /// The pdf in solid angle (selection included) with which [`Self::sample`] picks unit

@@ -142,9 +142,10 @@ impl Cluster {
                     intensity += (pw / (4.0 * PI)) as f64;
                     all_directed = false;
                 }
-                Light::Directional { .. } | Light::Sky { .. } | Light::SkyMap | Light::Sun { .. } => {
-                    return None
-                }
+                Light::Directional { .. }
+                | Light::Sky { .. }
+                | Light::SkyMap
+                | Light::Sun { .. } => return None,
             }
         }
         if lo.x > hi.x {

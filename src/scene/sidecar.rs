@@ -745,7 +745,13 @@ pub(crate) fn load_scaled(path: &Path, emission_scale: Option<f32>) -> crate::Re
         scene.sensor_sets.push(set);
     }
     // Last: whether a sun below the horizon leaves anything lit depends on the other lights.
-    daylight(&src, file.sky.as_ref(), file.sun.as_ref(), &folder, &mut scene)?;
+    daylight(
+        &src,
+        file.sky.as_ref(),
+        file.sun.as_ref(),
+        &folder,
+        &mut scene,
+    )?;
     Ok(scene)
 }
 

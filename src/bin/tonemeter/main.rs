@@ -8,6 +8,7 @@ mod chart_cmd;
 mod compare_cmd;
 mod daylight_args;
 mod falsecolor_cmd;
+mod merge_cmd;
 mod regress_cmd;
 mod render_cmd;
 mod shard_cmd;
@@ -43,7 +44,7 @@ enum Command {
     /// Merge the shards of a render (`render --shard I/N`) into exactly what one render with
     /// every sample writes.
     #[command(after_help = EXIT_CODES)]
-    Merge(shard_cmd::MergeArgs),
+    Merge(merge_cmd::MergeArgs),
     /// Tone map an RGB EXR (from tonemeter or any renderer) to PNG.
     #[command(after_help = EXIT_CODES)]
     Tonemap(tonemap_cmd::TonemapArgs),
@@ -137,7 +138,7 @@ fn main() -> ExitCode {
     }
     let result = match cli.command {
         Command::Render(a) => render_cmd::run(a),
-        Command::Merge(a) => shard_cmd::run(a),
+        Command::Merge(a) => merge_cmd::run(a),
         Command::Tonemap(a) => tonemap_cmd::run(a),
         Command::Compare(a) => compare_cmd::run(a),
         Command::Regress(a) => regress_cmd::run(a),

@@ -163,6 +163,20 @@ pub enum OnOff {
     Off,
 }
 
+/// What `--shard`/`--samples` need of the command line.
+pub(crate) fn shard_request(args: &RenderArgs) -> crate::shard_cmd::ShardRequest<'_> {
+    crate::shard_cmd::ShardRequest {
+        scene: &args.scene,
+        out: &args.out,
+        sensors: &args.sensors,
+        diffusor: &args.diffusor,
+        shard: args.shard,
+        samples: args.samples,
+        diffusor_rel_error: args.diffusor_rel_error.is_some(),
+        guiding: args.guiding == Some(OnOff::On),
+    }
+}
+
 /// Check the user-raisable limits on a loaded scene and the final settings, before the BVH or
 /// the film is allocated. Each error names the limit and the flag that raises it.
 fn check_limits(
@@ -366,7 +380,7 @@ pub(crate) fn run_with(
     if args.spp == Some(0) {
         return Err(crate::usage("--spp must be at least 1"));
     }
-    crate::shard_cmd::check_usage(&args)?;
+    crate::shard_cmd::check_usage(&shard_request(&args))?;
     let names = operator_names(&args)?;
     if matches!(args.integrator, IntegratorArg::Illuminance) && !args.tonemap.is_empty() {
         return Err(crate::usage("--tonemap maps luminance, but --integrator illuminance makes an image in lux; its preview is in false colour (see `tonemeter falsecolor`)"));
@@ -437,8 +451,9 @@ pub(crate) fn run_with(
         );
     }
     check_limits(&args, &desc, &settings)?;
-    if let Some(part) = crate::shard_cmd::requested(&args, &settings)? {
-        return crate::shard_cmd::render_part(&args, &desc, &settings, part);
+    let shard = shard_request(&args);
+    if let Some(part) = crate::shard_cmd::requested(&shard, &settings)? {
+        return crate::shard_cmd::render_part(&shard, &desc, &settings, part);
     }
     let stem = crate::stem(&args.scene);
     let path = |ext: &str| args.out.join(format!("{stem}.{ext}"));
