@@ -218,7 +218,7 @@ mod tests {
     fn an_analytic_sky_is_sampled_wherever_it_shines() {
         // The overcast sky (nothing below the horizon) on an odd grid, whose middle row
         // straddles the horizon.
-        let sky = |d: Vec3A| SkyModel::CieOvercast.relative_luminance(d.y);
+        let sky = |d: Vec3A| SkyModel::CieOvercast.relative_luminance(d);
         let dist = SkyDistribution::from_function(32, 15, sky).unwrap();
         assert!((integral(&dist) - 1.0).abs() < 1e-3);
         for j in 0..15 {
