@@ -10,7 +10,7 @@ use glam::Vec3A;
 use std::f32::consts::PI;
 use std::sync::Arc;
 
-use super::light_select::{LightSelection, Receiver, Selector};
+use super::light_select::{Cluster, Emitter, Estimates, LightSelection, Receiver, Selector};
 use super::sampling::{cosine_hemisphere, uniform_triangle, Frame};
 use super::sky_distribution::SkyDistribution;
 use crate::color::luminance;
@@ -352,7 +352,8 @@ impl LightSet {
         if let Some(last) = cdf.last_mut() {
             *last = 1.0;
         }
-        let selector = Selector::new(&lights, &power, &probability);
+        let emitters: Vec<Emitter> = lights.iter().map(Light::emitter).collect();
+        let selector = Selector::new(&emitters, &power, &probability);
         LightSet {
             lights,
             cdf,
@@ -715,6 +716,93 @@ impl Light {
             to_sun: to_sun.normalize_or(Vec3A::Y),
             one_minus_cos: one_minus_cos as f32,
             luminance_cd_m2: normal_illuminance_lux / solid_angle,
+        }
+    }
+}
+
+impl Estimates for LightSet {
+    /// Light `index`'s own estimate of its unoccluded illuminance at `r`, lux: a point,
+    /// spot or directional light's is its own sample (irradiance at normal incidence × the
+    /// receiver's cosine), a photometric light's that of its peak intensity, the sky's its
+    /// unoccluded illuminance, a triangle's its [`Cluster`]'s.
+    #[inline]
+    fn estimate_lux(&self, index: usize, r: &Receiver) -> f32 {
+        let light = &self.lights[index];
+        match *light {
+            Light::Triangle { .. } => {
+                let power = [self.selector.power[index]];
+                Cluster::of(&[light.emitter()], &power).map_or(0.0, |c| c.estimate_lux(r))
+            }
+            Light::Sky {
+                luminance_cd_m2,
+                model,
+            } => {
+                let sides = if r.two_sided { 2.0 } else { 1.0 };
+                sides * model.horizontal_illuminance(luminance(luminance_cd_m2.into()))
+            }
+            Light::Sun {
+                to_sun,
+                one_minus_cos,
+                luminance_cd_m2,
+            } => {
+                // The disk's normal illuminance is L Ω, Ω = 2π (1 − cos of its radius).
+                let normal_lux = luminance(luminance_cd_m2.into()) * 2.0 * PI * one_minus_cos;
+                normal_lux * r.cos(to_sun)
+            }
+            Light::SkyMap => {
+                let sides = if r.two_sided { 2.0 } else { 1.0 };
+                sides * self.sky_map_mean_illuminance_lux()
+            }
+            // Its peak intensity: a table lookup per group and vertex would cost more than
+            // the light sample it guides.
+            Light::Photometric {
+                position,
+                scale,
+                table,
+                ..
+            } => {
+                let d = position - r.p;
+                let dist2 = d.length_squared().max(1e-12);
+                let peak = self.tables[table as usize].peak_cd() as f32;
+                luminance(scale.into()) * peak * r.cos(d / dist2.sqrt()) / dist2
+            }
+            Light::Point { .. } | Light::Spot { .. } | Light::Directional { .. } => self
+                .sample(index, 1.0, r.p, r.n, (0.5, 0.5), |_, _, _, _, _| {
+                    Vec3A::ZERO
+                })
+                .map_or(0.0, |ls| luminance(ls.value.into()) * r.cos(ls.wi)),
+        }
+    }
+}
+
+impl Light {
+    /// What the light selection needs to know of it.
+    fn emitter(&self) -> Emitter {
+        match *self {
+            Light::Triangle {
+                mesh,
+                area,
+                normal,
+                p0,
+                e1,
+                e2,
+                double_sided,
+                ..
+            } => Emitter::Triangle {
+                mesh,
+                area,
+                normal,
+                p0,
+                e1,
+                e2,
+                double_sided,
+            },
+            Light::Point { position, .. }
+            | Light::Spot { position, .. }
+            | Light::Photometric { position, .. } => Emitter::Point { position },
+            Light::Directional { .. } | Light::Sky { .. } | Light::SkyMap | Light::Sun { .. } => {
+                Emitter::Distant
+            }
         }
     }
 }

@@ -6,7 +6,7 @@
 //! triangles of one emissive mesh, one punctual light, the directional lights, the sky
 //! (emissive meshes, then punctual lights, are merged pairwise while there are more). At a
 //! shading point every group's estimate is evaluated — a light alone supplies its own
-//! ([`LightSet::estimate_lux`]: a point light I cos θ/d², a directional light E cos θ, the sky its
+//! ([`Estimates::estimate_lux`]: a point light I cos θ/d², a directional light E cos θ, the sky its
 //! unoccluded illuminance, ...), a merged group the estimate of its [`Cluster`] bound (total
 //! intensity, bounding sphere, cone of normals: the orientation bounds of a light BVH node,
 //! one level deep) — and a group is picked with probability
@@ -16,13 +16,10 @@
 //! the probability an estimator divides by is computed by the same function that sampled.
 //! A scene whose lights form one group (one emissive mesh, or a single light) keeps the
 //! power selection, at its cost. A new kind of light needs an arm in
-//! [`LightSet::estimate_lux`] (and in [`Cluster::of`] if it can be merged).
+//! the light set's [`Estimates::estimate_lux`] (and an [`Emitter`] for [`Cluster::of`]).
 
 use glam::Vec3A;
 use std::f32::consts::PI;
-
-use super::light::{Light, LightSet};
-use crate::color::luminance;
 
 /// How a light is chosen per estimate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -52,6 +49,32 @@ pub const MAX_GROUPS: usize = 32;
 /// Share of the choice made ∝ power whatever the estimates say.
 pub const DEFENSIVE: f32 = 0.1;
 
+/// What the selection knows of one light: where it is and which way it faces, enough to
+/// bound a group of them ([`Cluster::of`]) and to group an emissive mesh's triangles.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Emitter {
+    /// Emissive triangle `p0`, `p0 + e1`, `p0 + e2` of mesh `mesh`.
+    Triangle {
+        mesh: u32,
+        area: f32,
+        normal: Vec3A,
+        p0: Vec3A,
+        e1: Vec3A,
+        e2: Vec3A,
+        double_sided: bool,
+    },
+    /// A light at a point (point, spot, photometric).
+    Point { position: Vec3A },
+    /// A light from infinitely far away (directional, sun, sky): never merged, never bound.
+    Distant,
+}
+
+/// Each light's own estimate of its unoccluded illuminance at a receiver, lux (the light set
+/// supplies it; the selection only weighs the estimates).
+pub(crate) trait Estimates {
+    fn estimate_lux(&self, index: usize, r: &Receiver) -> f32;
+}
+
 /// The shading point a light is chosen for.
 #[derive(Debug, Clone, Copy)]
 pub struct Receiver {
@@ -66,7 +89,7 @@ pub struct Receiver {
 impl Receiver {
     /// The cosine factor of light arriving along unit `wi`.
     #[inline(always)]
-    fn cos(&self, wi: Vec3A) -> f32 {
+    pub(crate) fn cos(&self, wi: Vec3A) -> f32 {
         let c = self.n.dot(wi);
         if self.two_sided {
             c.abs()
@@ -103,7 +126,7 @@ fn cos_reduced(cos_t: f32, cos_r: f32, sin_r: f32) -> f32 {
 
 impl Cluster {
     /// The bound of `lights` of powers `power` (lm), None if one of them is a distant light.
-    pub(crate) fn of(lights: &[Light], power: &[f32]) -> Option<Cluster> {
+    pub(crate) fn of(lights: &[Emitter], power: &[f32]) -> Option<Cluster> {
         let (mut lo, mut hi) = (Vec3A::splat(f32::INFINITY), Vec3A::splat(f32::NEG_INFINITY));
         let mut intensity = 0.0f64;
         let mut axis_sum = Vec3A::ZERO;
@@ -111,7 +134,7 @@ impl Cluster {
         let mut normals = Vec::new();
         for (l, &pw) in lights.iter().zip(power) {
             match *l {
-                Light::Triangle {
+                Emitter::Triangle {
                     p0,
                     e1,
                     e2,
@@ -134,18 +157,13 @@ impl Cluster {
                         normals.push(normal);
                     }
                 }
-                Light::Point { position, .. }
-                | Light::Spot { position, .. }
-                | Light::Photometric { position, .. } => {
+                Emitter::Point { position } => {
                     lo = lo.min(position);
                     hi = hi.max(position);
                     intensity += (pw / (4.0 * PI)) as f64;
                     all_directed = false;
                 }
-                Light::Directional { .. }
-                | Light::Sky { .. }
-                | Light::SkyMap
-                | Light::Sun { .. } => return None,
+                Emitter::Distant => return None,
             }
         }
         if lo.x > hi.x {
@@ -206,61 +224,6 @@ impl Cluster {
     }
 }
 
-impl LightSet {
-    /// Light `index`'s own estimate of its unoccluded illuminance at `r`, lux: a point,
-    /// spot or directional light's is its own sample (irradiance at normal incidence × the
-    /// receiver's cosine), a photometric light's that of its peak intensity, the sky's its
-    /// unoccluded illuminance, a triangle's its [`Cluster`]'s.
-    #[inline]
-    pub(crate) fn estimate_lux(&self, index: usize, r: &Receiver) -> f32 {
-        let light = &self.lights[index];
-        match *light {
-            Light::Triangle { .. } => {
-                let power = [self.selector.power[index]];
-                Cluster::of(std::slice::from_ref(light), &power).map_or(0.0, |c| c.estimate_lux(r))
-            }
-            Light::Sky {
-                luminance_cd_m2,
-                model,
-            } => {
-                let sides = if r.two_sided { 2.0 } else { 1.0 };
-                sides * model.horizontal_illuminance(luminance(luminance_cd_m2.into()))
-            }
-            Light::Sun {
-                to_sun,
-                one_minus_cos,
-                luminance_cd_m2,
-            } => {
-                // The disk's normal illuminance is L Ω, Ω = 2π (1 − cos of its radius).
-                let normal_lux = luminance(luminance_cd_m2.into()) * 2.0 * PI * one_minus_cos;
-                normal_lux * r.cos(to_sun)
-            }
-            Light::SkyMap => {
-                let sides = if r.two_sided { 2.0 } else { 1.0 };
-                sides * self.sky_map_mean_illuminance_lux()
-            }
-            // Its peak intensity: a table lookup per group and vertex would cost more than
-            // the light sample it guides.
-            Light::Photometric {
-                position,
-                scale,
-                table,
-                ..
-            } => {
-                let d = position - r.p;
-                let dist2 = d.length_squared().max(1e-12);
-                let peak = self.tables[table as usize].peak_cd() as f32;
-                luminance(scale.into()) * peak * r.cos(d / dist2.sqrt()) / dist2
-            }
-            Light::Point { .. } | Light::Spot { .. } | Light::Directional { .. } => self
-                .sample(index, 1.0, r.p, r.n, (0.5, 0.5), |_, _, _, _, _| {
-                    Vec3A::ZERO
-                })
-                .map_or(0.0, |ls| luminance(ls.value.into()) * r.cos(ls.wi)),
-        }
-    }
-}
-
 /// How a group estimates its contribution.
 #[derive(Debug, Clone, Copy)]
 enum Estimate {
@@ -280,34 +243,31 @@ struct Group {
     estimate: Estimate,
 }
 
-/// The selection over a [`super::light::LightSet`]'s lights.
+/// The selection over a light set's lights.
 pub(crate) struct Selector {
     mode: LightSelection,
     groups: Vec<Group>,
     /// Per light, its group.
     light_group: Vec<u32>,
     /// Per light, its power (lm).
-    power: Vec<f32>,
+    pub(crate) power: Vec<f32>,
 }
 
 /// Whether a light may be merged with its neighbours into a cluster group.
-fn mergeable(l: &Light) -> bool {
-    !matches!(
-        l,
-        Light::Directional { .. } | Light::Sky { .. } | Light::SkyMap | Light::Sun { .. }
-    )
+fn mergeable(l: &Emitter) -> bool {
+    !matches!(l, Emitter::Distant)
 }
 
 impl Selector {
     /// The groups of `lights`, whose power-selection probabilities are `probability` and
     /// powers `power` (lm).
-    pub(crate) fn new(lights: &[Light], power: &[f32], probability: &[f32]) -> Selector {
+    pub(crate) fn new(lights: &[Emitter], power: &[f32], probability: &[f32]) -> Selector {
         // One run per emissive mesh, one per other light.
         let mut runs: Vec<(usize, usize)> = Vec::new();
         for (i, l) in lights.iter().enumerate() {
             let same_mesh = match (runs.last(), l) {
-                (Some(&(s, _)), Light::Triangle { mesh, .. }) => {
-                    matches!(lights[s], Light::Triangle { mesh: m, .. } if m == *mesh)
+                (Some(&(s, _)), Emitter::Triangle { mesh, .. }) => {
+                    matches!(lights[s], Emitter::Triangle { mesh: m, .. } if m == *mesh)
                 }
                 _ => false,
             };
@@ -322,7 +282,7 @@ impl Selector {
             while runs.len() > MAX_GROUPS {
                 let kind_ok = |r: &(usize, usize)| {
                     mergeable(&lights[r.0])
-                        && (!triangles_only || matches!(lights[r.0], Light::Triangle { .. }))
+                        && (!triangles_only || matches!(lights[r.0], Emitter::Triangle { .. }))
                 };
                 let mut merged = Vec::with_capacity(runs.len());
                 let mut changed = false;
@@ -348,7 +308,7 @@ impl Selector {
         for (g, &(s, e)) in runs.iter().enumerate() {
             light_group[s..e].fill(g as u32);
             let share: f64 = probability[s..e].iter().map(|&p| p as f64).sum();
-            let estimate = if e - s == 1 && !matches!(lights[s], Light::Triangle { .. }) {
+            let estimate = if e - s == 1 && !matches!(lights[s], Emitter::Triangle { .. }) {
                 Estimate::Single(s as u32)
             } else {
                 match Cluster::of(&lights[s..e], &power[s..e]) {
@@ -384,7 +344,7 @@ impl Selector {
 
     /// Every group's selection probability at `r` into `q` (the first `groups.len()`).
     #[inline]
-    fn group_probabilities(&self, set: &LightSet, r: &Receiver, q: &mut [f32; MAX_GROUPS]) {
+    fn group_probabilities(&self, set: &impl Estimates, r: &Receiver, q: &mut [f32; MAX_GROUPS]) {
         let mut total = 0.0f32;
         for (g, group) in self.groups.iter().enumerate() {
             let e = match &group.estimate {
@@ -419,7 +379,7 @@ impl Selector {
     #[inline]
     pub(crate) fn choose(
         &self,
-        set: &LightSet,
+        set: &impl Estimates,
         r: &Receiver,
         u: f32,
         power_choice: impl Fn(usize, usize, f32) -> (usize, f32),
@@ -459,7 +419,7 @@ impl Selector {
     #[inline]
     pub(crate) fn probability(
         &self,
-        set: &LightSet,
+        set: &impl Estimates,
         r: &Receiver,
         index: usize,
         p_power: f32,

@@ -22,6 +22,7 @@ pub(crate) mod batch;
 pub(crate) mod bsdf;
 pub(crate) mod camera;
 pub(crate) mod framing;
+pub(crate) mod guide_training;
 pub(crate) mod guiding;
 pub(crate) mod light;
 pub(crate) mod light_select;

@@ -438,7 +438,7 @@ fn render_with<Q: RayQuery>(
             })
             .collect();
         let t0 = Instant::now();
-        let t = super::guiding::train(
+        let t = super::guide_training::train(
             &mut integ,
             lo,
             hi,

@@ -356,7 +356,7 @@ impl<'a> Stages<'a> {
         sampler: &mut Sampler,
     ) -> Option<Bounce> {
         if let Some((g, at)) = self.guided(v) {
-            return g.bounce(v, at, origin, beta, sampler);
+            return guided_bounce(g, v, at, origin, beta, sampler);
         }
         bounce_along(v, origin, bsdf_direction(v, sampler)?, beta)
     }
@@ -365,7 +365,11 @@ impl<'a> Stages<'a> {
     #[inline(always)]
     fn guided(&self, v: &Vertex) -> Option<(&Guide, (f32, usize))> {
         let g = self.guide.as_ref()?;
-        Some((g, g.at(v)?))
+        if !v.bsdf.guidable() {
+            // A sharp or transmitting lobe: the guide would only waste samples on it.
+            return None;
+        }
+        Some((g, g.at_point(v.p)?))
     }
 
     /// What a bounce ray that left the scene brings back (the sky and the sun, each
@@ -432,4 +436,53 @@ impl<'a> Stages<'a> {
         *beta *= q.recip();
         true
     }
+}
+
+/// The continuation from vertex `v` guided as `at`, from the same
+/// three numbers that BSDF sampling draws: the first picks the guide (below α) or
+/// the BSDF and, rescaled, the guide's bin or the BSDF's lobe. Updates `beta` by
+/// f·|cos|/pdf with the mixed pdf, which is also the returned bounce's pdf.
+#[inline]
+fn guided_bounce(
+    guide: &Guide,
+    v: &Vertex,
+    at: (f32, usize),
+    origin: Vec3A,
+    beta: &mut Vec3A,
+    sampler: &mut Sampler,
+) -> Option<Bounce> {
+    let (alpha, c) = at;
+    let u_lobe = sampler.next_f32();
+    let (u1, u2) = sampler.next_2d();
+    let (dir, local, f, pdf) = if u_lobe < alpha {
+        let (dir, pdf_guide) = guide.sample(c, u_lobe / alpha, u1, u2);
+        let local = v.frame.to_local(dir);
+        let (f, pdf_bsdf) = v.bsdf.eval(local.to_array());
+        let pdf = alpha * pdf_guide + (1.0 - alpha) * pdf_bsdf;
+        (dir, local, f, pdf)
+    } else {
+        let u = ((u_lobe - alpha) / (1.0 - alpha)).min(1.0 - f32::EPSILON / 2.0);
+        let bs = v
+            .bsdf
+            .evaluate_sampled(v.bsdf.sample_direction(u, u1, u2)?)?;
+        let local = Vec3A::from(bs.wi);
+        let dir = v.frame.to_world(local);
+        (dir, local, bs.f, guide.mixed_pdf(at, dir, bs.pdf))
+    };
+    let side = dir.dot(v.ng);
+    let same_side = if local.z < 0.0 {
+        side < 0.0
+    } else {
+        side > 0.0
+    };
+    let carries = f[0] > 0.0 || f[1] > 0.0 || f[2] > 0.0;
+    if !same_side || !carries || !(pdf > 0.0) {
+        return None;
+    }
+    *beta *= Vec3A::from(f) * (local.z.abs() / pdf);
+    Some(Bounce {
+        dir,
+        pdf,
+        origin: origin_towards(v, origin, dir),
+    })
 }

@@ -4,7 +4,7 @@
 //! with at most [`MAX_CELLS`] cells, each holding a distribution over [`BINS`] directional
 //! bins of the equal-area cylindrical square (cos θ against φ, as in Müller et al.'s
 //! practical path guiding; a bin of the square is a patch of equal solid angle on the
-//! sphere). It is trained ([`train`]) from the radiance that paths carry over a fixed
+//! sphere). It is trained (`guide_training::train`) from the radiance that paths carry over a fixed
 //! schedule of training passes, and then each diffuse or rough vertex samples its next
 //! direction from the one-sample mix α·guide + (1 − α)·BSDF ([`Guide::bounce`]); the mixed
 //! pdf is the pdf of the continuation everywhere it enters MIS, so the estimate stays
@@ -14,13 +14,8 @@
 //! Memory is capped: [`Guide::bytes`] is at most [`MAX_BYTES`] (2.0 MiB), the training
 //! sums as much again in f64 while the passes run.
 
-pub(crate) mod train;
-
 use glam::Vec3A;
 use std::f32::consts::PI;
-
-use super::sampler::Sampler;
-use super::vertex::{origin_towards, Bounce, Vertex};
 
 /// Most spatial cells of a guide (the grid's resolution is chosen to stay within this).
 pub const MAX_CELLS: usize = 4096;
@@ -185,7 +180,7 @@ impl Guide {
     /// A direction of cell `c` from `u` (choosing the bin) and `(u1, u2)` (the position
     /// inside it), with its solid-angle pdf.
     #[inline]
-    fn sample(&self, c: usize, u: f32, u1: f32, u2: f32) -> (Vec3A, f32) {
+    pub(crate) fn sample(&self, c: usize, u: f32, u1: f32, u2: f32) -> (Vec3A, f32) {
         let t = &self.tables[c * 2 * BINS..(c + 1) * 2 * BINS];
         let cdf = &t[BINS..];
         let bin = cdf.partition_point(|&x| x <= u).min(BINS - 1);
@@ -198,75 +193,20 @@ impl Guide {
         self.tables[c * 2 * BINS + bin_of(d)] / BIN_SR
     }
 
-    /// The share α of guided samples at vertex `v`, and its cell (None: the vertex is
-    /// not guided — its cell learned too little, or its BSDF is a sharp or transmitting
-    /// lobe the guide would only waste samples on).
+    /// The share α of guided samples at point `p`, and its cell (None: its cell learned
+    /// too little to guide).
     #[inline]
-    pub(crate) fn at(&self, v: &Vertex) -> Option<(f32, usize)> {
-        if !v.bsdf.guidable() {
-            return None;
-        }
-        self.guiding_cell(v.p).map(|c| (ALPHA, c))
+    pub(crate) fn at_point(&self, p: Vec3A) -> Option<(f32, usize)> {
+        self.guiding_cell(p).map(|c| (ALPHA, c))
     }
 
-    /// The mixed pdf, at vertex `v` guided as `(alpha, cell)`, of world direction `dir`
+    /// The mixed pdf, at a point guided as `(alpha, cell)`, of world direction `dir`
     /// whose BSDF pdf is `pdf_bsdf`.
     #[inline]
     pub(crate) fn mixed_pdf(&self, (alpha, c): (f32, usize), dir: Vec3A, pdf_bsdf: f32) -> f32 {
         alpha * self.pdf(c, dir) + (1.0 - alpha) * pdf_bsdf
     }
-
-    /// The continuation from vertex `v` guided as `at` ([`Self::at`]), from the same
-    /// three numbers that BSDF sampling draws: the first picks the guide (below α) or
-    /// the BSDF and, rescaled, the guide's bin or the BSDF's lobe. Updates `beta` by
-    /// f·|cos|/pdf with the mixed pdf, which is also the returned bounce's pdf.
-    #[inline]
-    pub(crate) fn bounce(
-        &self,
-        v: &Vertex,
-        at: (f32, usize),
-        origin: Vec3A,
-        beta: &mut Vec3A,
-        sampler: &mut Sampler,
-    ) -> Option<Bounce> {
-        let (alpha, c) = at;
-        let u_lobe = sampler.next_f32();
-        let (u1, u2) = sampler.next_2d();
-        let (dir, local, f, pdf) = if u_lobe < alpha {
-            let (dir, pdf_guide) = self.sample(c, u_lobe / alpha, u1, u2);
-            let local = v.frame.to_local(dir);
-            let (f, pdf_bsdf) = v.bsdf.eval(local.to_array());
-            let pdf = alpha * pdf_guide + (1.0 - alpha) * pdf_bsdf;
-            (dir, local, f, pdf)
-        } else {
-            let u = ((u_lobe - alpha) / (1.0 - alpha)).min(1.0 - f32::EPSILON / 2.0);
-            let bs = v
-                .bsdf
-                .evaluate_sampled(v.bsdf.sample_direction(u, u1, u2)?)?;
-            let local = Vec3A::from(bs.wi);
-            let dir = v.frame.to_world(local);
-            (dir, local, bs.f, self.mixed_pdf(at, dir, bs.pdf))
-        };
-        let side = dir.dot(v.ng);
-        let same_side = if local.z < 0.0 {
-            side < 0.0
-        } else {
-            side > 0.0
-        };
-        let carries = f[0] > 0.0 || f[1] > 0.0 || f[2] > 0.0;
-        if !same_side || !carries || !(pdf > 0.0) {
-            return None;
-        }
-        *beta *= Vec3A::from(f) * (local.z.abs() / pdf);
-        Some(Bounce {
-            dir,
-            pdf,
-            origin: origin_towards(v, origin, dir),
-        })
-    }
 }
-
-pub(crate) use train::train;
 
 #[cfg(test)]
 mod tests {

@@ -412,7 +412,13 @@ fn documented_sidecar_example_loads() {
     .unwrap();
     let s = scene::load(&p).unwrap();
     assert!(s.warnings.is_empty(), "{:?}", s.warnings);
-    assert_eq!(s.lights.len(), 4);
+    // Its four [[light]] tables (one photometric) and the [sun].
+    assert_eq!(s.lights.len(), 5);
+    assert!(
+        matches!(s.lights[4], scene::Light::Sun { .. }),
+        "{:?}",
+        s.lights[4]
+    );
     assert_eq!(s.diffusors.len(), 1);
     assert_eq!(s.cameras[0].name, "main");
     assert_eq!(s.hints.resolution, Some((512, 512)));

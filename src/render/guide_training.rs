@@ -12,7 +12,7 @@
 use glam::Vec3A;
 use rayon::prelude::*;
 
-use super::{bin_of, Grid, Guide, BINS, MAX_BYTES, MAX_CELLS};
+use super::guiding::{bin_of, Grid, Guide, BINS, MAX_BYTES, MAX_CELLS};
 use crate::accel::{RayKind, RayQuery};
 use crate::color::luminance;
 use crate::render::camera::PinholeCamera;
