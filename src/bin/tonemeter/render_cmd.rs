@@ -47,6 +47,11 @@ pub struct RenderArgs {
     /// Maximum path length in segments [default: the scene's, else 16].
     #[arg(long)]
     pub max_depth: Option<u32>,
+    /// Path length in segments from which Russian roulette may end a path (survival
+    /// probability min(max throughput, 0.95)); at or above --max-depth none is played
+    /// [default: 4].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    pub rr_depth: Option<u32>,
     /// Camera name (glTF camera or node name) [default: the first].
     #[arg(long)]
     pub camera: Option<String>,
@@ -340,8 +345,10 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
         max_depth: args.max_depth,
         camera: args.camera.clone(),
     };
+    let resolved = RenderSettings::resolve(&desc, &overrides);
     let settings = RenderSettings {
         threads: args.threads,
+        rr_depth: args.rr_depth.unwrap_or(resolved.rr_depth),
         integrator: match args.integrator {
             IntegratorArg::Path => IntegratorKind::Path,
             IntegratorArg::Debug => IntegratorKind::Debug,
@@ -353,7 +360,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<u8> {
         sensor_spp: args.sensor_spp,
         sensor_budget: args.sensor_budget,
         auto_diffusors: args.diffusors,
-        ..RenderSettings::resolve(&desc, &overrides)
+        ..resolved
     };
     if settings.width == 0 || settings.height == 0 || settings.spp == 0 {
         bail!(
