@@ -68,7 +68,7 @@ impl Default for RenderSettings {
             width: 512,
             height: 384,
             max_depth: 16,
-            rr_depth: 4,
+            rr_depth: 6,
             camera: None,
             integrator: IntegratorKind::Path,
             diffusor_spp: 8192,

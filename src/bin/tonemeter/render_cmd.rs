@@ -49,7 +49,7 @@ pub struct RenderArgs {
     pub max_depth: Option<u32>,
     /// Path length in segments from which Russian roulette may end a path (survival
     /// probability min(max throughput, 0.95)); at or above --max-depth none is played
-    /// [default: 4].
+    /// [default: 6].
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     pub rr_depth: Option<u32>,
     /// Camera name (glTF camera or node name) [default: the first].
