@@ -56,6 +56,11 @@ pub struct RenderArgs {
     /// Maximum path length in segments [default: the scene's, else 16].
     #[arg(long)]
     pub max_depth: Option<u32>,
+    /// Path length in segments from which Russian roulette may end a path (survival
+    /// probability min(max throughput, 0.95)); at or above --max-depth none is played
+    /// [default: 6].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    pub rr_depth: Option<u32>,
     /// Camera name (glTF camera or node name) [default: the first].
     #[arg(long)]
     pub camera: Option<String>,
@@ -419,8 +424,10 @@ pub(crate) fn run_with(
         max_depth: args.max_depth,
         camera: args.camera.clone(),
     };
+    let resolved = RenderSettings::resolve(&desc, &overrides);
     let settings = RenderSettings {
         threads: args.threads,
+        rr_depth: args.rr_depth.unwrap_or(resolved.rr_depth),
         integrator: match args.integrator {
             IntegratorArg::Path => IntegratorKind::Path,
             IntegratorArg::Debug => IntegratorKind::Debug,
@@ -439,7 +446,7 @@ pub(crate) fn run_with(
         guiding: args
             .guiding
             .map_or(render::DEFAULT_GUIDING, |g| g == OnOff::On),
-        ..RenderSettings::resolve(&desc, &overrides)
+        ..resolved
     };
     if settings.width == 0 || settings.height == 0 || settings.spp == 0 {
         bail!(
