@@ -441,6 +441,7 @@ impl Selector {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::render::light::LightSet;
     use crate::render::sampler::{Sampler, Stream};
     use crate::scene::Light as LightDesc;
     use glam::Vec3;
