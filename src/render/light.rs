@@ -190,6 +190,9 @@ pub struct LightSet {
     pub(super) selector: Selector,
     /// The environment map of a [`Light::SkyMap`].
     sky_map: Option<SkyMap>,
+    /// The sky's unoccluded horizontal illuminance, lux (a quadrature for a CIE general sky:
+    /// computed once here, not per light-selection estimate).
+    sky_horizontal_lux: f32,
 }
 
 impl LightSet {
@@ -352,6 +355,13 @@ impl LightSet {
         if let Some(last) = cdf.last_mut() {
             *last = 1.0;
         }
+        let sky_horizontal_lux = match sky.map(|i| &lights[i]) {
+            Some(Light::Sky {
+                luminance_cd_m2,
+                model,
+            }) => model.horizontal_illuminance(luminance((*luminance_cd_m2).into())),
+            _ => 0.0,
+        };
         let emitters: Vec<Emitter> = lights.iter().map(Light::emitter).collect();
         let selector = Selector::new(&emitters, &power, &probability);
         LightSet {
@@ -364,6 +374,7 @@ impl LightSet {
             tables,
             selector,
             sky_map,
+            sky_horizontal_lux,
         }
     }
 
@@ -733,12 +744,9 @@ impl Estimates for LightSet {
                 let power = [self.selector.power[index]];
                 Cluster::of(&[light.emitter()], &power).map_or(0.0, |c| c.estimate_lux(r))
             }
-            Light::Sky {
-                luminance_cd_m2,
-                model,
-            } => {
+            Light::Sky { .. } => {
                 let sides = if r.two_sided { 2.0 } else { 1.0 };
-                sides * model.horizontal_illuminance(luminance(luminance_cd_m2.into()))
+                sides * self.sky_horizontal_lux
             }
             Light::Sun {
                 to_sun,
