@@ -1,7 +1,8 @@
 //! Per-sample cost of the light selection by contribution (the default) against the
 //! selection by power, side by side in one run, for every scene of `scenes/` and of the
 //! shared scene folder beside the repository (its Cornell box through `scenes/`' sidecar,
-//! which gives it its light): each scene is rendered on 1 thread with both selections
+//! which gives it its light; its living room under a uniform sky, as the time-to-error bench
+//! lights it): each scene is rendered on 1 thread with both selections
 //! alternately, best of `REPEATS`; a sample is a camera sample or a diffusor sample. Both
 //! the process CPU time and the wall time are shown: on a host shared with other tenants
 //! the wall time moves by tens of percent, the CPU time much less. The ratios are new/old
@@ -12,11 +13,12 @@ use common::*;
 use tonemeter::render::{render, LightSelection, NoProgress, RenderSettings};
 
 /// (label, path relative to the crate root).
-const ALL_SCENES: [(&str, &str); 16] = [
+const ALL_SCENES: [(&str, &str); 17] = [
     ("backlit-room", "scenes/backlit-room.gltf"),
     ("blender-export", "scenes/blender-export.toml"),
     ("coal", "scenes/coal.gltf"),
     ("cornell_box (sidecar)", "scenes/cornell_box.toml"),
+    ("daylight", "scenes/daylight/daylight.toml"),
     ("default", "scenes/default.gltf"),
     ("downlight", "scenes/downlight/downlight.toml"),
     ("firefly", "scenes/firefly.gltf"),
@@ -39,6 +41,9 @@ const ALL_SCENES: [(&str, &str); 16] = [
 
 const REPEATS: usize = 3;
 
+/// The living room's sky luminance in `benches/time_to_error.rs`' script, cd/m².
+const LIVING_ROOM_SKY_CD_M2: f32 = 1000.0;
+
 fn settings(light_selection: LightSelection) -> RenderSettings {
     RenderSettings {
         width: 200,
@@ -57,8 +62,21 @@ fn main() {
         "scene: CPU ns per sample old (power), new (contribution), new/old; the same by wall time"
     );
     let mut worst: (f64, &str) = (0.0, "");
+    // `cargo bench --bench light_selection -- NAME...` times only the scenes whose label
+    // contains one of the names.
+    let only: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with('-'))
+        .collect();
     for (label, rel) in ALL_SCENES {
-        let desc = load(rel);
+        if !only.is_empty() && !only.iter().any(|o| label.contains(o.as_str())) {
+            continue;
+        }
+        let mut desc = load(rel);
+        if desc.sky_cd_m2.is_none() && desc.lights.is_empty() && label == "living-room" {
+            // It has no lights of its own: the uniform sky the time-to-error bench gives it.
+            desc.sky_cd_m2 = Some([LIVING_ROOM_SKY_CD_M2; 3]);
+        }
         let samples = {
             let s = settings(LightSelection::Power);
             (s.width * s.height * s.spp) as f64

@@ -10,7 +10,7 @@ use glam::Vec3A;
 use std::f32::consts::PI;
 use std::sync::Arc;
 
-use super::light_select::{Cluster, Emitter, Estimates, LightSelection, Receiver, Selector};
+use super::light_select::{Emitter, LightSelection, Receiver, Selector};
 use super::sampling::{cosine_hemisphere, uniform_triangle, Frame};
 use super::sky_distribution::SkyDistribution;
 use crate::color::luminance;
@@ -154,6 +154,22 @@ fn towards_point(p: Vec3A, position: Vec3A) -> (Vec3A, f32, f32) {
     (d / dist, dist, dist2)
 }
 
+/// The box holding the scene's surfaces and diffusors, where light selection looks up its
+/// estimates.
+fn scene_bounds(desc: &SceneDesc) -> (Vec3A, Vec3A) {
+    let (mut lo, mut hi) = (Vec3A::splat(f32::INFINITY), Vec3A::splat(f32::NEG_INFINITY));
+    let points = desc.meshes.iter().flat_map(|m| m.positions.iter());
+    for p in points.chain(desc.diffusors.iter().map(|d| &d.position)) {
+        lo = lo.min(Vec3A::from(*p));
+        hi = hi.max(Vec3A::from(*p));
+    }
+    if lo.x > hi.x {
+        (Vec3A::splat(-1.0), Vec3A::ONE)
+    } else {
+        (lo, hi)
+    }
+}
+
 /// The fields of a [`Light::Triangle`] of constant emission (see [`LightSet::flat_triangle`]).
 #[derive(Debug, Clone, Copy)]
 pub struct FlatTriangle {
@@ -190,9 +206,6 @@ pub struct LightSet {
     pub(super) selector: Selector,
     /// The environment map of a [`Light::SkyMap`].
     sky_map: Option<SkyMap>,
-    /// The sky's unoccluded horizontal illuminance, lux (a quadrature for a CIE general sky:
-    /// computed once here, not per light-selection estimate).
-    sky_horizontal_lux: f32,
 }
 
 impl LightSet {
@@ -355,6 +368,7 @@ impl LightSet {
         if let Some(last) = cdf.last_mut() {
             *last = 1.0;
         }
+        // A quadrature for a CIE general sky: computed once here, not per estimate.
         let sky_horizontal_lux = match sky.map(|i| &lights[i]) {
             Some(Light::Sky {
                 luminance_cd_m2,
@@ -362,8 +376,15 @@ impl LightSet {
             }) => model.horizontal_illuminance(luminance((*luminance_cd_m2).into())),
             _ => 0.0,
         };
-        let emitters: Vec<Emitter> = lights.iter().map(Light::emitter).collect();
-        let selector = Selector::new(&emitters, &power, &probability);
+        let surround_lux = match &sky_map {
+            Some(m) => m.mean_illuminance_lux,
+            None => sky_horizontal_lux,
+        };
+        let emitters: Vec<Emitter> = lights
+            .iter()
+            .map(|l| l.emitter(&tables, surround_lux))
+            .collect();
+        let selector = Selector::new(&emitters, &power, &probability, scene_bounds(desc));
         LightSet {
             lights,
             cdf,
@@ -374,7 +395,6 @@ impl LightSet {
             tables,
             selector,
             sky_map,
-            sky_horizontal_lux,
         }
     }
 
@@ -433,8 +453,7 @@ impl LightSet {
     /// The probability that [`Self::choose`] picks light `index` for `r`.
     #[inline]
     pub fn probability(&self, index: usize, r: &Receiver) -> f32 {
-        self.selector
-            .probability(self, r, index, self.probability[index])
+        self.selector.probability(r, index, self.probability[index])
     }
 
     /// Selection probability for `r` of the triangle light on (mesh, triangle), if it emits.
@@ -462,15 +481,6 @@ impl LightSet {
         })
     }
 
-    /// The environment map's estimate of its illuminance at any receiver for light
-    /// selection, lux (0 without a map).
-    #[inline]
-    pub(crate) fn sky_map_mean_illuminance_lux(&self) -> f32 {
-        self.sky_map
-            .as_ref()
-            .map_or(0.0, |s| s.mean_illuminance_lux)
-    }
-
     /// The pdf in solid angle (selection included) with which [`Self::sample`] picks unit
     /// direction `dir` from the sky for receiver `r`; 0 without a sky.
     #[inline]
@@ -488,13 +498,16 @@ impl LightSet {
     #[inline]
     pub fn choose(&self, u: f32, r: &Receiver) -> Option<(usize, f32)> {
         self.selector
-            .choose(self, r, u, |s, e, u| self.choose_power(s, e, u))
+            .choose(r, u, |s, e, u| self.choose_power(s, e, u))
     }
 
     /// The power selection among lights `start..end` with `u` ∈ [0, 1) over that range:
     /// (index, its probability among all lights).
     #[inline]
     fn choose_power(&self, start: usize, end: usize, u: f32) -> (usize, f32) {
+        if end - start == 1 {
+            return (start, self.probability[start]);
+        }
         let lo = if start == 0 { 0.0 } else { self.cdf[start - 1] };
         let hi = self.cdf[end - 1];
         let target = if start == 0 && end == self.cdf.len() {
@@ -731,61 +744,10 @@ impl Light {
     }
 }
 
-impl Estimates for LightSet {
-    /// Light `index`'s own estimate of its unoccluded illuminance at `r`, lux: a point,
-    /// spot or directional light's is its own sample (irradiance at normal incidence × the
-    /// receiver's cosine), a photometric light's that of its peak intensity, the sky's its
-    /// unoccluded illuminance, a triangle's its [`Cluster`]'s.
-    #[inline]
-    fn estimate_lux(&self, index: usize, r: &Receiver) -> f32 {
-        let light = &self.lights[index];
-        match *light {
-            Light::Triangle { .. } => {
-                let power = [self.selector.power[index]];
-                Cluster::of(&[light.emitter()], &power).map_or(0.0, |c| c.estimate_lux(r))
-            }
-            Light::Sky { .. } => {
-                let sides = if r.two_sided { 2.0 } else { 1.0 };
-                sides * self.sky_horizontal_lux
-            }
-            Light::Sun {
-                to_sun,
-                one_minus_cos,
-                luminance_cd_m2,
-            } => {
-                // The disk's normal illuminance is L Ω, Ω = 2π (1 − cos of its radius).
-                let normal_lux = luminance(luminance_cd_m2.into()) * 2.0 * PI * one_minus_cos;
-                normal_lux * r.cos(to_sun)
-            }
-            Light::SkyMap => {
-                let sides = if r.two_sided { 2.0 } else { 1.0 };
-                sides * self.sky_map_mean_illuminance_lux()
-            }
-            // Its peak intensity: a table lookup per group and vertex would cost more than
-            // the light sample it guides.
-            Light::Photometric {
-                position,
-                scale,
-                table,
-                ..
-            } => {
-                let d = position - r.p;
-                let dist2 = d.length_squared().max(1e-12);
-                let peak = self.tables[table as usize].peak_cd() as f32;
-                luminance(scale.into()) * peak * r.cos(d / dist2.sqrt()) / dist2
-            }
-            Light::Point { .. } | Light::Spot { .. } | Light::Directional { .. } => self
-                .sample(index, 1.0, r.p, r.n, (0.5, 0.5), |_, _, _, _, _| {
-                    Vec3A::ZERO
-                })
-                .map_or(0.0, |ls| luminance(ls.value.into()) * r.cos(ls.wi)),
-        }
-    }
-}
-
 impl Light {
-    /// What the light selection needs to know of it.
-    fn emitter(&self) -> Emitter {
+    /// What the light selection needs to know of it: `tables` are the photometric lights'
+    /// tables, `surround_lux` the sky's estimate on a one-sided receiver.
+    fn emitter(&self, tables: &[Arc<Distribution>], surround_lux: f32) -> Emitter {
         match *self {
             Light::Triangle {
                 mesh,
@@ -805,12 +767,56 @@ impl Light {
                 e2,
                 double_sided,
             },
-            Light::Point { position, .. }
-            | Light::Spot { position, .. }
-            | Light::Photometric { position, .. } => Emitter::Point { position },
-            Light::Directional { .. } | Light::Sky { .. } | Light::SkyMap | Light::Sun { .. } => {
-                Emitter::Distant
+            Light::Point {
+                position,
+                intensity_cd,
+            } => Emitter::Point {
+                position,
+                peak_cd: luminance(intensity_cd.into()),
+                cone: None,
+            },
+            Light::Spot {
+                position,
+                direction,
+                intensity_cd,
+                scale,
+                offset,
+            } => {
+                // Dark beyond the outer cone, cos outer = −offset / scale.
+                let cos_outer = (-offset / scale).clamp(-1.0, 1.0);
+                Emitter::Point {
+                    position,
+                    peak_cd: luminance(intensity_cd.into()),
+                    cone: (cos_outer > 0.0).then(|| (direction, cos_outer.acos())),
+                }
             }
+            Light::Photometric {
+                position,
+                scale,
+                table,
+                ..
+            } => Emitter::Point {
+                position,
+                peak_cd: luminance(scale.into()) * tables[table as usize].peak_cd() as f32,
+                cone: None,
+            },
+            Light::Directional {
+                direction,
+                illuminance_lux,
+            } => Emitter::Distant {
+                to_light: -direction,
+                normal_lux: luminance(illuminance_lux.into()),
+            },
+            Light::Sun {
+                to_sun,
+                one_minus_cos,
+                luminance_cd_m2,
+            } => Emitter::Distant {
+                to_light: to_sun,
+                // The disk's normal illuminance is L Ω, Ω = 2π (1 − cos of its radius).
+                normal_lux: luminance(luminance_cd_m2.into()) * 2.0 * PI * one_minus_cos,
+            },
+            Light::Sky { .. } | Light::SkyMap => Emitter::Surround { lux: surround_lux },
         }
     }
 }
