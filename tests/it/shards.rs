@@ -9,7 +9,8 @@ use std::process::{Command, Output};
 
 use crate::common::scratch_dir;
 
-fn tm_env(args: &[&str], env: &[(&str, &str)]) -> Output {
+/// The binary with `args`, outside any Slurm or Kubernetes job.
+fn command(args: &[&str]) -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_tonemeter"));
     c.args(args);
     for v in [
@@ -20,6 +21,11 @@ fn tm_env(args: &[&str], env: &[(&str, &str)]) -> Output {
     ] {
         c.env_remove(v);
     }
+    c
+}
+
+fn tm_env(args: &[&str], env: &[(&str, &str)]) -> Output {
+    let mut c = command(args);
     c.envs(env.iter().copied());
     c.output().expect("run tonemeter")
 }
@@ -203,6 +209,33 @@ fn merge_is_idempotent() {
     ok(merge(&twice, &d.join("m2")));
     assert!(first == std::fs::read(d.join("m/default.exr")).unwrap());
     assert!(first == std::fs::read(d.join("m2/default.exr")).unwrap());
+}
+
+/// Parts and `--out` named relative to the folder `merge` runs in, which is not the folder
+/// the shards were rendered in (the one `merge` changes into to read the scene again).
+#[test]
+fn merge_reads_parts_named_relative_to_where_it_runs() {
+    let d = scratch_dir("shards-relative");
+    ok(render(&d.join("whole"), &[]));
+    let rendered_in = d.join("render");
+    std::fs::create_dir_all(&rendered_in).unwrap();
+    let scene = default_scene();
+    for i in 0..2 {
+        let spec = format!("{i}/2");
+        let mut args = vec!["render", scene.as_str()];
+        args.extend(OPTIONS);
+        args.extend(["--shard", spec.as_str(), "--out", "parts"]);
+        ok(command(&args).current_dir(&rendered_in).output().unwrap());
+    }
+    let parts = [
+        "render/parts/default.shard-0-of-2.exr",
+        "render/parts/default.shard-1-of-2.json",
+    ];
+    let mut args = vec!["merge"];
+    args.extend(parts);
+    args.extend(["--out", "m"]);
+    ok(command(&args).current_dir(&d).output().unwrap());
+    assert_same_outputs(&d.join("whole"), &d.join("m"));
 }
 
 /// A refused merge: exit 1, the message, and nothing written.

@@ -53,7 +53,8 @@ fn load_part(p: &Path) -> anyhow::Result<Loaded> {
             manifest.format
         );
     }
-    let exr_path = manifest_path.with_file_name(&manifest.exr);
+    // Absolute: `merge` reads the sums after changing into the render's folder.
+    let exr_path = std::path::absolute(manifest_path.with_file_name(&manifest.exr))?;
     Ok(Loaded {
         manifest,
         manifest_path,
