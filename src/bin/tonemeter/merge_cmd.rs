@@ -184,8 +184,14 @@ pub fn run(args: MergeArgs) -> anyhow::Result<u8> {
         bail!("{}: the scene's files changed since the shards were rendered (content {now}, the shards' {})", m.scene, m.scene_hash);
     }
     let mut total = PartialSums::zero(m.width, m.height, m.elements);
+    // One buffer for every part's bytes: a fresh one per part would be mapped and faulted
+    // in again each time.
+    let mut bytes = Vec::new();
     for p in &parts {
-        let bytes = std::fs::read(&p.exr_path)
+        bytes.clear();
+        bytes.reserve(p.manifest.exr_bytes as usize);
+        std::fs::File::open(&p.exr_path)
+            .and_then(|mut f| std::io::Read::read_to_end(&mut f, &mut bytes))
             .with_context(|| format!("cannot read {}", p.exr_path.display()))?;
         let hash = format!("{:016x}", fnv1a(&bytes, FNV_OFFSET));
         if bytes.len() as u64 != p.manifest.exr_bytes || hash != p.manifest.exr_hash {
@@ -195,6 +201,7 @@ pub fn run(args: MergeArgs) -> anyhow::Result<u8> {
         total.rays += p.manifest.rays;
         total.render_s += p.manifest.render_s;
     }
+    drop(bytes);
     crate::render_cmd::run_with(render_args, Some(total))
 }
 
