@@ -114,32 +114,14 @@ pub fn meter_one<E: IrradianceEstimator>(
     budget: MeterBudget,
     seed: u64,
 ) -> (DiffusorReading, u64) {
-    meter_one_with(
-        index,
-        diffusor,
-        estimator,
-        budget,
-        seed,
-        &mut E::Scratch::default(),
-    )
-}
-
-/// [`meter_one`] with the estimator's scratch passed in, so a run of diffusors reuses it.
-pub(crate) fn meter_one_with<E: IrradianceEstimator>(
-    index: usize,
-    diffusor: &Diffusor,
-    estimator: &E,
-    budget: MeterBudget,
-    seed: u64,
-    scratch: &mut E::Scratch,
-) -> (DiffusorReading, u64) {
+    let mut scratch = E::Scratch::default();
     let (sums, rays) = meter_sums(
         index,
         diffusor,
         estimator,
         budget,
         seed,
-        scratch,
+        &mut scratch,
         0..budget.samples,
     );
     (reading(diffusor, &sums), rays)
