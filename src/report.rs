@@ -300,6 +300,10 @@ pub struct LightReport {
     /// For the sun: where it is and what it gives.
     #[serde(flatten, skip_serializing_if = "Option::is_none")]
     pub sun: Option<SunReport>,
+    /// For the sky: how its light samples are drawn, `cosine` (about the receiver's normal)
+    /// or `luminance` (∝ the sky's luminance; a CIE sky's mixed with a share by the cosine).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sampling: Option<&'static str>,
 }
 
 /// The sun's entry in the report's `lights` (world axes +Y up, −Z north, +X east).
@@ -330,6 +334,7 @@ pub fn lights(desc: &crate::scene::SceneDesc) -> Vec<LightReport> {
         luminous_flux_lm: flux,
         horizontal_illuminance_lux: e_h,
         sun: None,
+        sampling: None,
     };
     let mut out = Vec::new();
     for l in &desc.lights {
@@ -425,12 +430,17 @@ pub fn lights(desc: &crate::scene::SceneDesc) -> Vec<LightReport> {
     }
     if let Some(s) = desc.sky_cd_m2.filter(|s| luminance(*s) > 0.0) {
         let e = desc.sky_model.horizontal_illuminance(luminance(s)) as f64;
-        out.push(entry("sky", "sky", None, Some(e)));
+        let sampling = crate::render::sky_sampling::SkySampling::of(desc.sky_model);
+        out.push(LightReport {
+            sampling: Some(sampling.name()),
+            ..entry("sky", "sky", None, Some(e))
+        });
     }
     if let Some(m) = &desc.sky_map {
         out.push(LightReport {
             file: Some(m.file.display().to_string()),
             format: Some(m.format.to_string()),
+            sampling: Some("luminance"),
             ..entry("sky", "sky", None, Some(m.horizontal_illuminance_lux()))
         });
     }

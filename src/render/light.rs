@@ -1,6 +1,7 @@
 //! Light sources in photometric units and their sampling for next-event estimation:
-//! emissive triangles (cd/m²), point and spot lights (cd), directional lights (lux) and a
-//! uniform sky (cd/m²), an environment map as the sky (cd/m², sampled by its
+//! emissive triangles (cd/m²), point and spot lights (cd), directional lights (lux), an
+//! analytic sky (cd/m²; a CIE sky with a sun sampled by its luminance, the others by the
+//! cosine: [`super::sky_sampling`]), an environment map as the sky (cd/m², sampled by its
 //! [`SkyDistribution`]), point lights following a photometric table (cd by direction)
 //! and the sun (a distant disk of uniform luminance, sampled over its cone).
 //! One light is chosen per estimate by [`super::light_select`]: ∝ an estimate of its
@@ -13,6 +14,7 @@ use std::sync::Arc;
 use super::light_select::{Cluster, Emitter, Estimates, LightSelection, Receiver, Selector};
 use super::sampling::{cosine_hemisphere, uniform_triangle, Frame};
 use super::sky_distribution::SkyDistribution;
+use super::sky_sampling::SkyLuminanceSampler;
 use crate::color::luminance;
 use crate::scene::envmap::EnvMap;
 use crate::scene::photometry::Distribution;
@@ -193,6 +195,8 @@ pub struct LightSet {
     /// The sky's unoccluded horizontal illuminance, lux (a quadrature for a CIE general sky:
     /// computed once here, not per light-selection estimate).
     sky_horizontal_lux: f32,
+    /// How a [`Light::Sky`] is sampled when not by the cosine about the receiver's normal.
+    sky_sampler: Option<SkyLuminanceSampler>,
 }
 
 impl LightSet {
@@ -327,8 +331,10 @@ impl LightSet {
                 mean_illuminance_lux: 0.25 * integral,
             })
         });
+        let mut sky_sampler = None;
         if let Some(s) = desc.sky_cd_m2.filter(|_| sky_map.is_none()) {
             if luminance(s) > 0.0 {
+                sky_sampler = SkyLuminanceSampler::new(desc.sky_model);
                 sky = Some(lights.len());
                 lights.push(Light::Sky {
                     luminance_cd_m2: Vec3A::from(s),
@@ -375,12 +381,20 @@ impl LightSet {
             selector,
             sky_map,
             sky_horizontal_lux,
+            sky_sampler,
         }
     }
 
     /// Choose lights by `mode` from now on.
     pub fn set_selection(&mut self, mode: LightSelection) {
         self.selector.set_mode(mode);
+    }
+
+    /// Sample a [`Light::Sky`] by the cosine about the receiver's normal whatever its model
+    /// (to measure [`super::sky_sampling`] against it).
+    #[cfg(test)]
+    pub(crate) fn sample_sky_by_cosine(&mut self) {
+        self.sky_sampler = None;
     }
 
     /// The sun's luminance seen along unit direction `dir` and the pdf (solid angle, with the
@@ -479,7 +493,10 @@ impl LightSet {
             Some((i, Light::SkyMap)) => self.sky_map.as_ref().map_or(0.0, |s| {
                 self.probability(i, r) * s.distribution.pdf(s.map.to_map(dir))
             }),
-            Some((i, _)) => self.probability(i, r) * dir.dot(r.n).max(0.0) / PI,
+            Some((i, _)) => match &self.sky_sampler {
+                Some(s) => self.probability(i, r) * s.pdf(r.n, dir),
+                None => self.probability(i, r) * dir.dot(r.n).max(0.0) / PI,
+            },
             None => 0.0,
         }
     }
@@ -538,7 +555,7 @@ impl LightSet {
     }
 
     /// Sample light `index` (chosen with probability `prob`) as seen from point `p` with
-    /// shading normal `n` (used for cosine-distributed sky samples); `emission` gives a
+    /// shading normal `n` (used for the sky's samples); `emission` gives a
     /// triangle light's emitted luminance towards a direction at a point.
     #[inline(always)]
     pub fn sample(
@@ -682,8 +699,16 @@ impl LightSet {
                 luminance_cd_m2,
                 model,
             } => {
-                let wi = Frame::new(n).to_world(cosine_hemisphere(u.0, u.1));
-                let pdf = prob * wi.dot(n).max(0.0) / PI;
+                let (wi, pdf) = match &self.sky_sampler {
+                    Some(s) => {
+                        let (wi, pdf) = s.sample(n, u);
+                        (wi, prob * pdf)
+                    }
+                    None => {
+                        let wi = Frame::new(n).to_world(cosine_hemisphere(u.0, u.1));
+                        (wi, prob * wi.dot(n).max(0.0) / PI)
+                    }
+                };
                 if pdf <= 0.0 {
                     return None;
                 }

@@ -2,9 +2,10 @@
 //!
 //! - [`simd`]: the lane width and the per-lane helpers of the batched kernels;
 //! - [`sampler`], [`sampling`]: deterministic random numbers, Monte Carlo warps;
-//! - [`bsdf`], [`sky_distribution`], [`light`], [`shading`], [`camera`], [`framing`]: the
-//!   reflection model, the sky's importance sampling, the lights, the scene as the integrator reads it at hits, the pinhole camera and the
-//!   automatic one of a scene without a camera;
+//! - [`bsdf`], [`sky_distribution`], [`sky_sampling`], [`light`], [`shading`], [`camera`],
+//!   [`framing`]: the reflection model, the sky's importance sampling and how each sky
+//!   model uses it, the lights, the scene as the integrator reads it at hits, the pinhole
+//!   camera and the automatic one of a scene without a camera;
 //! - [`settings`]: what a render is asked to do;
 //! - [`vertex`]: the path vertex and the stages of extending a path — the contract of
 //! - [`guiding`]: the path guide (where light arrives from, learned in training passes)
@@ -36,6 +37,7 @@ pub(crate) mod shading;
 pub mod shard;
 pub(crate) mod simd;
 pub(crate) mod sky_distribution;
+pub(crate) mod sky_sampling;
 pub(crate) mod vertex;
 
 pub use light_select::LightSelection;

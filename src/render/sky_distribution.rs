@@ -108,8 +108,6 @@ impl SkyDistribution {
     /// zenith), on a `width` × `height` grid. Each cell is weighted by the largest value at
     /// its centre and corners, so a cell where the sky is positive anywhere is sampled
     /// (the estimate stays unbiased when the sky varies within a cell).
-    // For the analytic sky models, which still sample cosine-weighted; tested below.
-    #[cfg_attr(not(test), allow(dead_code))]
     pub fn from_function(
         width: u32,
         height: u32,

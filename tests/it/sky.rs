@@ -96,6 +96,9 @@ fn overcast_sky_meets_the_moon_spencer_closed_forms() {
         .unwrap();
     let listed = sky["horizontal_illuminance_lux"].as_f64().unwrap();
     assert!((listed / e_h - 1.0).abs() < 1e-5, "{listed} vs {e_h}");
+    // An overcast sky is sampled by the receiver's cosine (it measures better than its
+    // luminance).
+    assert_eq!(sky["sampling"], "cosine");
 
     // The camera's rays that miss read the sky's luminance in their direction; the lower
     // half of the image, below the horizon, is black.

@@ -42,6 +42,16 @@ fn cie_formula(t: usize, z: f64, az: f64, zs: f64, azs: f64) -> f64 {
     f(chi) * phi(z) / (f(zs) * phi(0.0))
 }
 
+/// Simpson's weight of node `i` of `n` (even) intervals.
+fn simpson(i: usize, n: usize) -> f64 {
+    match i {
+        0 => 1.0,
+        i if i == n => 1.0,
+        i if i % 2 == 1 => 4.0,
+        _ => 2.0,
+    }
+}
+
 /// tonemeter's world direction for zenith angle `z` and azimuth `az` clockwise from north
 /// (−Z north, +X east).
 fn world(z: f64, az: f64) -> glam::Vec3A {
@@ -163,12 +173,6 @@ fn clear_sky_horizontal_illuminance_meets_its_quadrature() {
     // E_h = L_z ∫∫ (L/L_z) cos Z sin Z dZ dα, Simpson's rule in Z and α on 400 × 800.
     let (zs, azs) = ((90.0 - el).to_radians(), az.to_radians());
     let (nz, na) = (400, 800);
-    let simpson = |i: usize, n: usize| match i {
-        0 => 1.0,
-        i if i == n => 1.0,
-        i if i % 2 == 1 => 4.0,
-        _ => 2.0,
-    };
     let (hz, ha) = (PI / 2.0 / nz as f64, 2.0 * PI / na as f64);
     let mut sum = 0.0;
     for i in 0..=nz {
@@ -194,6 +198,73 @@ fn clear_sky_horizontal_illuminance_meets_its_quadrature() {
     let sky = light_of_type(&report, "sky");
     let reported = sky["horizontal_illuminance_lux"].as_f64().unwrap();
     assert!((reported - e_h).abs() < 1e-3 * e_h, "{reported} vs {e_h}");
+}
+
+/// E / L_z on an unoccluded receiver facing unit `n` under CIE type `t` with the sun at zenith
+/// angle `zs`, azimuth `azs`: ∫∫ (L/L_z) max(0, ω·n) sin Z dZ dα over the upper hemisphere,
+/// Simpson's rule on 400 × 800 over Z ∈ [0, π/2] and, for a vertical receiver, over the
+/// half of the azimuths it faces (where ω·n = sin Z cos(α − α_n) is smooth and positive).
+fn cie_receiver_factor(t: usize, zs: f64, azs: f64, n: [f64; 3]) -> f64 {
+    let (nz, na) = (400, 800);
+    let vertical = n[1].abs() < 1e-12;
+    // The receiver's azimuth, clockwise from north (−Z) towards east (+X).
+    let a_n = n[0].atan2(-n[2]);
+    let (a0, a_span) = if vertical {
+        (a_n - PI / 2.0, PI)
+    } else {
+        (0.0, 2.0 * PI)
+    };
+    let (hz, ha) = (PI / 2.0 / nz as f64, a_span / na as f64);
+    let mut sum = 0.0;
+    for i in 0..=nz {
+        let z = (i as f64 * hz).min(PI / 2.0 - 1e-9);
+        for j in 0..=na {
+            let a = a0 + j as f64 * ha;
+            let w = world(z, a);
+            let cos = (w.x as f64 * n[0] + w.y as f64 * n[1] + w.z as f64 * n[2]).max(0.0);
+            sum += simpson(i, nz) * simpson(j, na) * cie_formula(t, z, a, zs, azs) * cos * z.sin();
+        }
+    }
+    sum * hz * ha / 9.0
+}
+
+#[test]
+fn clear_sky_on_upward_and_vertical_diffusors_meets_its_quadrature() {
+    // The sun due south, 35° high, its own light 0: the diffusors read the sky alone, which
+    // the renderer samples by its luminance (the report says so).
+    let dir = scratch_dir("sun_clear_vertical");
+    let (el, az) = (35.0f64, 180.0f64);
+    let lz = 3000.0;
+    let diffusors = [
+        ("up", [0.0, 1.0, 0.0]),
+        ("towards-the-sun", [0.0, 0.0, 1.0]),
+        ("away-from-the-sun", [0.0, 0.0, -1.0]),
+        ("east", [1.0, 0.0, 0.0]),
+    ];
+    let mut extra = format!(
+        "[sky]\nmodel = \"cie-type-12\"\nzenith_luminance_cd_m2 = {lz}\n\n[sun]\n\
+         elevation_deg = {el}\nazimuth_deg = {az}\ndirect_normal_illuminance_lux = 0\n"
+    );
+    for (name, n) in &diffusors[1..] {
+        extra.push_str(&format!(
+            "\n[[diffusor]]\nname = \"{name}\"\nposition = [0.0, 0.0, 0.0]\n\
+             normal = [{}, {}, {}]\n",
+            n[0], n[1], n[2]
+        ));
+    }
+    let scene = open_scene(&dir, &extra);
+    let report = render(&scene, &dir, &[]);
+    assert_eq!(light_of_type(&report, "sky")["sampling"], "luminance");
+    let (zs, azs) = ((90.0 - el).to_radians(), az.to_radians());
+    for (name, n) in diffusors {
+        let want = lz * cie_receiver_factor(12, zs, azs, n);
+        let (e, se) = reading(&report, name);
+        eprintln!("clear sky, diffusor {name}: {e:.1} ± {se:.1} lux, quadrature {want:.1} lux");
+        assert!(
+            (e - want).abs() <= (3.0 * se).max(0.01 * want),
+            "{name}: {e} ± {se} lux vs {want} lux"
+        );
+    }
 }
 
 /// A closed black room, 4 × 3 × 4 m, with a 1 m² opening in the roof at x ∈ [−0.5, 0.5],

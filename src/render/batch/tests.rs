@@ -147,6 +147,8 @@ fn irradiance_batches_equal_one_sample_at_a_time() {
     assert_irradiance_batches_match(&default, 8, 64);
     default.sky_map = Some(sky_map());
     assert_irradiance_batches_match(&default, 8, 64);
+    default.sky_map = None;
+    assert_irradiance_batches_match(&with_clear_sky_and_sun(default), 8, 64);
     assert_irradiance_batches_match(&with_surface_details(load("scenes/default.gltf")), 8, 64);
     assert_irradiance_batches_match(&load(STAIRCASE), 8, 100);
 }
@@ -236,6 +238,22 @@ fn with_surface_details(mut d: SceneDesc) -> SceneDesc {
     variant(&mut d, "wall_left", &|m| {
         m.transmission = 0.6;
         m.roughness = 0.4;
+    });
+    d
+}
+
+/// `d` under a CIE clear sky (type 12) with the sun 40° high in the south-west.
+fn with_clear_sky_and_sun(mut d: SceneDesc) -> SceneDesc {
+    let to_sun = Vec3::new(-0.54, 0.643, 0.54).normalize();
+    d.sky_cd_m2 = Some([300.0, 320.0, 360.0]);
+    d.sky_model = crate::scene::SkyModel::CieGeneral {
+        sky_type: 12,
+        sun: to_sun.to_array(),
+    };
+    d.lights.push(Light::Sun {
+        name: "sun".into(),
+        to_sun,
+        normal_illuminance_lux: [2000.0; 3],
     });
     d
 }
@@ -339,6 +357,9 @@ fn batches_equal_one_path_at_a_time() {
     // The sky as an environment map (importance-sampled, MIS on escaped paths).
     default.sky_map = Some(sky_map());
     assert_batches_match(&default, 8, 64);
+    // A CIE clear sky (sampled by its luminance) and the sun.
+    default.sky_map = None;
+    assert_batches_match(&with_clear_sky_and_sun(default), 8, 64);
     assert_batches_match(&with_surface_details(load("scenes/default.gltf")), 8, 64);
     assert_batches_match(&load(STAIRCASE), 8, 64);
 }
