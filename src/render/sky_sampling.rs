@@ -7,8 +7,8 @@
 //! The skies that vary only gently with the zenith angle (uniform, overcast, the CIE types
 //! without a sun) stay on the cosine alone: for a uniform sky over a flat receiver it is
 //! exact (every sample gives the same estimate), and for the overcast skies it measures
-//! better than the luminance, which spends half its samples behind a vertical receiver and
-//! under-samples the zenith, where an upward receiver collects most.
+//! better than the luminance, which spends half its samples behind a vertical receiver and,
+//! for an upward one, too many near the horizon, where its cosine makes them count little.
 
 use super::sampling::{cosine_hemisphere, Frame};
 use super::sky_distribution::SkyDistribution;
