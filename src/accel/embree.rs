@@ -13,10 +13,11 @@
 //! Design after Mitsuba 3's Embree backend: one device with explicit thread count, an error
 //! callback instead of per-ray polling (errors are checked after each build step), shared
 //! vertex/index buffers owned by the Rust scene, `rtcIntersect1` for path rays and
-//! `rtcOccluded1` for shadow rays, and a committed scene that is `Send + Sync`. A geometry
-//! may carry a hit filter (a Rust closure behind Embree's geometry intersection and
-//! occlusion filter callbacks), which rejects candidate hits: Embree then goes on
-//! traversing as if the triangle were not there at that point.
+//! `rtcOccluded1` for shadow rays, and a committed scene that is `Send + Sync`. Packets of
+//! 4, 8 and 16 rays (`rtcIntersect4/8/16`, `rtcOccluded4/8/16`) are there for
+//! `benches/packets.rs`. A geometry may carry a hit filter (a Rust closure behind Embree's
+//! geometry intersection and occlusion filter callbacks), which rejects candidate hits:
+//! Embree then goes on traversing as if the triangle were not there at that point.
 #![allow(unsafe_code)]
 
 use std::ffi::{c_char, c_uint, c_void, CStr, CString};
@@ -132,10 +133,152 @@ impl RTCRayHit {
     }
 }
 
+/// Embree 4.4's `RTCRayHit4`/`RTCRayHit8`/`RTCRayHit16` for `N` = 4/8/16: an `RTCRayN`
+/// then an `RTCHitN`, each field an array over the packet's rays (structure of arrays, the
+/// fields in `RTCRay`'s and `RTCHit`'s order). Aligned to 64 bytes, what `rtcIntersect16`
+/// demands (4 and 8 need 16 and 32).
+#[repr(C, align(64))]
+#[derive(Debug, Clone, Copy)]
+pub struct RTCRayHitN<const N: usize> {
+    /// Origins x.
+    pub org_x: [f32; N],
+    /// Origins y.
+    pub org_y: [f32; N],
+    /// Origins z.
+    pub org_z: [f32; N],
+    /// Segment starts.
+    pub tnear: [f32; N],
+    /// Directions x.
+    pub dir_x: [f32; N],
+    /// Directions y.
+    pub dir_y: [f32; N],
+    /// Directions z.
+    pub dir_z: [f32; N],
+    /// Motion blur times (unused, 0).
+    pub time: [f32; N],
+    /// Segment ends; set to the hit distances.
+    pub tfar: [f32; N],
+    /// Ray masks.
+    pub mask: [c_uint; N],
+    /// Ray ids.
+    pub id: [c_uint; N],
+    /// Ray flags.
+    pub flags: [c_uint; N],
+    /// Geometric normals x.
+    pub ng_x: [f32; N],
+    /// Geometric normals y.
+    pub ng_y: [f32; N],
+    /// Geometric normals z.
+    pub ng_z: [f32; N],
+    /// Barycentric u.
+    pub u: [f32; N],
+    /// Barycentric v.
+    pub v: [f32; N],
+    /// Triangle indices.
+    pub prim_id: [c_uint; N],
+    /// Geometry ids (`INVALID_GEOMETRY_ID` for a miss).
+    pub geom_id: [c_uint; N],
+    /// Instance ids (one level).
+    pub inst_id: [c_uint; N],
+    /// Instance primitive ids (one level).
+    pub inst_prim_id: [c_uint; N],
+}
+
+impl<const N: usize> Default for RTCRayHitN<N> {
+    /// No rays yet: every segment empty, every hit record a miss.
+    fn default() -> Self {
+        RTCRayHitN {
+            org_x: [0.0; N],
+            org_y: [0.0; N],
+            org_z: [0.0; N],
+            tnear: [0.0; N],
+            dir_x: [0.0; N],
+            dir_y: [0.0; N],
+            dir_z: [0.0; N],
+            time: [0.0; N],
+            tfar: [0.0; N],
+            mask: [u32::MAX; N],
+            id: [0; N],
+            flags: [0; N],
+            ng_x: [0.0; N],
+            ng_y: [0.0; N],
+            ng_z: [0.0; N],
+            u: [0.0; N],
+            v: [0.0; N],
+            prim_id: [INVALID_GEOMETRY_ID; N],
+            geom_id: [INVALID_GEOMETRY_ID; N],
+            inst_id: [INVALID_GEOMETRY_ID; N],
+            inst_prim_id: [INVALID_GEOMETRY_ID; N],
+        }
+    }
+}
+
+impl<const N: usize> RTCRayHitN<N> {
+    /// Put a ray into lane `i` with an empty hit record.
+    #[inline]
+    pub fn set_ray(&mut self, i: usize, org: [f32; 3], dir: [f32; 3], tnear: f32, tfar: f32) {
+        self.org_x[i] = org[0];
+        self.org_y[i] = org[1];
+        self.org_z[i] = org[2];
+        self.tnear[i] = tnear;
+        self.dir_x[i] = dir[0];
+        self.dir_y[i] = dir[1];
+        self.dir_z[i] = dir[2];
+        self.tfar[i] = tfar;
+        self.geom_id[i] = INVALID_GEOMETRY_ID;
+        self.inst_id[i] = INVALID_GEOMETRY_ID;
+    }
+}
+
+/// The lanes of a packet query that hold a ray (−1) and those that do not (0), 64-byte
+/// aligned as `rtcIntersect16` demands.
+#[repr(C, align(64))]
+#[derive(Debug, Clone, Copy)]
+pub struct ValidN<const N: usize>(pub [i32; N]);
+
+/// Embree 4.4's `RTCIntersectArguments` (`rtcore_scene.h`, built without `RTC_MIN_WIDTH`).
+#[repr(C)]
+struct RTCIntersectArguments {
+    flags: c_uint,
+    feature_mask: c_uint,
+    context: *mut c_void,
+    filter: *mut c_void,
+    intersect: *mut c_void,
+}
+
+/// Default query arguments (`rtcInitIntersectArguments`), coherent or not;
+/// `RTCOccludedArguments` has the same layout.
+fn query_arguments(coherent: bool) -> RTCIntersectArguments {
+    RTCIntersectArguments {
+        flags: if coherent { RAY_QUERY_FLAG_COHERENT } else { 0 },
+        feature_mask: FEATURE_FLAG_ALL,
+        context: std::ptr::null_mut(),
+        filter: std::ptr::null_mut(),
+        intersect: std::ptr::null_mut(),
+    }
+}
+
+/// `RTC_RAY_QUERY_FLAG_COHERENT`.
+const RAY_QUERY_FLAG_COHERENT: c_uint = 1 << 16;
+/// `RTC_FEATURE_FLAG_ALL`.
+const FEATURE_FLAG_ALL: c_uint = u32::MAX;
+
+/// `RTC_DEVICE_PROPERTY_NATIVE_RAY4/8/16_SUPPORTED` (`rtcore_device.h`): whether the
+/// library has its own kernels for packets of that width on this CPU.
+pub const DEVICE_PROPERTIES_PACKETS: [(&str, i32); 3] = [
+    ("native ray4", 32),
+    ("native ray8", 33),
+    ("native ray16", 34),
+];
+
 type RawDevice = *mut c_void;
 type RawScene = *mut c_void;
 type RawGeometry = *mut c_void;
 type ErrorFunction = unsafe extern "C" fn(user: *mut c_void, code: i32, message: *const c_char);
+/// `rtcIntersect4/8/16` and `rtcOccluded4/8/16` (the packet as `void*`: the hit half is
+/// only written by the former).
+type PacketQuery =
+    unsafe extern "C" fn(*const i32, RawScene, *mut c_void, *mut RTCIntersectArguments);
 type FilterFunction = unsafe extern "C" fn(args: *const RTCFilterFunctionNArguments);
 
 /// Embree 4.4's `RTCFilterFunctionNArguments` (`rtcore_common.h`): `N` rays and candidate
@@ -247,6 +390,42 @@ extern "C" {
     fn rtcReleaseGeometry(geometry: RawGeometry);
     fn rtcIntersect1(scene: RawScene, rayhit: *mut RTCRayHit, args: *mut c_void);
     fn rtcOccluded1(scene: RawScene, ray: *mut RTCRay, args: *mut c_void);
+    fn rtcOccluded4(
+        valid: *const i32,
+        scene: RawScene,
+        ray: *mut c_void,
+        args: *mut RTCIntersectArguments,
+    );
+    fn rtcOccluded8(
+        valid: *const i32,
+        scene: RawScene,
+        ray: *mut c_void,
+        args: *mut RTCIntersectArguments,
+    );
+    fn rtcOccluded16(
+        valid: *const i32,
+        scene: RawScene,
+        ray: *mut c_void,
+        args: *mut RTCIntersectArguments,
+    );
+    fn rtcIntersect4(
+        valid: *const i32,
+        scene: RawScene,
+        rayhit: *mut c_void,
+        args: *mut RTCIntersectArguments,
+    );
+    fn rtcIntersect8(
+        valid: *const i32,
+        scene: RawScene,
+        rayhit: *mut c_void,
+        args: *mut RTCIntersectArguments,
+    );
+    fn rtcIntersect16(
+        valid: *const i32,
+        scene: RawScene,
+        rayhit: *mut c_void,
+        args: *mut RTCIntersectArguments,
+    );
 }
 
 /// The first error Embree reported through the callback.
@@ -510,6 +689,71 @@ impl Scene {
         unsafe { rtcIntersect1(self.raw, rayhit, std::ptr::null_mut()) }
     }
 
+    /// Closest hits of the valid lanes of a packet of `N` = 4, 8 or 16 rays
+    /// (`rtcIntersect4/8/16`); `coherent` sets `RTC_RAY_QUERY_FLAG_COHERENT`.
+    #[inline]
+    pub fn intersect_packet<const N: usize>(
+        &self,
+        valid: &ValidN<N>,
+        rayhit: &mut RTCRayHitN<N>,
+        coherent: bool,
+    ) {
+        self.packet_query(
+            [rtcIntersect4, rtcIntersect8, rtcIntersect16],
+            valid,
+            rayhit,
+            coherent,
+        )
+    }
+
+    /// Occlusion of the valid lanes of a packet of `N` = 4, 8 or 16 rays
+    /// (`rtcOccluded4/8/16`, which read only the packet's rays): Embree sets a lane's
+    /// `tfar` to −∞ when something blocks it.
+    #[inline]
+    pub fn occluded_packet<const N: usize>(
+        &self,
+        valid: &ValidN<N>,
+        rays: &mut RTCRayHitN<N>,
+        coherent: bool,
+    ) {
+        self.packet_query(
+            [rtcOccluded4, rtcOccluded8, rtcOccluded16],
+            valid,
+            rays,
+            coherent,
+        )
+    }
+
+    /// One packet query through the 4-, 8- or 16-ray entry point of `entry`.
+    #[inline]
+    fn packet_query<const N: usize>(
+        &self,
+        entry: [PacketQuery; 3],
+        valid: &ValidN<N>,
+        rays: &mut RTCRayHitN<N>,
+        coherent: bool,
+    ) {
+        let f = match N {
+            4 => entry[0],
+            8 => entry[1],
+            16 => entry[2],
+            _ => panic!("Embree has packets of 4, 8 and 16 rays, not {N}"),
+        };
+        let mut args = query_arguments(coherent);
+        let ptr = rays as *mut RTCRayHitN<N> as *mut c_void;
+        // SAFETY: committed scene; `valid` and `rays` are 64-byte aligned and laid out as
+        // Embree 4.4's mask and `RTCRayHitN` (which starts with an `RTCRayN`) for this `N`
+        // (layout tested), exclusively borrowed; `f` is the entry point of this width;
+        // `args` lives across the call, with a null context (the default).
+        unsafe { f(valid.0.as_ptr(), self.raw, ptr, &mut args) }
+    }
+
+    /// Embree's answer to a device property query (`rtcGetDeviceProperty`).
+    pub fn device_property(&self, property: i32) -> isize {
+        // SAFETY: valid device, plain query (unknown properties set an error, return 0).
+        unsafe { rtcGetDeviceProperty(self.device.0.raw, property) }
+    }
+
     /// Whether anything blocks the ray segment (any hit; Embree sets tfar to −∞ on a hit).
     #[inline]
     pub fn occluded(&self, ray: &mut RTCRay) -> bool {
@@ -533,6 +777,111 @@ mod tests {
         assert_eq!(std::mem::offset_of!(RTCRayHit, hit), 48);
         assert_eq!(std::mem::offset_of!(RTCHit, geom_id), 24);
         assert_eq!(std::mem::offset_of!(RTCHit, inst_prim_id), 32);
+    }
+
+    /// `RTCRayHitN` is `rtcore_ray.h`'s `RTCRayHit4/8/16`: `RTCRayN` (12 fields) then
+    /// `RTCHitN` (9 fields, one level of instancing), each field `N` 4-byte lanes.
+    #[test]
+    fn packet_layouts_match_embree_4_4() {
+        fn check<const N: usize>() {
+            assert_eq!(align_of::<RTCRayHitN<N>>(), 64);
+            assert!(size_of::<RTCRayHitN<N>>() >= 21 * 4 * N);
+            assert_eq!(std::mem::offset_of!(RTCRayHitN<N>, tfar), 8 * 4 * N);
+            assert_eq!(std::mem::offset_of!(RTCRayHitN<N>, ng_x), 12 * 4 * N);
+            assert_eq!(std::mem::offset_of!(RTCRayHitN<N>, geom_id), 18 * 4 * N);
+            assert_eq!(
+                std::mem::offset_of!(RTCRayHitN<N>, inst_prim_id),
+                20 * 4 * N
+            );
+            assert_eq!(align_of::<ValidN<N>>(), 64);
+        }
+        check::<4>();
+        check::<8>();
+        check::<16>();
+    }
+
+    /// Packets of every width, coherent or not, find what single rays find (the same
+    /// bits), leave invalid lanes alone and write nothing past the packet; the occlusion
+    /// packets block exactly the rays that hit.
+    #[test]
+    fn packets_agree_with_single_rays() {
+        fn check<const N: usize>(scene: &Scene, coherent: bool) {
+            #[repr(C, align(64))]
+            struct Guarded<T> {
+                value: T,
+                sentinel: [u32; 16],
+            }
+            let ray = |i: usize| {
+                // Lanes alternate between the quad (|x| < 1) and past it; each third
+                // lane stops short of it.
+                let x = -1.5 + 3.0 * i as f32 / N as f32;
+                let tfar = if i % 3 == 2 { 4.0 } else { f32::INFINITY };
+                ([x, 0.3, 5.0], [0.01 * i as f32, 0.0, -1.0], tfar)
+            };
+            let mut g = Guarded {
+                value: RTCRayHitN::<N>::default(),
+                sentinel: [0xDEADBEEF; 16],
+            };
+            let mut valid = ValidN([0; N]);
+            for i in 0..N - 1 {
+                let (o, d, tfar) = ray(i);
+                g.value.set_ray(i, o, d, 0.0, tfar);
+                valid.0[i] = -1;
+            }
+            g.value.tfar[N - 1] = 123.0;
+            scene.intersect_packet(&valid, &mut g.value, coherent);
+            let mut hits = 0;
+            for i in 0..N - 1 {
+                let (o, d, tfar) = ray(i);
+                let mut one = RTCRayHit::new(o, d, 0.0, tfar);
+                scene.intersect(&mut one);
+                let p = &g.value;
+                assert_eq!(p.geom_id[i], one.hit.geom_id, "N {N} lane {i}");
+                if one.hit.geom_id != INVALID_GEOMETRY_ID {
+                    hits += 1;
+                    let got = [p.tfar[i], p.u[i], p.v[i], p.ng_x[i], p.ng_y[i], p.ng_z[i]];
+                    let want = [
+                        one.ray.tfar,
+                        one.hit.u,
+                        one.hit.v,
+                        one.hit.ng_x,
+                        one.hit.ng_y,
+                        one.hit.ng_z,
+                    ];
+                    assert_eq!(
+                        got.map(f32::to_bits),
+                        want.map(f32::to_bits),
+                        "N {N} lane {i}"
+                    );
+                    assert_eq!(p.prim_id[i], one.hit.prim_id);
+                }
+            }
+            assert!(hits > 0 && hits < N - 1, "N {N}: {hits} hits");
+            assert_eq!(g.value.tfar[N - 1], 123.0, "an invalid lane was traced");
+            assert_eq!(g.value.geom_id[N - 1], INVALID_GEOMETRY_ID);
+            assert!(
+                g.sentinel.iter().all(|&s| s == 0xDEADBEEF),
+                "Embree wrote past RTCRayHit{N}"
+            );
+
+            let mut rays = RTCRayHitN::<N>::default();
+            for i in 0..N - 1 {
+                let (o, d, tfar) = ray(i);
+                rays.set_ray(i, o, d, 0.0, tfar);
+            }
+            scene.occluded_packet(&valid, &mut rays, coherent);
+            for i in 0..N - 1 {
+                let (o, d, tfar) = ray(i);
+                let blocked = scene.occluded(&mut RTCRay::new(o, d, 0.0, tfar));
+                assert_eq!(rays.tfar[i] == f32::NEG_INFINITY, blocked, "N {N} lane {i}");
+            }
+        }
+        let scene = quad_scene();
+        for coherent in [false, true] {
+            check::<4>(&scene, coherent);
+            check::<8>(&scene, coherent);
+            check::<16>(&scene, coherent);
+        }
     }
 
     /// A unit quad in the z = 0 plane, front face +z (CCW seen from +z).
