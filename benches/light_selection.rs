@@ -39,6 +39,7 @@ const ALL_SCENES: [(&str, &str); 17] = [
     ("staircase", "../shared/scenes/staircase/staircase.glb"),
 ];
 
+/// Alternating runs per scene and selection, unless `LIGHT_SELECTION_REPEATS` says otherwise.
 const REPEATS: usize = 3;
 
 /// The living room's sky luminance in `benches/time_to_error.rs`' script, cd/m².
@@ -64,6 +65,10 @@ fn main() {
     let mut worst: (f64, &str) = (0.0, "");
     // `cargo bench --bench light_selection -- NAME...` times only the scenes whose label
     // contains one of the names.
+    let repeats = std::env::var("LIGHT_SELECTION_REPEATS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(REPEATS);
     let only: Vec<String> = std::env::args()
         .skip(1)
         .filter(|a| !a.starts_with('-'))
@@ -87,7 +92,7 @@ fn main() {
             continue;
         }
         let (mut cpu, mut wall) = ([f64::INFINITY; 2], [f64::INFINITY; 2]);
-        for _ in 0..REPEATS {
+        for _ in 0..repeats {
             for (i, sel) in [LightSelection::Power, LightSelection::Contribution]
                 .into_iter()
                 .enumerate()

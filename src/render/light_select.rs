@@ -18,8 +18,10 @@
 //! it ∝ power. The defensive share keeps every light that has power selectable wherever it
 //! is (the estimates ignore occlusion and shading), so the estimator stays unbiased; the
 //! probability an estimator divides by is computed from the same row by the same
-//! arithmetic as the pick. A scene whose lights form one group (one emissive mesh, or a
-//! single light) keeps the power selection, at its cost. A new kind of light needs an
+//! arithmetic as the pick. Where every group's probability is within [`NEAR_POWER`] of its
+//! power share, the row is marked to use the power selection, which costs less per pick; a
+//! scene whose rows are all so, or whose lights form one group (one emissive mesh, or a
+//! single light), keeps the power selection, at its cost. A new kind of light needs an
 //! [`Emitter`] arm (what the light set tells the selection about it).
 
 use glam::Vec3A;
@@ -295,6 +297,8 @@ fn bin_cones() -> [(Vec3A, f32); BINS] {
 /// Per cell of a grid over the scene and per receiver-normal bin, each group's selection
 /// probability.
 struct Table {
+    /// Every row is a [`POWER_ROW`]: the selection is the power selection everywhere.
+    all_power: bool,
     lo: Vec3A,
     /// Cells per metre along each axis.
     inv_cell: Vec3A,
@@ -305,6 +309,13 @@ struct Table {
     /// axis for two-sided receivers (whose normal's bin and its opposite count together).
     rows: Vec<f32>,
 }
+
+/// The first entry of a row whose receivers use the power selection: every group's
+/// probability there is within [`NEAR_POWER`] (relative) of its power share.
+const POWER_ROW: f32 = -1.0;
+
+/// Relative difference from the power shares under which a row uses the power selection.
+const NEAR_POWER: f32 = 0.05;
 
 /// Rows of the table per cell.
 const ROWS_PER_CELL: usize = BINS + BINS / 2;
@@ -342,6 +353,15 @@ impl Table {
                     Some(k) => eg * k + DEFENSIVE * sg,
                     None => sg,
                 };
+            }
+            // Close to the power selection everywhere in the row: marked to use it, which
+            // costs less per pick and changes the variance by next to nothing.
+            let near_power = out
+                .iter()
+                .zip(share)
+                .all(|(&q, &sg)| (q - sg).abs() <= NEAR_POWER * sg);
+            if near_power {
+                out[0] = POWER_ROW;
             }
         };
         let mut rows = vec![0.0f32; cells * ROWS_PER_CELL * stride];
@@ -381,7 +401,9 @@ impl Table {
                     normalise(&both, o);
                 }
             });
+        let all_power = rows.chunks(stride).all(|row| row[0] == POWER_ROW);
         Table {
+            all_power,
             lo,
             inv_cell: Vec3A::ONE / cell,
             dims,
@@ -500,8 +522,9 @@ impl Selector {
             });
             power_share.push(share as f32);
         }
-        let table =
-            (groups.len() > 1).then(|| Table::new(bounds.0, bounds.1, &groups, &power_share));
+        let table = (groups.len() > 1)
+            .then(|| Table::new(bounds.0, bounds.1, &groups, &power_share))
+            .filter(|t| !t.all_power);
         Selector {
             mode: LightSelection::default(),
             groups,
@@ -516,14 +539,15 @@ impl Selector {
         self.mode = mode;
     }
 
-    /// The group probabilities at `r`, None if choices do not depend on the receiver (they
-    /// are then the power selection's).
+    /// The group probabilities at `r`, None where the choice is the power selection's (by
+    /// `mode`, with one group, or in a row marked [`POWER_ROW`]).
     #[inline(always)]
     fn weights(&self, r: &Receiver) -> Option<&[f32]> {
         if self.mode != LightSelection::Contribution {
             return None;
         }
-        Some(self.table.as_ref()?.row(r))
+        let row = self.table.as_ref()?.row(r);
+        (row[0] != POWER_ROW).then_some(row)
     }
 
     /// Pick a light for `r` with `u` ∈ [0, 1): (index, probability). `power_choice` is the
